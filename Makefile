@@ -1,0 +1,48 @@
+# dmp-ibvs: the two set-up-and-go commands are `make demo` and `make test` (see README.md).
+# Both install what they need (Debian packages, the rerun viewer) and skip what is there.
+
+SHELL := /bin/bash
+CARGO_TARGET_DIR ?= $(HOME)/.cache/dmp-ibvs-target
+export CARGO_TARGET_DIR
+RERUN_VERSION := 0.36.3
+DEB_PACKAGES := pkg-config
+BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
+
+.PHONY: demo test deps viewer build bench assets clean-recordings
+
+## Debian packages the crates build against (installed only when missing).
+deps:
+	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+
+## The rerun viewer from PyPI at the crate's version (installed only when missing or different).
+viewer:
+	@if rerun --version 2>/dev/null | grep -q "$(RERUN_VERSION)"; then :; else \
+	  echo "installing rerun-sdk==$(RERUN_VERSION)"; \
+	  python3 -m pip install --quiet "rerun-sdk==$(RERUN_VERSION)"; \
+	fi
+
+build: deps
+	cargo build --release --locked
+
+## Experiment 1: writes exp1.rrd, and opens the viewer on it where a display is available.
+demo: build viewer
+	$(BIN) run scenes/exp1.toml --save exp1.rrd
+	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then rerun exp1.rrd & else \
+	  echo "no display: open the recording later with 'rerun exp1.rrd'"; fi
+
+## All tests (unit + integration, real physics and real Rerun SDK).
+test: deps viewer
+	cargo test --release --locked
+
+## Speed of Experiment 1 headless with --save (see README "Speed").
+bench: build
+	cargo bench --locked --bench realtime
+
+## Regenerate the shipped demonstration from the Experiment 1 scene.
+assets: build
+	$(BIN) demo scenes/exp1.toml -o assets/exp1_demo.csv

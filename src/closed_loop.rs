@@ -1,0 +1,382 @@
+//! One control step of the switched system, wired as the paper's block diagram:
+//! world (arm) → camera & features → supervisor (Algorithm 1) → controller (IBVS | DMP)
+//! → twist integrator → resolved rate → world.
+
+use crate::camera::{Marker, Pinhole};
+use crate::demonstration::{Demonstration, DemonstrationError};
+use crate::dmp::{self, FitError, Weights};
+use crate::features::{self, FeatureVector, Measurement};
+use crate::ibvs::{self, FeatureRateEstimator, Ibvs};
+use crate::pose::rotation_from_rpy;
+use crate::resolved_rate;
+use crate::scene::{DmpPhase, Scene};
+use crate::state::{self, CommonState};
+use crate::supervisor::{Decision, Mode, Supervisor};
+use crate::twist::{self, TwistIntegrator};
+use crate::world::arm::{ArmError, JointVector};
+use crate::world::{ArmState, World};
+use nalgebra::{Isometry3, SMatrix, Translation3, Vector3, Vector6};
+
+/// A scene that cannot be simulated.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The arm could not be built.
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+    /// The demonstration could not be read.
+    #[error(transparent)]
+    Demonstration(#[from] DemonstrationError),
+    /// The DMP could not be fitted.
+    #[error("{file}: {source}")]
+    Fit {
+        /// The demonstration file.
+        file: String,
+        /// Why.
+        source: FitError,
+    },
+    /// The initial configuration is outside the joint limits.
+    #[error(
+        "key `robot.initial_q`: joint {joint} = {value} rad lies outside its limits [{lower}, {upper}]"
+    )]
+    InitialConfiguration {
+        /// Joint name.
+        joint: String,
+        /// Requested angle.
+        value: f64,
+        /// Lower limit.
+        lower: f64,
+        /// Upper limit.
+        upper: f64,
+    },
+}
+
+/// T_{c*}^w: the scene's goal camera frame, given relative to the marker.
+pub fn world_from_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
+    marker.world_from_marker
+        * Isometry3::from_parts(
+            Translation3::from(Vector3::from(scene.goal.position)),
+            rotation_from_rpy(scene.goal.rpy),
+        )
+}
+
+/// The shipped demonstration's recipe applied to a scene: from the camera pose at
+/// `robot.initial_q` (read from the simulated arm) to the goal, through `via` (goal frame;
+/// default: the midpoint, 8 cm further from the marker).
+pub fn demonstration_for(
+    scene: &Scene,
+    via: Option<Vector3<f64>>,
+    duration: f64,
+    rate_hz: f64,
+) -> Result<Demonstration, SetupError> {
+    let mut world = World::new(scene)?;
+    let marker = Marker::from(&scene.marker);
+    let goal_from_start =
+        world_from_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;
+    let via = via.unwrap_or_else(|| {
+        goal_from_start.translation.vector / 2.0 + Vector3::new(0.0, 0.0, -0.08)
+    });
+    Ok(Demonstration::minimum_jerk(
+        &goal_from_start,
+        &via,
+        duration,
+        rate_hz,
+    ))
+}
+
+/// Phase of the two canonical systems.
+#[derive(Debug, Clone, Copy)]
+struct Phase {
+    z_p: f64,
+    z_o: f64,
+}
+
+/// Everything one control step produced, for telemetry and the summary.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// Control step index.
+    pub step: u64,
+    /// Simulated time at the start of the step, seconds.
+    pub t: f64,
+    /// The arm as read at the start of the step.
+    pub arm: ArmState,
+    /// T_c^{c*}.
+    pub goal_from_camera: Isometry3<f64>,
+    /// e_p.
+    pub e_p: Vector6<f64>,
+    /// x = [e_p; ξ_{c*}].
+    pub x: CommonState,
+    /// The camera frame taken at this step, if one was due.
+    pub frame: Option<Measurement>,
+    /// Features of the latest camera frame.
+    pub measurement: Measurement,
+    /// e_i of the latest frame (when all four corners were found).
+    pub e_i: Option<FeatureVector>,
+    /// ė̂_i (when all four corners were found).
+    pub e_i_rate: Option<FeatureVector>,
+    /// Features match and ι̲ ≤ e_i ≤ ῑ.
+    pub usable: bool,
+    /// Algorithm 1's decision.
+    pub decision: Decision,
+    /// Algorithm 1's state after the decision.
+    pub supervisor: Supervisor,
+    /// Compensation time left, seconds.
+    pub compensation_left: f64,
+    /// Commanded acceleration ξ̇_{c*} (goal frame).
+    pub accel: Vector6<f64>,
+    /// V_d, while the DMP is active.
+    pub v_d: Option<f64>,
+    /// V_v, while IBVS is active.
+    pub v_v: Option<f64>,
+    /// Commanded joint velocities after clamping, rad/s.
+    pub qdot_command: JointVector,
+    /// Smallest singular value of the camera Jacobian.
+    pub sigma_min: f64,
+    /// DLS damping used.
+    pub damping: f64,
+    /// Canonical variables (z_p, z_o).
+    pub phase: (f64, f64),
+}
+
+/// The closed-loop simulation of one scene.
+pub struct Simulation {
+    /// The scene.
+    pub scene: Scene,
+    /// The physics world.
+    pub world: World,
+    /// The camera model.
+    pub pinhole: Pinhole,
+    /// The marker.
+    pub marker: Marker,
+    /// T_{c*}^w, the goal camera frame in world.
+    pub world_from_goal: Isometry3<f64>,
+    /// The IBVS controller.
+    pub ibvs: Ibvs,
+    /// The fitted DMP.
+    pub weights: Weights,
+    p_d: SMatrix<f64, 12, 12>,
+    rate_estimator: FeatureRateEstimator,
+    supervisor: Supervisor,
+    integrator: TwistIntegrator,
+    phase: Phase,
+    measurement: Measurement,
+    step: u64,
+    frames_taken: u64,
+    previous_mode: Option<Mode>,
+}
+
+impl Simulation {
+    /// Build the world, fit the DMP to the scene's demonstration and record `s_i^*` at the goal.
+    pub fn new(scene: Scene) -> Result<Self, SetupError> {
+        let demonstration = Demonstration::read(&scene.dmp.demonstration)?;
+        let weights = dmp::fit(
+            &demonstration,
+            (&scene.dmp).into(),
+            scene.dmp.basis_p,
+            scene.dmp.basis_o,
+        )
+        .map_err(|source| SetupError::Fit {
+            file: scene.dmp.demonstration.display().to_string(),
+            source,
+        })?;
+        Self::with_weights(scene, weights)
+    }
+
+    /// Build with already fitted weights.
+    pub fn with_weights(scene: Scene, weights: Weights) -> Result<Self, SetupError> {
+        let mut world = World::new(&scene)?;
+        for (joint, value) in world.arm.joints.iter().zip(scene.robot.initial_q) {
+            if !(joint.lower..=joint.upper).contains(&value) {
+                return Err(SetupError::InitialConfiguration {
+                    joint: joint.name.clone(),
+                    value,
+                    lower: joint.lower,
+                    upper: joint.upper,
+                });
+            }
+        }
+        let pinhole = Pinhole::from(&scene.camera);
+        let marker = Marker::from(&scene.marker);
+        let world_from_goal = world_from_goal(&scene, &marker);
+        let at_goal = features::project(
+            &pinhole,
+            &world_from_goal.inverse(),
+            &marker.corners_in_world(),
+        );
+        let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
+        let arm = world.arm_state();
+        let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
+        Ok(Self {
+            p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
+            rate_estimator: FeatureRateEstimator::new(&scene.ibvs),
+            supervisor: Supervisor::new(&scene.supervisor),
+            integrator: TwistIntegrator::default(),
+            phase: Phase { z_p: 1.0, z_o: 1.0 },
+            measurement,
+            step: 0,
+            frames_taken: 0,
+            previous_mode: None,
+            scene,
+            world,
+            pinhole,
+            marker,
+            world_from_goal,
+            ibvs,
+            weights,
+        })
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.world.time
+    }
+
+    /// Control period, seconds.
+    pub fn control_dt(&self) -> f64 {
+        1.0 / self.scene.rates.control_hz
+    }
+
+    /// Whether `e_i` lies within `[ι̲, ῑ]` element-wise (per corner x, y).
+    fn within_thresholds(&self, e_i: &FeatureVector) -> bool {
+        let upper = self.scene.supervisor.iota_upper;
+        let lower = self
+            .scene
+            .supervisor
+            .iota_lower
+            .unwrap_or([-upper[0], -upper[1]]);
+        e_i.iter()
+            .enumerate()
+            .all(|(k, e)| (lower[k % 2]..=upper[k % 2]).contains(e))
+    }
+
+    /// Run one control step.
+    pub fn step(&mut self) -> StepRecord {
+        let t = self.world.time;
+        let dt = self.control_dt();
+        // 1. The arm, read from the multibody.
+        let arm = self.world.arm_state();
+        let goal_from_camera = self.world_from_goal.inverse() * arm.world_from_camera;
+        let e_p = state::pose_error(&goal_from_camera);
+        let xi_goal = self.integrator.xi_goal;
+        let x = state::common_state(&e_p, &xi_goal);
+        let xi_c = twist::camera_twist(&goal_from_camera.rotation, &xi_goal);
+
+        // 2. Camera & features, at the camera rate.
+        let frame_due = t + 1e-9 >= self.frames_taken as f64 / self.scene.rates.camera_hz;
+        let frame = frame_due.then(|| {
+            self.frames_taken += 1;
+            let m = features::measure(
+                &self.world,
+                &self.pinhole,
+                &self.marker,
+                &arm.world_from_camera,
+            );
+            if m.is_complete() {
+                let e_i = self.ibvs.error(&m.s);
+                let model = ibvs::model_feature_rate(&self.ibvs, &m.s, &xi_c);
+                self.rate_estimator.update(t, &e_i, &model);
+            } else {
+                self.rate_estimator.reset();
+            }
+            self.measurement = m.clone();
+            m
+        });
+        let complete = self.measurement.is_complete();
+        let e_i = complete.then(|| self.ibvs.error(&self.measurement.s));
+        let e_i_rate = complete.then(|| self.rate_estimator.rate());
+        let usable = e_i.is_some_and(|e| self.within_thresholds(&e));
+
+        // 3. Supervisor (Algorithm 1).
+        let decision = self.supervisor.decide(t, usable);
+        if decision.mode == Mode::Dmp
+            && self.scene.dmp.phase == DmpPhase::Restart
+            && self.previous_mode == Some(Mode::Ibvs)
+        {
+            self.phase = Phase { z_p: 1.0, z_o: 1.0 };
+        }
+        self.previous_mode = Some(decision.mode);
+
+        // 4. Controller.
+        let (accel, v_d, v_v) = match decision.mode {
+            Mode::Dmp => (
+                dmp::acceleration(
+                    &self.weights,
+                    &e_p,
+                    &xi_goal,
+                    self.phase.z_p,
+                    self.phase.z_o,
+                ),
+                Some(state::dmp_lyapunov(&self.p_d, &x)),
+                None,
+            ),
+            Mode::Ibvs => {
+                let s = self.measurement.s;
+                let rate = e_i_rate.unwrap_or_default();
+                let xi_c_dot = self.ibvs.acceleration(&s, &rate);
+                (
+                    twist::goal_acceleration_from_camera(
+                        &goal_from_camera.rotation,
+                        &xi_c,
+                        &xi_c_dot,
+                    ),
+                    None,
+                    Some(self.ibvs.lyapunov(&s, &rate)),
+                )
+            }
+        };
+
+        // 5. Integrate the acceleration; 6. resolved rate; 7. advance the world.
+        self.integrator.integrate(&accel, dt);
+        let twist_in_world =
+            twist::rotate_twist(&self.world_from_goal.rotation, &self.integrator.xi_goal);
+        let solution =
+            resolved_rate::solve(&arm.jacobian, &twist_in_world, &self.scene.resolved_rate);
+        let qdot_command = resolved_rate::clamp(&arm.q, &solution.qdot, &self.world.arm.joints, dt);
+        // Anti-windup: keep in the integrator the twist the joints will actually produce, so a
+        // direction the DLS damps (near a singularity) or a limit clamps does not accumulate.
+        let achieved_in_world = &arm.jacobian * qdot_command;
+        self.integrator.xi_goal = twist::rotate_twist(
+            &self.world_from_goal.rotation.inverse(),
+            &Vector6::from_column_slice(achieved_in_world.as_slice()),
+        );
+        self.world
+            .step(&qdot_command, self.scene.physics_steps_per_control());
+        self.advance_phase(decision.mode, dt);
+
+        let record = StepRecord {
+            step: self.step,
+            t,
+            arm,
+            goal_from_camera,
+            e_p,
+            x,
+            frame,
+            measurement: self.measurement.clone(),
+            e_i,
+            e_i_rate,
+            usable,
+            decision,
+            compensation_left: self.supervisor.compensation_left(t),
+            supervisor: self.supervisor.clone(),
+            accel,
+            v_d,
+            v_v,
+            qdot_command,
+            sigma_min: solution.sigma_min,
+            damping: solution.damping,
+            phase: (self.phase.z_p, self.phase.z_o),
+        };
+        self.step += 1;
+        record
+    }
+
+    /// Advance the canonical systems (eq:Canonical System) by `dt` (exact solution of
+    /// `τ ż = −α_z z`), or hold them while IBVS runs in the `paused` reading.
+    fn advance_phase(&mut self, mode: Mode, dt: f64) {
+        if mode == Mode::Ibvs && self.scene.dmp.phase == DmpPhase::Paused {
+            return;
+        }
+        let g = &self.weights.gains;
+        self.phase.z_p *= dmp::canonical(g.alpha_zp, g.tau, dt);
+        self.phase.z_o *= dmp::canonical(g.alpha_zo, g.tau, dt);
+    }
+}

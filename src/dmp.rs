@@ -1,0 +1,269 @@
+//! Combined position and orientation DMPs: Eq. (eq:Combined_DMP_dynamics), the forcing term
+//! (eq:forcing_fn), the canonical systems (eq:Canonical System) and the least-squares fit
+//! (eq:Optimization).
+
+use crate::demonstration::Demonstration;
+use crate::scene::DmpSpec;
+use nalgebra::{DMatrix, DVector, Vector3, Vector6};
+use serde::{Deserialize, Serialize};
+
+/// Normalised radial basis functions on one canonical variable, with the paper's centres
+/// `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`, `h_N = h_{N−1}`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Basis {
+    /// Centres `c_i`.
+    pub centers: Vec<f64>,
+    /// Widths `h_i`.
+    pub widths: Vec<f64>,
+}
+
+impl Basis {
+    /// The paper's `N` basis functions for canonical gain `α_z`.
+    pub fn new(count: usize, alpha_z: f64) -> Self {
+        let last = (count - 1) as f64;
+        let centers: Vec<f64> = (0..count)
+            .map(|i| (-alpha_z * i as f64 / last).exp())
+            .collect();
+        let mut widths: Vec<f64> = centers
+            .windows(2)
+            .map(|pair| 1.0 / (pair[1] - pair[0]).powi(2))
+            .collect();
+        widths.push(widths[widths.len() - 1]);
+        Self { centers, widths }
+    }
+
+    /// `Ψ(z) z`: the normalised activations `ψ_i(z) / Σ ψ_i(z)` times `z`.
+    pub fn weighted(&self, z: f64) -> DVector<f64> {
+        let psi = DVector::from_iterator(
+            self.centers.len(),
+            self.centers
+                .iter()
+                .zip(&self.widths)
+                .map(|(c, h)| (-h * (z - c).powi(2)).exp()),
+        );
+        let sum = psi.sum();
+        if sum > 0.0 { psi * (z / sum) } else { psi }
+    }
+}
+
+/// DMP gains: `Γ = diag(α_v β_v I₃, α_ω β_ω I₃)`, `Λ = diag(α_v I₃, α_ω I₃)`, `τ`, `α_z`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Gains {
+    /// α_v.
+    pub alpha_v: f64,
+    /// β_v.
+    pub beta_v: f64,
+    /// α_ω.
+    pub alpha_w: f64,
+    /// β_ω.
+    pub beta_w: f64,
+    /// α_{z_p}.
+    pub alpha_zp: f64,
+    /// α_{z_o}.
+    pub alpha_zo: f64,
+    /// τ, seconds.
+    pub tau: f64,
+}
+
+impl From<&DmpSpec> for Gains {
+    fn from(s: &DmpSpec) -> Self {
+        Self {
+            alpha_v: s.alpha_v,
+            beta_v: s.beta_v,
+            alpha_w: s.alpha_w,
+            beta_w: s.beta_w,
+            alpha_zp: s.alpha_zp,
+            alpha_zo: s.alpha_zo,
+            tau: s.tau,
+        }
+    }
+}
+
+impl Gains {
+    /// Diagonal of Γ.
+    pub fn gamma(&self) -> Vector6<f64> {
+        let p = self.alpha_v * self.beta_v;
+        let o = self.alpha_w * self.beta_w;
+        Vector6::new(p, p, p, o, o, o)
+    }
+
+    /// Diagonal of Λ.
+    pub fn lambda(&self) -> Vector6<f64> {
+        let (p, o) = (self.alpha_v, self.alpha_w);
+        Vector6::new(p, p, p, o, o, o)
+    }
+}
+
+/// Learned weights Θ = blockdiag(θ_p, θ_o) with the bases they multiply.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Weights {
+    /// The gains the weights were fitted with (the fit depends on them).
+    pub gains: Gains,
+    /// Position basis (on z_p).
+    pub basis_p: Basis,
+    /// Orientation basis (on z_o).
+    pub basis_o: Basis,
+    /// θ_p, N_p × 3, row-major.
+    pub theta_p: Vec<[f64; 3]>,
+    /// θ_o, N_o × 3, row-major.
+    pub theta_o: Vec<[f64; 3]>,
+}
+
+impl Weights {
+    /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn).
+    pub fn forcing(&self, z_p: f64, z_o: f64) -> Vector6<f64> {
+        let psi_p = self.basis_p.weighted(z_p);
+        let psi_o = self.basis_o.weighted(z_o);
+        let mut f = Vector6::zeros();
+        for (psi, row) in psi_p.iter().zip(&self.theta_p) {
+            for k in 0..3 {
+                f[k] += psi * row[k];
+            }
+        }
+        for (psi, row) in psi_o.iter().zip(&self.theta_o) {
+            for k in 0..3 {
+                f[3 + k] += psi * row[k];
+            }
+        }
+        f
+    }
+}
+
+/// Canonical state `z(t)` of `τ ż = −α_z z` (eq:Canonical System) at time `t` since `z = 1`.
+pub fn canonical(alpha_z: f64, tau: f64, t: f64) -> f64 {
+    (-alpha_z * t / tau).exp()
+}
+
+/// Eq. (eq:Combined_DMP_dynamics) solved for the acceleration:
+/// `ξ̇_{c*} = (−Γ e_p − τ Λ ξ_{c*} + Θᵀ Ψ(z_p, z_o)) / τ²`.
+pub fn acceleration(
+    weights: &Weights,
+    e_p: &Vector6<f64>,
+    xi: &Vector6<f64>,
+    z_p: f64,
+    z_o: f64,
+) -> Vector6<f64> {
+    let g = &weights.gains;
+    let tau = g.tau;
+    (-g.gamma().component_mul(e_p) - tau * g.lambda().component_mul(xi) + weights.forcing(z_p, z_o))
+        / (tau * tau)
+}
+
+/// The target of the fit at one sample: `τ² ξ̇ + Γ e_p + τ Λ ξ` (eq:Optimization).
+fn forcing_target(
+    g: &Gains,
+    e_p: &Vector6<f64>,
+    xi: &Vector6<f64>,
+    xi_dot: &Vector6<f64>,
+) -> Vector6<f64> {
+    g.tau * g.tau * xi_dot + g.gamma().component_mul(e_p) + g.tau * g.lambda().component_mul(xi)
+}
+
+/// A demonstration the weights cannot be fitted to.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// Too few samples for the number of basis functions.
+    #[error("the demonstration has {samples} samples, fewer than the {basis} basis functions")]
+    TooShort {
+        /// Samples in the demonstration.
+        samples: usize,
+        /// Basis functions to fit.
+        basis: usize,
+    },
+    /// The least-squares problem is degenerate.
+    #[error("the least-squares fit failed: {0}")]
+    Solve(&'static str),
+}
+
+/// Eq. (eq:Optimization): Θ* = argmin Σ_k ‖τ²ξ̇ + Γe_p + τΛξ − ΘᵀΨ‖², solved column by column
+/// with the pseudo-inverse of the stacked Ψ rows; `z(t_k)` from the demonstration's own time.
+pub fn fit(
+    demonstration: &Demonstration,
+    gains: Gains,
+    basis_p: usize,
+    basis_o: usize,
+) -> Result<Weights, FitError> {
+    let samples = demonstration.len();
+    if samples < basis_p.max(basis_o) {
+        return Err(FitError::TooShort {
+            samples,
+            basis: basis_p.max(basis_o),
+        });
+    }
+    let basis_p = Basis::new(basis_p, gains.alpha_zp);
+    let basis_o = Basis::new(basis_o, gains.alpha_zo);
+    let t0 = demonstration.samples[0].t;
+    let mut rows_p = DMatrix::zeros(samples, basis_p.centers.len());
+    let mut rows_o = DMatrix::zeros(samples, basis_o.centers.len());
+    let mut targets = DMatrix::zeros(samples, 6);
+    for (k, sample) in demonstration.samples.iter().enumerate() {
+        let t = sample.t - t0;
+        rows_p.set_row(
+            k,
+            &basis_p
+                .weighted(canonical(gains.alpha_zp, gains.tau, t))
+                .transpose(),
+        );
+        rows_o.set_row(
+            k,
+            &basis_o
+                .weighted(canonical(gains.alpha_zo, gains.tau, t))
+                .transpose(),
+        );
+        let target = forcing_target(&gains, &sample.e_p, &sample.xi, &sample.xi_dot);
+        targets.set_row(k, &target.transpose());
+    }
+    let solve = |rows: DMatrix<f64>, columns: std::ops::Range<usize>| {
+        let pinv = rows.pseudo_inverse(1e-12).map_err(FitError::Solve)?;
+        let theta = pinv * targets.columns(columns.start, columns.len());
+        Ok::<_, FitError>(
+            theta
+                .row_iter()
+                .map(|r| [r[0], r[1], r[2]])
+                .collect::<Vec<_>>(),
+        )
+    };
+    Ok(Weights {
+        theta_p: solve(rows_p, 0..3)?,
+        theta_o: solve(rows_o, 3..6)?,
+        gains,
+        basis_p,
+        basis_o,
+    })
+}
+
+/// Integrate the DMP open loop from `(e_p, ξ)` for `steps` steps of `dt`, with the pose error
+/// evolved by the exact kinematics of `e_p = [t; r]` (positions integrate `v`, orientation
+/// integrates `ω` on SO(3)). Returns the pose-error trajectory, one entry per step, starting at
+/// the initial state. Used to check the fit against its demonstration.
+pub fn rollout(
+    weights: &Weights,
+    e_p: Vector6<f64>,
+    xi: Vector6<f64>,
+    dt: f64,
+    steps: usize,
+) -> Vec<Vector6<f64>> {
+    use crate::pose::{quaternion_exp2, quaternion_log2};
+    let g = &weights.gains;
+    let mut position: Vector3<f64> = e_p.fixed_rows::<3>(0).into_owned();
+    let mut rotation = quaternion_exp2(&e_p.fixed_rows::<3>(3).into_owned());
+    let mut xi = xi;
+    let mut out = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let r = quaternion_log2(&rotation);
+        let current = Vector6::new(position.x, position.y, position.z, r.x, r.y, r.z);
+        out.push(current);
+        if k == steps {
+            break;
+        }
+        let t = k as f64 * dt;
+        let z_p = canonical(g.alpha_zp, g.tau, t);
+        let z_o = canonical(g.alpha_zo, g.tau, t);
+        let xi_dot = acceleration(weights, &current, &xi, z_p, z_o);
+        xi += xi_dot * dt;
+        position += xi.fixed_rows::<3>(0) * dt;
+        // ω is expressed in c*, the fixed frame: R ← exp(ω dt) R.
+        rotation = quaternion_exp2(&(xi.fixed_rows::<3>(3) * dt)) * rotation;
+    }
+    out
+}

@@ -1,0 +1,119 @@
+//! Image features `s_i` (Eq. eq:Feature-Dyn): the marker's four corners (m = 4) in normalised
+//! coordinates, and whether the set is usable.
+//!
+//! This is the one seam for the feature source. Today it is the analytic projection with
+//! visibility tested by parry ray casts; rendered frames with OpenCV ArUco detection will plug
+//! in here and return the same [`Measurement`].
+
+use crate::camera::{Marker, Pinhole};
+use crate::world::World;
+use nalgebra::{Isometry3, Point2, Point3, SVector};
+
+/// Number of feature points (the marker corners).
+pub const POINTS: usize = 4;
+/// A feature vector `s_i = [y_1 … y_2m]` of normalised coordinates.
+pub type FeatureVector = SVector<f64, { 2 * POINTS }>;
+
+/// What became of one corner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CornerStatus {
+    /// In front of the camera, inside the image and not hidden.
+    Visible,
+    /// Behind (or on) the camera's image plane.
+    Behind,
+    /// Projects outside the image.
+    OutsideImage,
+    /// Something (table, obstacle, occluder, arm) lies between the camera and the corner.
+    Hidden,
+}
+
+/// One camera frame's features.
+#[derive(Debug, Clone)]
+pub struct Measurement {
+    /// Per-corner outcome.
+    pub status: [CornerStatus; POINTS],
+    /// Projected pixel coordinates (meaningful only for corners in front of the camera).
+    pub pixels: [Point2<f64>; POINTS],
+    /// Depth `Z_j` of each corner in the camera frame, metres.
+    pub depths: [f64; POINTS],
+    /// `s_i` in normalised coordinates.
+    pub s: FeatureVector,
+}
+
+impl Measurement {
+    /// The paper's "features match": all four corners found.
+    pub fn is_complete(&self) -> bool {
+        self.status.iter().all(|s| *s == CornerStatus::Visible)
+    }
+
+    /// Number of corners found.
+    pub fn visible_count(&self) -> usize {
+        self.status
+            .iter()
+            .filter(|s| **s == CornerStatus::Visible)
+            .count()
+    }
+}
+
+/// Project the marker corners through the pinhole and classify each (no occlusion test).
+pub fn project(
+    pinhole: &Pinhole,
+    camera_from_world: &Isometry3<f64>,
+    corners_in_world: &[Point3<f64>; POINTS],
+) -> Measurement {
+    let mut status = [CornerStatus::Visible; POINTS];
+    let mut pixels = [Point2::origin(); POINTS];
+    let mut depths = [0.0; POINTS];
+    let mut s = FeatureVector::zeros();
+    for (j, corner) in corners_in_world.iter().enumerate() {
+        let corner_in_camera = camera_from_world * corner;
+        depths[j] = corner_in_camera.z;
+        if corner_in_camera.z <= 1e-6 {
+            status[j] = CornerStatus::Behind;
+            continue;
+        }
+        let normalized = Pinhole::normalized(&corner_in_camera);
+        s[2 * j] = normalized.x;
+        s[2 * j + 1] = normalized.y;
+        pixels[j] = pinhole.pixel_from_normalized(&normalized);
+        if !pinhole.contains(&pixels[j]) {
+            status[j] = CornerStatus::OutsideImage;
+        }
+    }
+    Measurement {
+        status,
+        pixels,
+        depths,
+        s,
+    }
+}
+
+/// Distance by which a hit must fall short of a corner to hide it, metres (the marker lies on
+/// the table a hair above its surface).
+const OCCLUSION_MARGIN: f64 = 1e-3;
+
+/// Measure the marker as the hand camera at `world_from_camera` sees it in `world`: projection,
+/// then a ray cast from the camera centre to each corner against every collider present (table,
+/// obstacles, occluders in their windows, the arm except the link the camera looks out of).
+pub fn measure(
+    world: &World,
+    pinhole: &Pinhole,
+    marker: &Marker,
+    world_from_camera: &Isometry3<f64>,
+) -> Measurement {
+    let corners = marker.corners_in_world();
+    let mut measurement = project(pinhole, &world_from_camera.inverse(), &corners);
+    let camera_center = Point3::from(world_from_camera.translation.vector);
+    for (j, corner) in corners.iter().enumerate() {
+        if measurement.status[j] != CornerStatus::Visible {
+            continue;
+        }
+        let distance = (corner - camera_center).norm();
+        if let Some(hit) = world.first_hit(&camera_center, corner, world.arm.camera_mount_body) {
+            if hit < distance - OCCLUSION_MARGIN {
+                measurement.status[j] = CornerStatus::Hidden;
+            }
+        }
+    }
+    measurement
+}

@@ -1,0 +1,302 @@
+//! Image-based visual servoing with an acceleration law: Eq. (eq:Li), (eq:IBVS_control), the
+//! Lyapunov function (eq:IBVS_Lyapunov) and the feature-rate estimate ė̂_i (Assumption 1).
+
+use crate::features::{FeatureVector, POINTS};
+use crate::scene::{FeatureRate, IbvsSpec};
+use nalgebra::{SMatrix, SVector, Vector6};
+
+/// The interaction matrix `L_i ∈ R^{2m×6}`.
+pub type InteractionMatrix = SMatrix<f64, { 2 * POINTS }, 6>;
+/// Its pseudo-inverse `L̂_i^+ ∈ R^{6×2m}`.
+pub type InteractionPseudoInverse = SMatrix<f64, 6, { 2 * POINTS }>;
+type FeatureMatrix = SMatrix<f64, { 2 * POINTS }, { 2 * POINTS }>;
+
+/// Eq. (eq:Li): `L_i(s_i, Z)`, stacking for each point `j` the rows
+/// `[-1/Z, 0, x/Z, xy, -(1+x²), y]` and `[0, -1/Z, y/Z, 1+y², -xy, -x]`
+/// with `x = y_{2j-1}`, `y = y_{2j}`, so that `ṡ_i = L_i ξ_c` (eq:Feature-Dyn).
+pub fn interaction_matrix(s: &FeatureVector, depths: &[f64; POINTS]) -> InteractionMatrix {
+    let mut l = InteractionMatrix::zeros();
+    for j in 0..POINTS {
+        let (x, y, z) = (s[2 * j], s[2 * j + 1], depths[j]);
+        let rows = [
+            [-1.0 / z, 0.0, x / z, x * y, -(1.0 + x * x), y],
+            [0.0, -1.0 / z, y / z, 1.0 + y * y, -x * y, -x],
+        ];
+        for (r, row) in rows.iter().enumerate() {
+            for (c, value) in row.iter().enumerate() {
+                l[(2 * j + r, c)] = *value;
+            }
+        }
+    }
+    l
+}
+
+/// `L̂_i^+ = (L̂_iᵀ L̂_i)^{-1} L̂_iᵀ`, computed by SVD (identical for the full-column-rank `L̂_i`
+/// the paper assumes; well defined when it is not).
+pub fn pseudo_inverse(l: &InteractionMatrix) -> InteractionPseudoInverse {
+    l.pseudo_inverse(1e-12)
+        .unwrap_or_else(|_| InteractionPseudoInverse::zeros())
+}
+
+/// The IBVS controller of Eq. (eq:IBVS_control) around the goal features `s_i^*`.
+#[derive(Debug, Clone)]
+pub struct Ibvs {
+    /// k_p.
+    pub k_p: f64,
+    /// k_v.
+    pub k_v: f64,
+    /// ε_1 of Q in (eq:IBVS_Lyapunov).
+    pub epsilon_1: f64,
+    /// `s_i^*`, recorded at the DMP's goal pose (as in the paper's experiments).
+    pub s_star: FeatureVector,
+    /// `Z^*`: the constant desired depth of each point, metres.
+    pub z_star: [f64; POINTS],
+}
+
+impl Ibvs {
+    /// The controller for goal features `s_star` at depths `z_star`.
+    pub fn new(spec: &IbvsSpec, s_star: FeatureVector, z_star: [f64; POINTS]) -> Self {
+        Self {
+            k_p: spec.k_p,
+            k_v: spec.k_v,
+            epsilon_1: spec.epsilon_1,
+            s_star,
+            z_star,
+        }
+    }
+
+    /// `e_i = s_i − s_i^*`.
+    pub fn error(&self, s: &FeatureVector) -> FeatureVector {
+        s - self.s_star
+    }
+
+    /// `L̂_i = L_i(s_i, Z^*)`.
+    pub fn interaction_estimate(&self, s: &FeatureVector) -> InteractionMatrix {
+        interaction_matrix(s, &self.z_star)
+    }
+
+    /// Eq. (eq:IBVS_control): `ξ̇_c = L̂_i^+(s_i, Z^*) (−k_p e_i − k_v ė̂_i)`, the camera
+    /// acceleration in the camera frame.
+    pub fn acceleration(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> Vector6<f64> {
+        let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
+        l_pinv * (-self.k_p * self.error(s) - self.k_v * e_i_rate)
+    }
+
+    /// Eq. (eq:IBVS_Lyapunov): `V_v = ρᵀ Q ρ` with `ρ = [e_i; ė_i]` and
+    /// `Q = [[½M, ε₁/4 M], [ε₁/4 M, ½M]]`, `M = (L̂_i^+)ᵀ L̂_i^+`.
+    pub fn lyapunov(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> f64 {
+        let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
+        let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
+        let e = self.error(s);
+        0.5 * e.dot(&(m * e))
+            + 0.5 * self.epsilon_1 * e.dot(&(m * e_i_rate))
+            + 0.5 * e_i_rate.dot(&(m * e_i_rate))
+    }
+}
+
+/// ė̂_i: the approximation of `ė_i` the IBVS law uses (the Remark after Assumption 1).
+#[derive(Debug, Clone)]
+pub struct FeatureRateEstimator {
+    mode: FeatureRate,
+    filter_time_constant: f64,
+    last: Option<(f64, FeatureVector)>,
+    rate: FeatureVector,
+}
+
+impl FeatureRateEstimator {
+    /// An estimator with no history.
+    pub fn new(spec: &IbvsSpec) -> Self {
+        Self {
+            mode: spec.feature_rate,
+            filter_time_constant: spec.rate_filter,
+            last: None,
+            rate: FeatureVector::zeros(),
+        }
+    }
+
+    /// Feed the features of a new camera frame at time `t`; `model_rate = L̂_i ξ_c` is used in
+    /// `Model` mode and to seed the finite difference when there is no previous frame.
+    pub fn update(
+        &mut self,
+        t: f64,
+        e_i: &FeatureVector,
+        model_rate: &FeatureVector,
+    ) -> FeatureVector {
+        self.rate = match (self.mode, self.last) {
+            (FeatureRate::Model, _) | (FeatureRate::FiniteDifference, None) => *model_rate,
+            (FeatureRate::FiniteDifference, Some((t_prev, e_prev))) => {
+                let dt = t - t_prev;
+                let raw = (e_i - e_prev) / dt;
+                let blend = dt / (self.filter_time_constant + dt);
+                self.rate + blend * (raw - self.rate)
+            }
+        };
+        self.last = Some((t, *e_i));
+        self.rate
+    }
+
+    /// Forget the history (the features were lost).
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// The latest estimate.
+    pub fn rate(&self) -> FeatureVector {
+        self.rate
+    }
+}
+
+/// Quantities of the IBVS gain condition (eq:IBVS_gain_cond) evaluated at the goal, where
+/// `L_i = L̂_i`: `k̲`, `k̄` (extreme non-zero eigenvalues of `sym{(L̂⁺)ᵀL̂⁺ L L̂⁺}`), `l̄`, and
+/// `λ_v` for the scene's ε₁ and for the best ε₁ found by a scan.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct IbvsGainCheck {
+    /// k̲.
+    pub k_lower: f64,
+    /// k̄.
+    pub k_upper: f64,
+    /// l̄ = ‖(L̂⁺)ᵀ L̂⁺‖.
+    pub l_bar: f64,
+    /// λ_v with the scene's ε₁.
+    pub lambda_v: f64,
+    /// The ε₁ maximising λ_v over a logarithmic scan.
+    pub best_epsilon_1: f64,
+    /// λ_v at that ε₁.
+    pub best_lambda_v: f64,
+}
+
+/// Evaluate (eq:IBVS_gain_cond) at the goal features.
+pub fn gain_check(ibvs: &Ibvs) -> IbvsGainCheck {
+    let l = ibvs.interaction_estimate(&ibvs.s_star);
+    let l_pinv = pseudo_inverse(&l);
+    let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
+    let product = m * l * l_pinv;
+    let sym = (product + product.transpose()) * 0.5;
+    let eigen = sym.symmetric_eigenvalues();
+    let scale = eigen.amax();
+    let nonzero: Vec<f64> = eigen
+        .iter()
+        .copied()
+        .filter(|v| *v > 1e-9 * scale)
+        .collect();
+    let k_lower = nonzero.iter().copied().fold(f64::INFINITY, f64::min);
+    let k_upper = nonzero.iter().copied().fold(0.0, f64::max);
+    let l_bar = m.symmetric_eigenvalues().amax();
+    let lambda = |epsilon_1: f64| {
+        let k_star = -l_bar / 2.0 - k_upper / 2.0 * (ibvs.k_p + epsilon_1 * ibvs.k_v / 2.0);
+        let a = epsilon_1 * ibvs.k_p * k_lower / 2.0;
+        let d = ibvs.k_v * k_lower - epsilon_1 * l_bar / 2.0;
+        // Smaller eigenvalue of [[a, k*], [k*, d]].
+        (a + d) / 2.0 - (((a - d) / 2.0).powi(2) + k_star * k_star).sqrt()
+    };
+    let (best_epsilon_1, best_lambda_v) = (-60..=60)
+        .map(|i| 10f64.powf(f64::from(i) / 10.0))
+        .map(|e| (e, lambda(e)))
+        .fold((f64::NAN, f64::NEG_INFINITY), |best, candidate| {
+            if candidate.1 > best.1 {
+                candidate
+            } else {
+                best
+            }
+        });
+    IbvsGainCheck {
+        k_lower,
+        k_upper,
+        l_bar,
+        lambda_v: lambda(ibvs.epsilon_1),
+        best_epsilon_1,
+        best_lambda_v,
+    }
+}
+
+/// `ė_i = L̂_i ξ_c`: the model-based feature rate for a camera twist `ξ_c` (camera frame).
+pub fn model_feature_rate(ibvs: &Ibvs, s: &FeatureVector, xi_c: &Vector6<f64>) -> SVector<f64, 8> {
+    ibvs.interaction_estimate(s) * xi_c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Pinhole;
+    use nalgebra::{Isometry3, Point3, Vector3};
+
+    fn corners() -> [Point3<f64>; 4] {
+        [
+            Point3::new(-0.05, 0.05, 0.0),
+            Point3::new(0.05, 0.05, 0.0),
+            Point3::new(0.05, -0.05, 0.0),
+            Point3::new(-0.05, -0.05, 0.0),
+        ]
+    }
+
+    fn features(world_from_camera: &Isometry3<f64>) -> (FeatureVector, [f64; 4]) {
+        let mut s = FeatureVector::zeros();
+        let mut z = [0.0; 4];
+        for (j, c) in corners().iter().enumerate() {
+            let p = world_from_camera.inverse() * c;
+            let n = Pinhole::normalized(&p);
+            s[2 * j] = n.x;
+            s[2 * j + 1] = n.y;
+            z[j] = p.z;
+        }
+        (s, z)
+    }
+
+    /// ṡ = L_i ξ_c (eq:Feature-Dyn): move the camera by a small body twist and compare.
+    #[test]
+    fn interaction_matrix_matches_finite_differences_of_the_projection() {
+        // A camera 0.4 m in front of the marker, tilted, looking at it.
+        let world_from_camera = Isometry3::new(
+            Vector3::new(0.03, -0.02, -0.4),
+            Vector3::new(0.15, -0.1, 0.05),
+        );
+        let (s, z) = features(&world_from_camera);
+        let l = interaction_matrix(&s, &z);
+        for axis in 0..6 {
+            let mut xi = Vector6::zeros();
+            xi[axis] = 1.0;
+            let h = 1e-6;
+            let plus = world_from_camera
+                * Isometry3::new(xi.fixed_rows::<3>(0) * h, xi.fixed_rows::<3>(3) * h);
+            let minus = world_from_camera
+                * Isometry3::new(-xi.fixed_rows::<3>(0) * h, -xi.fixed_rows::<3>(3) * h);
+            let numeric = (features(&plus).0 - features(&minus).0) / (2.0 * h);
+            let analytic = l * xi;
+            assert!(
+                (numeric - analytic).norm() < 1e-6,
+                "axis {axis}: numeric {numeric} vs L ξ {analytic}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_control_law_is_the_pseudo_inverse_of_the_pd_term() {
+        let world_from_camera = Isometry3::translation(0.0, 0.0, -0.3);
+        let (s_star, z_star) = features(&world_from_camera);
+        let ibvs = Ibvs::new(&IbvsSpec::default(), s_star, z_star);
+        let (s, _) = features(&(world_from_camera * Isometry3::translation(0.01, 0.0, 0.0)));
+        let rate = FeatureVector::from_element(0.01);
+        let accel = ibvs.acceleration(&s, &rate);
+        let l = ibvs.interaction_estimate(&s);
+        let expected = (l.transpose() * l).try_inverse().map(|m| m * l.transpose());
+        let expected = expected.map(|p| p * (-5.0 * (s - s_star) - 10.0 * rate));
+        assert!(expected.is_some_and(|e| (e - accel).norm() < 1e-9));
+        assert_eq!(ibvs.lyapunov(&s_star, &FeatureVector::zeros()), 0.0);
+        assert!(ibvs.lyapunov(&s, &rate) > 0.0);
+    }
+
+    #[test]
+    fn finite_difference_rate_is_seeded_by_the_model_and_then_filtered() {
+        let spec = IbvsSpec::default();
+        let mut estimator = FeatureRateEstimator::new(&spec);
+        let model = FeatureVector::from_element(0.5);
+        let e0 = FeatureVector::zeros();
+        assert_eq!(estimator.update(0.0, &e0, &model), model);
+        let e1 = FeatureVector::from_element(0.01);
+        let rate = estimator.update(1.0 / 30.0, &e1, &model);
+        // raw = 0.3/s; the filter blends from 0.5 toward 0.3.
+        assert!(rate[0] < 0.5 && rate[0] > 0.3, "{rate}");
+        estimator.reset();
+        assert_eq!(estimator.update(1.0, &e1, &model), model);
+    }
+}

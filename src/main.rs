@@ -1,0 +1,211 @@
+//! `dmp-ibvs`: run a scene, fit DMP weights, or generate a demonstration.
+
+use anyhow::{Context as _, Result, bail};
+use clap::{Parser, Subcommand};
+use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::demonstration::Demonstration;
+use dmp_ibvs::dmp;
+use dmp_ibvs::scene;
+use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use nalgebra::Vector3;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Switched DMP / IBVS visual servoing of a simulated Baxter arm, streamed to Rerun"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene's closed loop.
+    Run {
+        /// Scene file (scenes/*.toml).
+        scene: PathBuf,
+        /// Write the recording to this .rrd file.
+        #[arg(long)]
+        save: Option<PathBuf>,
+        /// Start the `rerun` viewer and stream to it (needs a display).
+        #[arg(long)]
+        spawn: bool,
+        /// Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
+        #[arg(long)]
+        connect: Option<String>,
+        /// Simulated duration in seconds (default: the scene's `duration`).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Also write the summary as JSON.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+    },
+    /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
+    Train {
+        /// Demonstration CSV (columns: see the README).
+        demonstration: PathBuf,
+        /// Output weights file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Take the DMP gains and basis counts from this scene (default: the paper's values).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+    },
+    /// Generate the minimum-jerk demonstration from a scene's start pose to its goal.
+    Demo {
+        /// Scene file whose initial configuration and goal define the demonstration.
+        scene: PathBuf,
+        /// Output CSV.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Via point in the goal frame c*, metres, as x,y,z (default: the midpoint raised 8 cm).
+        #[arg(long, value_delimiter = ',', num_args = 3)]
+        via: Option<Vec<f64>>,
+        /// Duration, seconds (default: the scene's dmp.tau).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Sampling rate, Hz.
+        #[arg(long, default_value_t = 50.0)]
+        rate: f64,
+    },
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Run {
+            scene,
+            save,
+            spawn,
+            connect,
+            duration,
+            summary_json,
+        } => run(
+            scene,
+            Sinks {
+                save,
+                spawn,
+                connect,
+            },
+            duration,
+            summary_json,
+        ),
+        Command::Train {
+            demonstration,
+            output,
+            scene,
+        } => train(demonstration, output, scene),
+        Command::Demo {
+            scene,
+            output,
+            via,
+            duration,
+            rate,
+        } => demo(scene, output, via, duration, rate),
+    }
+}
+
+fn run(
+    path: PathBuf,
+    sinks: Sinks,
+    duration: Option<f64>,
+    summary_json: Option<PathBuf>,
+) -> Result<()> {
+    let scene = scene::load(&path)?;
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration must be a positive number of seconds, got {d}");
+        }
+    }
+    let duration = duration.unwrap_or(scene.duration);
+    let name = scene.name.clone();
+    let mut sim =
+        Simulation::new(scene).with_context(|| format!("setting up {}", path.display()))?;
+    for (text, holds) in dmp_ibvs::run::gain_report(&sim) {
+        if holds {
+            println!("{text}");
+        } else {
+            eprintln!("warning: {text}");
+        }
+    }
+    let mut telemetry = Telemetry::open(&name, &sinks)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let handler_flag = stop.clone();
+    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let started = std::time::Instant::now();
+    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &stop)?;
+    let wall = started.elapsed().as_secs_f64();
+    drop(telemetry);
+    print!("{summary}");
+    println!(
+        "wall time {:.3} s: {:.1}× real time",
+        wall,
+        summary.duration / wall.max(1e-9)
+    );
+    if let Some(file) = summary_json {
+        let json = serde_json::to_string_pretty(&summary)?;
+        std::fs::write(&file, json).with_context(|| format!("writing {}", file.display()))?;
+    }
+    if stop.load(Ordering::Relaxed) {
+        bail!(
+            "interrupted at t = {:.3} s; the recording holds everything up to then",
+            summary.duration
+        );
+    }
+    if summary.nan {
+        bail!("a NaN appeared in the state or a command");
+    }
+    if summary.diverged {
+        bail!("the run diverged: ‖e_p‖ exceeded limits.max_pose_error");
+    }
+    Ok(())
+}
+
+fn train(demonstration: PathBuf, output: PathBuf, scene: Option<PathBuf>) -> Result<()> {
+    let spec = match scene {
+        Some(path) => scene::load(&path)?.dmp,
+        None => toml::from_str::<scene::DmpSpec>("demonstration = \"\"")
+            .context("the built-in DMP defaults")?,
+    };
+    let demo = Demonstration::read(&demonstration)?;
+    let weights = dmp::fit(&demo, (&spec).into(), spec.basis_p, spec.basis_o)
+        .with_context(|| format!("fitting {}", demonstration.display()))?;
+    let json = serde_json::to_string_pretty(&weights)?;
+    std::fs::write(&output, json).with_context(|| format!("writing {}", output.display()))?;
+    println!(
+        "fitted θ_p ({}×3) and θ_o ({}×3) to {} samples; wrote {}",
+        weights.theta_p.len(),
+        weights.theta_o.len(),
+        demo.len(),
+        output.display()
+    );
+    Ok(())
+}
+
+fn demo(
+    path: PathBuf,
+    output: PathBuf,
+    via: Option<Vec<f64>>,
+    duration: Option<f64>,
+    rate: f64,
+) -> Result<()> {
+    let scene = scene::load(&path)?;
+    let duration = duration.unwrap_or(scene.dmp.tau);
+    let demonstration = dmp_ibvs::closed_loop::demonstration_for(
+        &scene,
+        via.map(|v| Vector3::new(v[0], v[1], v[2])),
+        duration,
+        rate,
+    )?;
+    demonstration.write(&output)?;
+    println!(
+        "wrote {} samples over {duration} s to {}",
+        demonstration.len(),
+        output.display()
+    );
+    Ok(())
+}

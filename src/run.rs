@@ -1,0 +1,136 @@
+//! A whole run: start-up checks, the control loop, switching reasons, telemetry and summary.
+
+use crate::closed_loop::{Simulation, StepRecord};
+use crate::features::CornerStatus;
+use crate::ibvs;
+use crate::state::DmpGainCheck;
+use crate::summary::{Summary, SummaryBuilder};
+use crate::supervisor::Mode;
+use crate::telemetry::{Telemetry, TelemetryError};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), with a
+/// warning for each one that is violated.
+pub fn gain_report(sim: &Simulation) -> Vec<(String, bool)> {
+    let dmp = DmpGainCheck::new(&sim.weights.gains, sim.scene.dmp.epsilon_2);
+    let mut out = vec![(
+        format!(
+            "DMP gain condition (eq:DMP_gain_cond): α_v = 4β_v {}, α_ω = 4β_ω {}, ε₂ = {} in (0, {:.3}) {}, β_v > 3ε₂/8τ {}, β_ω > 3ε₂/8τ {}, P_d > 0 {}",
+            dmp.critically_damped_v,
+            dmp.critically_damped_w,
+            sim.scene.dmp.epsilon_2,
+            dmp.epsilon_2_bound,
+            dmp.epsilon_2_in_range,
+            dmp.beta_v_large_enough,
+            dmp.beta_w_large_enough,
+            dmp.p_d_positive_definite
+        ),
+        dmp.holds(),
+    )];
+    let check = ibvs::gain_check(&sim.ibvs);
+    out.push((
+        format!(
+            "IBVS gain condition (eq:IBVS_gain_cond) at s*: k̲ = {:.4}, k̄ = {:.4}, l̄ = {:.4}; λ_v = {:.4} with ε₁ = {} (best over ε₁: λ_v = {:.4} at ε₁ = {:.3})",
+            check.k_lower,
+            check.k_upper,
+            check.l_bar,
+            check.lambda_v,
+            sim.ibvs.epsilon_1,
+            check.best_lambda_v,
+            check.best_epsilon_1
+        ),
+        check.lambda_v > 0.0,
+    ));
+    out
+}
+
+fn corners_text(r: &StepRecord) -> String {
+    let m = &r.measurement;
+    let reasons: Vec<String> = m
+        .status
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| **s != CornerStatus::Visible)
+        .map(|(j, s)| format!("corner {} {:?}", j + 1, s))
+        .collect();
+    format!(
+        "{} of 4 corners visible ({})",
+        m.visible_count(),
+        reasons.join(", ")
+    )
+}
+
+/// Why the supervisor did what it did this step, if it is worth an event.
+fn event_text(r: &StepRecord, was_held: bool) -> Option<(String, bool)> {
+    let d = &r.decision;
+    if d.switched {
+        let text = match d.mode {
+            Mode::Ibvs if was_held => {
+                "DMP → IBVS: features usable and the dwell-time compensation has elapsed".to_owned()
+            }
+            Mode::Ibvs => "DMP → IBVS: all 4 corners visible and e_i within [ι̲, ῑ]".to_owned(),
+            Mode::Dmp if r.measurement.is_complete() => "IBVS → DMP: e_i left [ι̲, ῑ]".to_owned(),
+            Mode::Dmp => format!("IBVS → DMP: marker lost, {}", corners_text(r)),
+        };
+        let text = if d.compensation_set {
+            format!(
+                "{text}; N_σ reached N̄: compensation t_c = {:.3} s",
+                r.supervisor.t_c
+            )
+        } else {
+            text
+        };
+        return Some((text, true));
+    }
+    if d.held && !was_held {
+        return Some((
+            format!(
+                "features usable but DMP held by the average dwell-time condition for {:.3} s more",
+                r.compensation_left
+            ),
+            false,
+        ));
+    }
+    None
+}
+
+/// Run a simulation for `duration` seconds (or until `stop` is raised, or it diverges),
+/// streaming every step to `telemetry`. The summary covers what ran even when stopped early.
+pub fn run(
+    sim: &mut Simulation,
+    duration: f64,
+    telemetry: &mut Telemetry,
+    stop: &AtomicBool,
+) -> Result<Summary, TelemetryError> {
+    telemetry.log_static(sim)?;
+    for (text, holds) in gain_report(sim) {
+        telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
+    }
+    let mut builder = SummaryBuilder::default();
+    let mut was_held = false;
+    let steps = (duration * sim.scene.rates.control_hz).round() as u64;
+    for _ in 0..steps {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let record = sim.step();
+        telemetry.log_step(sim, &record)?;
+        let event = event_text(&record, was_held);
+        if let Some((text, switched)) = &event {
+            telemetry.log_event(&record, text, *switched)?;
+        } else if record.step == 0 {
+            telemetry.log_event(&record, "start", false)?;
+        }
+        was_held = record.decision.held
+            || (was_held && record.decision.mode == Mode::Dmp && record.usable);
+        builder.record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
+        if record.e_p.norm() > sim.scene.limits.max_pose_error || !record.e_p.norm().is_finite() {
+            builder.mark_diverged();
+            break;
+        }
+    }
+    let summary = builder.finish(&sim.scene.name);
+    telemetry.log_text("events/summary", &summary.to_string(), "INFO")?;
+    telemetry.flush()?;
+    Ok(summary)
+}

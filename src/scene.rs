@@ -1,0 +1,83 @@
+//! Scene files (`scenes/*.toml`): everything a run needs, read once and validated up front.
+//!
+//! Unknown keys, missing required keys and out-of-range values are rejected with a
+//! [`SceneError`] that names the file, the key and the line. The format is documented in the
+//! README ("Scene files").
+
+mod keys;
+mod spec;
+
+pub use spec::*;
+
+use std::path::{Path, PathBuf};
+
+/// A scene file that cannot be used, with where the problem is.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read at all.
+    #[error("{file}: cannot read the scene file: {source}")]
+    Read {
+        /// The scene file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, has an unknown key, lacks a required key or has a value of the
+    /// wrong type.
+    #[error("{file}:{line}: {message}")]
+    Syntax {
+        /// The scene file.
+        file: PathBuf,
+        /// 1-based line of the offending text.
+        line: usize,
+        /// The parser's explanation, which names the key.
+        message: String,
+    },
+    /// A value is well-formed but out of its allowed range.
+    #[error("{file}:{line}: key `{key}`: {message}")]
+    Invalid {
+        /// The scene file.
+        file: PathBuf,
+        /// Dotted path of the key, e.g. `ibvs.k_p` or `occluders[0].windows`.
+        key: String,
+        /// 1-based line of the key (0 when the key is absent and was defaulted).
+        line: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+}
+
+/// Read, parse and validate a scene file. Relative paths inside it (URDF, demonstration) are
+/// resolved against the scene file's folder.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
+/// Parse and validate scene text; `path` names the file in errors and anchors relative paths.
+pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
+    let mut scene: Scene = toml::from_str(text).map_err(|error| SceneError::Syntax {
+        file: path.to_path_buf(),
+        line: error
+            .span()
+            .map_or(0, |span| keys::line_of_offset(text, span.start)),
+        message: error.message().trim().to_owned(),
+    })?;
+    if let Err(invalid) = scene.validate() {
+        return Err(SceneError::Invalid {
+            file: path.to_path_buf(),
+            line: keys::line_of_key(text, &invalid.key),
+            key: invalid.key,
+            message: invalid.message,
+        });
+    }
+    let folder = path.parent().unwrap_or(Path::new("."));
+    scene.resolve_paths(folder);
+    Ok(scene)
+}
+
+#[cfg(test)]
+mod tests;

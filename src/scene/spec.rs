@@ -1,0 +1,622 @@
+//! The scene schema: one struct per TOML table, with defaults from the paper where it gives them.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A validated scene.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Human-readable name, shown in the viewer and the summary.
+    pub name: String,
+    /// Simulated duration of a run, seconds.
+    pub duration: f64,
+    /// Simulation, control and camera rates.
+    #[serde(default)]
+    pub rates: Rates,
+    /// The arm and where it starts.
+    pub robot: Robot,
+    /// Pinhole intrinsics and resolution of the hand camera.
+    #[serde(default)]
+    pub camera: Camera,
+    /// The table the marker lies on.
+    pub table: Table,
+    /// The ArUco marker whose four corners are the image features (m = 4).
+    pub marker: Marker,
+    /// The goal camera frame c*, relative to the marker.
+    pub goal: Goal,
+    /// Static boxes in the world (collide with the arm, hide the marker from the camera).
+    #[serde(default)]
+    pub obstacles: Vec<BoxSpec>,
+    /// Boxes that hide the marker only during their time windows (no contact with the arm).
+    #[serde(default)]
+    pub occluders: Vec<Occluder>,
+    /// The DMP of Eq. (eq:Combined_DMP_dynamics).
+    pub dmp: DmpSpec,
+    /// The IBVS law of Eq. (eq:IBVS_control).
+    #[serde(default)]
+    pub ibvs: IbvsSpec,
+    /// Algorithm 1's constants and thresholds.
+    #[serde(default)]
+    pub supervisor: SupervisorSpec,
+    /// Damped least-squares resolved-rate mapping.
+    #[serde(default)]
+    pub resolved_rate: ResolvedRateSpec,
+    /// When a run counts as diverged.
+    #[serde(default)]
+    pub limits: RunLimits,
+}
+
+/// Rates of the three clocks, in Hz.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    /// Physics step rate; must be a whole multiple of `control_hz`.
+    pub physics_hz: f64,
+    /// Control (supervisor + controller + resolved rate) rate.
+    pub control_hz: f64,
+    /// Camera frame rate (the paper: 30 fps).
+    pub camera_hz: f64,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Self {
+            physics_hz: 600.0,
+            control_hz: 120.0,
+            camera_hz: 30.0,
+        }
+    }
+}
+
+/// The simulated arm.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// URDF of the arm (relative to the scene file).
+    pub urdf: PathBuf,
+    /// Height of the robot `base` frame above the floor (world z), metres.
+    #[serde(default = "default_base_height")]
+    pub base_height: f64,
+    /// Initial joint angles s0 s1 e0 e1 w0 w1 w2, radians.
+    pub initial_q: [f64; 7],
+}
+
+fn default_base_height() -> f64 {
+    0.93
+}
+
+/// Pinhole camera model.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Camera {
+    /// Focal length along x, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x, pixels.
+    pub cx: f64,
+    /// Principal point y, pixels.
+    pub cy: f64,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Self {
+            fx: 407.1,
+            fy: 407.1,
+            cx: 323.4,
+            cy: 205.6,
+            width: 640,
+            height: 420,
+        }
+    }
+}
+
+/// The table: a box whose top face the marker lies on.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table {
+    /// Centre of the top face in world, metres.
+    pub top_center: [f64; 3],
+    /// Full extents (x, y, thickness), metres.
+    pub size: [f64; 3],
+}
+
+/// The ArUco marker.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Marker {
+    /// OpenCV predefined dictionary name, e.g. `DICT_4X4_50`.
+    pub dictionary: String,
+    /// Marker id in that dictionary.
+    pub id: u32,
+    /// Side length of the black square, metres.
+    pub side: f64,
+    /// Centre of the marker in world, metres.
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw of the marker frame in world (z out of the marker face), radians.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// The goal camera frame c*, given in the marker frame.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// Position of c* in the marker frame, metres.
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw of c* in the marker frame, radians.
+    pub rpy: [f64; 3],
+}
+
+/// A box in world.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Name used for its entity path.
+    pub name: String,
+    /// Centre in world, metres.
+    pub center: [f64; 3],
+    /// Full extents, metres.
+    pub size: [f64; 3],
+    /// Roll, pitch, yaw in world, radians.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// A box that hides the marker during time windows.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Occluder {
+    /// Name used for its entity path.
+    pub name: String,
+    /// Centre in world while it covers, metres.
+    pub center: [f64; 3],
+    /// Full extents, metres.
+    pub size: [f64; 3],
+    /// Roll, pitch, yaw in world, radians.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// `[start, end)` intervals of simulated time in which it is present, seconds.
+    pub windows: Vec<[f64; 2]>,
+}
+
+/// How the DMP's canonical systems (eq:Canonical System) run while IBVS is active.
+///
+/// The paper sets `z(t0) = 1` at the DMP's activation `t0` for its analysis (Assumption 4),
+/// which read literally restarts the phase at every DMP activation; an implementation may as
+/// well keep one phase for the whole run. Both readings are offered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DmpPhase {
+    /// `z` decays with run time, whichever controller is active.
+    Continuous,
+    /// `z` is held while IBVS is active and resumes where it stopped.
+    Paused,
+    /// `z` is reset to 1 at every DMP activation (the paper's `z(t0) = 1` read literally).
+    Restart,
+}
+
+/// DMP parameters (paper: Experiment 1).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DmpSpec {
+    /// Demonstration CSV the weights are fitted to (relative to the scene file).
+    pub demonstration: PathBuf,
+    /// α_v.
+    #[serde(default = "d_alpha_v")]
+    pub alpha_v: f64,
+    /// β_v.
+    #[serde(default = "d_beta_v")]
+    pub beta_v: f64,
+    /// α_ω.
+    #[serde(default = "d_alpha_w")]
+    pub alpha_w: f64,
+    /// β_ω.
+    #[serde(default = "d_beta_w")]
+    pub beta_w: f64,
+    /// α_{z_p}.
+    #[serde(default = "d_one")]
+    pub alpha_zp: f64,
+    /// α_{z_o}.
+    #[serde(default = "d_one")]
+    pub alpha_zo: f64,
+    /// τ, the temporal scaling constant, seconds.
+    #[serde(default = "d_tau")]
+    pub tau: f64,
+    /// N_p, number of position basis functions.
+    #[serde(default = "d_basis")]
+    pub basis_p: usize,
+    /// N_o, number of orientation basis functions.
+    #[serde(default = "d_basis")]
+    pub basis_o: usize,
+    /// ε_2 of P_d in (eq:DMP_Lyapunov).
+    #[serde(default = "d_one")]
+    pub epsilon_2: f64,
+    /// Canonical-system behaviour across switches.
+    #[serde(default = "d_phase")]
+    pub phase: DmpPhase,
+}
+
+fn d_alpha_v() -> f64 {
+    140.0
+}
+fn d_beta_v() -> f64 {
+    35.0
+}
+fn d_alpha_w() -> f64 {
+    4.0
+}
+fn d_beta_w() -> f64 {
+    1.0
+}
+fn d_one() -> f64 {
+    1.0
+}
+fn d_tau() -> f64 {
+    25.0
+}
+fn d_basis() -> usize {
+    30
+}
+fn d_phase() -> DmpPhase {
+    DmpPhase::Continuous
+}
+
+/// How ė̂_i of Eq. (eq:IBVS_control) is obtained (the Remark after Assumption 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureRate {
+    /// Finite difference of successive camera frames, low-pass filtered.
+    FiniteDifference,
+    /// `L̂_i ξ_c` from the interaction matrix and the commanded camera twist.
+    Model,
+}
+
+/// IBVS parameters (paper: k_p = 5, k_v = 10).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IbvsSpec {
+    /// k_p.
+    pub k_p: f64,
+    /// k_v.
+    pub k_v: f64,
+    /// Source of ė̂_i.
+    pub feature_rate: FeatureRate,
+    /// Time constant of the first-order filter on the finite difference, seconds.
+    pub rate_filter: f64,
+    /// ε_1 of Q in (eq:IBVS_Lyapunov).
+    pub epsilon_1: f64,
+}
+
+impl Default for IbvsSpec {
+    fn default() -> Self {
+        Self {
+            k_p: 5.0,
+            k_v: 10.0,
+            feature_rate: FeatureRate::FiniteDifference,
+            rate_filter: 0.05,
+            epsilon_1: 1.0,
+        }
+    }
+}
+
+/// Algorithm 1's constants.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorSpec {
+    /// ῑ per corner (x, y), normalised image coordinates; ι̲ = −ῑ unless `iota_lower` is set.
+    pub iota_upper: [f64; 2],
+    /// ι̲ per corner (x, y); defaults to −ῑ.
+    pub iota_lower: Option<[f64; 2]>,
+    /// μ = κ̄ / κ̲ of (eq:Multiple_Lyapunov_Functions).
+    pub mu: f64,
+    /// Decay rate β̲.
+    pub beta: f64,
+    /// ε as a fraction of β̲ (paper: 0.01).
+    pub epsilon_fraction: f64,
+    /// N̄, switches over which the dwell-time condition is enforced.
+    pub n_bar: u32,
+    /// N_0, the chatter bound.
+    pub n_0: u32,
+    /// τ_a set directly, seconds; when absent, τ_a = ln μ / (β̲ − ε) as Algorithm 1 computes it.
+    pub tau_a: Option<f64>,
+}
+
+impl Default for SupervisorSpec {
+    fn default() -> Self {
+        Self {
+            iota_upper: [0.85, 0.42],
+            iota_lower: None,
+            mu: 10.67,
+            beta: 0.77,
+            epsilon_fraction: 0.01,
+            n_bar: 5,
+            n_0: 2,
+            tau_a: None,
+        }
+    }
+}
+
+/// Damped least-squares parameters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResolvedRateSpec {
+    /// Largest damping λ_max, applied as the smallest singular value reaches 0.
+    pub damping_max: f64,
+    /// Singular value below which damping starts to grow.
+    pub singular_threshold: f64,
+}
+
+impl Default for ResolvedRateSpec {
+    fn default() -> Self {
+        Self {
+            damping_max: 0.05,
+            singular_threshold: 0.05,
+        }
+    }
+}
+
+/// When a run is declared diverged.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunLimits {
+    /// Largest ‖e_p‖ allowed at any time before the run is stopped as diverged.
+    pub max_pose_error: f64,
+}
+
+impl Default for RunLimits {
+    fn default() -> Self {
+        Self {
+            max_pose_error: 5.0,
+        }
+    }
+}
+
+/// A range violation: the key and what is wrong.
+#[derive(Debug)]
+pub struct Invalid {
+    /// Dotted key path.
+    pub key: String,
+    /// Explanation.
+    pub message: String,
+}
+
+fn check(ok: bool, key: impl Into<String>, message: impl Into<String>) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Invalid {
+            key: key.into(),
+            message: message.into(),
+        })
+    }
+}
+
+fn positive(value: f64, key: &str) -> Result<(), Invalid> {
+    check(
+        value.is_finite() && value > 0.0,
+        key,
+        format!("must be a positive number, got {value}"),
+    )
+}
+
+fn finite(values: &[f64], key: &str) -> Result<(), Invalid> {
+    check(
+        values.iter().all(|v| v.is_finite()),
+        key,
+        "must hold finite numbers",
+    )
+}
+
+/// OpenCV's predefined ArUco dictionaries, by the names its `PREDEFINED_DICTIONARY_NAME` uses.
+pub const ARUCO_DICTIONARIES: [&str; 21] = [
+    "DICT_4X4_50",
+    "DICT_4X4_100",
+    "DICT_4X4_250",
+    "DICT_4X4_1000",
+    "DICT_5X5_50",
+    "DICT_5X5_100",
+    "DICT_5X5_250",
+    "DICT_5X5_1000",
+    "DICT_6X6_50",
+    "DICT_6X6_100",
+    "DICT_6X6_250",
+    "DICT_6X6_1000",
+    "DICT_7X7_50",
+    "DICT_7X7_100",
+    "DICT_7X7_250",
+    "DICT_7X7_1000",
+    "DICT_ARUCO_ORIGINAL",
+    "DICT_APRILTAG_16h5",
+    "DICT_APRILTAG_25h9",
+    "DICT_APRILTAG_36h10",
+    "DICT_APRILTAG_36h11",
+];
+
+/// Number of markers in a predefined dictionary (from its name's suffix).
+fn dictionary_size(name: &str) -> u32 {
+    match name {
+        "DICT_ARUCO_ORIGINAL" => 1024,
+        "DICT_APRILTAG_16h5" => 30,
+        "DICT_APRILTAG_25h9" => 35,
+        "DICT_APRILTAG_36h10" => 2320,
+        "DICT_APRILTAG_36h11" => 587,
+        _ => name
+            .rsplit('_')
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0),
+    }
+}
+
+impl Scene {
+    /// Range checks that the schema alone cannot express.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        positive(self.duration, "duration")?;
+        let r = &self.rates;
+        positive(r.physics_hz, "rates.physics_hz")?;
+        positive(r.control_hz, "rates.control_hz")?;
+        positive(r.camera_hz, "rates.camera_hz")?;
+        let ratio = r.physics_hz / r.control_hz;
+        check(
+            ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9,
+            "rates.physics_hz",
+            format!(
+                "must be a whole multiple of rates.control_hz ({}), got {}",
+                r.control_hz, r.physics_hz
+            ),
+        )?;
+        check(
+            r.camera_hz <= r.control_hz,
+            "rates.camera_hz",
+            "must not exceed rates.control_hz",
+        )?;
+        positive(self.robot.base_height, "robot.base_height")?;
+        finite(&self.robot.initial_q, "robot.initial_q")?;
+        let c = &self.camera;
+        positive(c.fx, "camera.fx")?;
+        positive(c.fy, "camera.fy")?;
+        check(c.width > 0, "camera.width", "must be at least 1 pixel")?;
+        check(c.height > 0, "camera.height", "must be at least 1 pixel")?;
+        check(
+            (0.0..=f64::from(c.width)).contains(&c.cx),
+            "camera.cx",
+            format!("must lie inside the image width [0, {}]", c.width),
+        )?;
+        check(
+            (0.0..=f64::from(c.height)).contains(&c.cy),
+            "camera.cy",
+            format!("must lie inside the image height [0, {}]", c.height),
+        )?;
+        finite(&self.table.top_center, "table.top_center")?;
+        for (i, s) in self.table.size.iter().enumerate() {
+            positive(*s, &format!("table.size[{i}]"))?;
+        }
+        let m = &self.marker;
+        check(
+            ARUCO_DICTIONARIES.contains(&m.dictionary.as_str()),
+            "marker.dictionary",
+            format!(
+                "unknown dictionary `{}`; one of {}",
+                m.dictionary,
+                ARUCO_DICTIONARIES.join(", ")
+            ),
+        )?;
+        check(
+            m.id < dictionary_size(&m.dictionary),
+            "marker.id",
+            format!(
+                "must be below {} for {}",
+                dictionary_size(&m.dictionary),
+                m.dictionary
+            ),
+        )?;
+        positive(m.side, "marker.side")?;
+        finite(&m.position, "marker.position")?;
+        finite(&m.rpy, "marker.rpy")?;
+        finite(&self.goal.position, "goal.position")?;
+        finite(&self.goal.rpy, "goal.rpy")?;
+        check(
+            self.goal.position[2] > 0.0,
+            "goal.position",
+            "the goal camera must stand in front of the marker (z > 0 in the marker frame)",
+        )?;
+        for (i, b) in self.obstacles.iter().enumerate() {
+            for (j, s) in b.size.iter().enumerate() {
+                positive(*s, &format!("obstacles[{i}].size[{j}]"))?;
+            }
+        }
+        for (i, o) in self.occluders.iter().enumerate() {
+            for (j, s) in o.size.iter().enumerate() {
+                positive(*s, &format!("occluders[{i}].size[{j}]"))?;
+            }
+            for w in &o.windows {
+                check(
+                    w[0].is_finite() && w[1].is_finite() && w[0] < w[1],
+                    format!("occluders[{i}].windows"),
+                    format!("each window must be [start, end] with start < end, got {w:?}"),
+                )?;
+            }
+        }
+        let d = &self.dmp;
+        for (value, key) in [
+            (d.alpha_v, "dmp.alpha_v"),
+            (d.beta_v, "dmp.beta_v"),
+            (d.alpha_w, "dmp.alpha_w"),
+            (d.beta_w, "dmp.beta_w"),
+            (d.alpha_zp, "dmp.alpha_zp"),
+            (d.alpha_zo, "dmp.alpha_zo"),
+            (d.tau, "dmp.tau"),
+            (d.epsilon_2, "dmp.epsilon_2"),
+        ] {
+            positive(value, key)?;
+        }
+        check(
+            d.basis_p >= 2,
+            "dmp.basis_p",
+            "needs at least 2 basis functions",
+        )?;
+        check(
+            d.basis_o >= 2,
+            "dmp.basis_o",
+            "needs at least 2 basis functions",
+        )?;
+        let i = &self.ibvs;
+        positive(i.k_p, "ibvs.k_p")?;
+        positive(i.k_v, "ibvs.k_v")?;
+        positive(i.rate_filter, "ibvs.rate_filter")?;
+        positive(i.epsilon_1, "ibvs.epsilon_1")?;
+        let s = &self.supervisor;
+        positive(s.iota_upper[0], "supervisor.iota_upper")?;
+        positive(s.iota_upper[1], "supervisor.iota_upper")?;
+        if let Some(lower) = s.iota_lower {
+            check(
+                lower[0] < s.iota_upper[0] && lower[1] < s.iota_upper[1],
+                "supervisor.iota_lower",
+                "must be below supervisor.iota_upper element-wise",
+            )?;
+        }
+        check(
+            s.mu.is_finite() && s.mu >= 1.0,
+            "supervisor.mu",
+            format!("μ = κ̄/κ̲ must be at least 1, got {}", s.mu),
+        )?;
+        positive(s.beta, "supervisor.beta")?;
+        check(
+            s.epsilon_fraction > 0.0 && s.epsilon_fraction < 1.0,
+            "supervisor.epsilon_fraction",
+            "ε/β̲ must lie in (0, 1) so that 0 < ε < β̲",
+        )?;
+        check(s.n_bar >= 1, "supervisor.n_bar", "N̄ must be at least 1")?;
+        check(s.n_0 >= 1, "supervisor.n_0", "N_0 must be at least 1")?;
+        if let Some(tau_a) = s.tau_a {
+            positive(tau_a, "supervisor.tau_a")?;
+        }
+        positive(self.resolved_rate.damping_max, "resolved_rate.damping_max")?;
+        positive(
+            self.resolved_rate.singular_threshold,
+            "resolved_rate.singular_threshold",
+        )?;
+        positive(self.limits.max_pose_error, "limits.max_pose_error")?;
+        Ok(())
+    }
+
+    pub(super) fn resolve_paths(&mut self, folder: &Path) {
+        for path in [&mut self.robot.urdf, &mut self.dmp.demonstration] {
+            if path.is_relative() {
+                *path = folder.join(&*path);
+            }
+        }
+    }
+
+    /// Number of physics steps per control step.
+    pub fn physics_steps_per_control(&self) -> usize {
+        (self.rates.physics_hz / self.rates.control_hz).round() as usize
+    }
+}

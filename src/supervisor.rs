@@ -1,0 +1,127 @@
+//! Algorithm 1: switching between IBVS and the DMP on feature visibility, keeping the
+//! average-dwell-time condition (eq:Dwell_time_condition) with the compensation time `t_c`.
+
+use crate::scene::SupervisorSpec;
+
+/// The active subsystem σ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Mode {
+    /// σ = d: the DMP of (eq:Combined_DMP_dynamics).
+    Dmp,
+    /// σ = v: IBVS (eq:IBVS_control).
+    Ibvs,
+}
+
+impl Mode {
+    /// The value logged on `signals/mode`: 0 = DMP, 1 = IBVS.
+    pub fn as_signal(self) -> f64 {
+        match self {
+            Mode::Dmp => 0.0,
+            Mode::Ibvs => 1.0,
+        }
+    }
+}
+
+/// What Algorithm 1 decided at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// The subsystem to run now.
+    pub mode: Mode,
+    /// Whether this differs from the previous decision.
+    pub switched: bool,
+    /// Features were usable but the DMP stays active until `t > t_v + t_c`.
+    pub held: bool,
+    /// Whether this decision set a new compensation time `t_c`.
+    pub compensation_set: bool,
+}
+
+/// Algorithm 1's state, named as the paper names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Supervisor {
+    /// τ_a, the average dwell time, seconds.
+    pub tau_a: f64,
+    /// N̄.
+    pub n_bar: u32,
+    /// N_0.
+    pub n_0: u32,
+    /// t_d: last instant the DMP was active.
+    pub t_d: f64,
+    /// t_v: last instant IBVS was active.
+    pub t_v: f64,
+    /// t_e: elapsed time accumulated over the counted switches.
+    pub t_e: f64,
+    /// t_c: compensation time.
+    pub t_c: f64,
+    /// N_σ: switches counted since the last reset.
+    pub n_sigma: u32,
+    mode: Option<Mode>,
+}
+
+/// τ_a as Algorithm 1 computes it: `ln μ / (β̲ − ε)`.
+pub fn average_dwell_time(mu: f64, beta: f64, epsilon: f64) -> f64 {
+    mu.ln() / (beta - epsilon)
+}
+
+impl Supervisor {
+    /// Lines 1–5 of Algorithm 1. τ_a is the scene's value when set, else `ln μ / (β̲ − ε)`.
+    pub fn new(spec: &SupervisorSpec) -> Self {
+        let epsilon = spec.epsilon_fraction * spec.beta;
+        Self {
+            tau_a: spec
+                .tau_a
+                .unwrap_or_else(|| average_dwell_time(spec.mu, spec.beta, epsilon)),
+            n_bar: spec.n_bar,
+            n_0: spec.n_0,
+            t_d: 0.0,
+            t_v: 0.0,
+            t_e: 0.0,
+            t_c: 0.0,
+            n_sigma: 0,
+            mode: None,
+        }
+    }
+
+    /// One pass of the `while` loop at time `t`. `usable` is "features match & ι̲ ≤ e_i ≤ ῑ".
+    pub fn decide(&mut self, t: f64, usable: bool) -> Decision {
+        let mut compensation_set = false;
+        let held = usable && t <= self.t_v + self.t_c;
+        let mode = if usable && t > self.t_v + self.t_c {
+            if self.t_d > self.t_v {
+                self.t_e += self.t_d - self.t_v;
+                self.n_sigma += 1;
+                self.t_c = 0.0;
+            }
+            self.t_v = t;
+            Mode::Ibvs
+        } else {
+            if self.t_v > self.t_d {
+                self.n_sigma += 1;
+                self.t_e += self.t_v - self.t_d;
+                if self.n_sigma >= self.n_bar {
+                    self.t_c = f64::from(self.n_sigma - self.n_0) * self.tau_a - self.t_e;
+                    self.t_e = 0.0;
+                    self.n_sigma = 0;
+                    compensation_set = true;
+                }
+            }
+            self.t_d = t;
+            Mode::Dmp
+        };
+        let switched = self.mode.is_some_and(|previous| previous != mode);
+        self.mode = Some(mode);
+        Decision {
+            mode,
+            switched,
+            held,
+            compensation_set,
+        }
+    }
+
+    /// Compensation time still to run before IBVS may resume: `max(0, t_v + t_c − t)`.
+    pub fn compensation_left(&self, t: f64) -> f64 {
+        (self.t_v + self.t_c - t).max(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests;

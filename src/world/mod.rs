@@ -1,0 +1,257 @@
+//! The simulated world: rapier physics holding the arm, the table, obstacles and occluders.
+//!
+//! This is the only module that touches the physics engine's math types; everything it hands
+//! out is nalgebra `f64` (see [`convert`]).
+
+pub mod arm;
+pub mod convert;
+
+use crate::pose::rotation_from_rpy;
+use crate::scene::Scene;
+use arm::{Arm, ArmError, JointVector};
+use convert::{glam_from_vector, isometry_from_pose, pose_from_isometry, vector_from_glam};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use rapier3d::prelude::*;
+
+/// What an environment collider stands for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Role {
+    /// The table top the marker lies on.
+    Table,
+    /// A static obstacle box.
+    Obstacle,
+    /// An occluder, present only during its time windows.
+    Occluder {
+        /// `[start, end)` windows, seconds.
+        windows: Vec<[f64; 2]>,
+    },
+}
+
+/// A named collider that is not part of the arm.
+#[derive(Debug, Clone)]
+pub struct Fixture {
+    /// Scene name, used for the entity path.
+    pub name: String,
+    /// What it is.
+    pub role: Role,
+    /// Its collider.
+    pub collider: ColliderHandle,
+    /// Full extents, metres.
+    pub size: Vector3<f64>,
+}
+
+impl Fixture {
+    /// Whether the fixture exists at time `t` (occluders come and go).
+    pub fn is_present(&self, t: f64) -> bool {
+        match &self.role {
+            Role::Occluder { windows } => windows.iter().any(|w| (w[0]..w[1]).contains(&t)),
+            Role::Table | Role::Obstacle => true,
+        }
+    }
+}
+
+/// The physics world and the arm in it.
+pub struct World {
+    physics: PhysicsWorld,
+    /// The arm.
+    pub arm: Arm,
+    /// Table, obstacles and occluders.
+    pub fixtures: Vec<Fixture>,
+    /// Simulated time, seconds (`physics_steps / physics_hz`, free of accumulated rounding).
+    pub time: f64,
+    physics_steps: u64,
+    /// The robot `base` frame in world.
+    pub world_from_base: Isometry3<f64>,
+    physics_hz: f64,
+}
+
+/// Where the arm stands in a configuration: read from the multibody.
+#[derive(Debug, Clone)]
+pub struct ArmState {
+    /// q, rad.
+    pub q: JointVector,
+    /// q̇, rad/s.
+    pub qdot: JointVector,
+    /// T_c^w.
+    pub world_from_camera: Isometry3<f64>,
+    /// 6×7 Jacobian, world axes, camera origin.
+    pub jacobian: nalgebra::Matrix6xX<f64>,
+}
+
+impl World {
+    /// Build the world of a scene with the arm at its initial configuration.
+    pub fn new(scene: &Scene) -> Result<Self, ArmError> {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.integration_parameters.dt = (1.0 / scene.rates.physics_hz) as f32;
+        let world_from_base = Isometry3::translation(0.0, 0.0, scene.robot.base_height);
+        let arm = Arm::load(
+            &scene.robot.urdf,
+            pose_from_isometry(&world_from_base),
+            &mut physics,
+        )?;
+        let mut fixtures = Vec::new();
+        let table_center = Vector3::from(scene.table.top_center)
+            - Vector3::new(0.0, 0.0, scene.table.size[2] / 2.0);
+        fixtures.push(add_box(
+            &mut physics,
+            "table",
+            Role::Table,
+            &Isometry3::from_parts(Translation3::from(table_center), Default::default()),
+            Vector3::from(scene.table.size),
+            false,
+        ));
+        for b in &scene.obstacles {
+            fixtures.push(add_box(
+                &mut physics,
+                &b.name,
+                Role::Obstacle,
+                &placed(b.center, b.rpy),
+                Vector3::from(b.size),
+                false,
+            ));
+        }
+        for o in &scene.occluders {
+            fixtures.push(add_box(
+                &mut physics,
+                &o.name,
+                Role::Occluder {
+                    windows: o.windows.clone(),
+                },
+                &placed(o.center, o.rpy),
+                Vector3::from(o.size),
+                true,
+            ));
+        }
+        let mut world = Self {
+            physics,
+            arm,
+            fixtures,
+            time: 0.0,
+            physics_steps: 0,
+            world_from_base,
+            physics_hz: scene.rates.physics_hz,
+        };
+        world.set_configuration(&JointVector::from(scene.robot.initial_q));
+        Ok(world)
+    }
+
+    /// Put the arm at rest in configuration `q`.
+    pub fn set_configuration(&mut self, q: &JointVector) {
+        self.arm.set_configuration(&mut self.physics, q);
+        self.arm.update_kinematics(&mut self.physics);
+    }
+
+    /// Read the arm: joints, camera pose and Jacobian.
+    pub fn arm_state(&mut self) -> ArmState {
+        self.arm.update_kinematics(&mut self.physics);
+        ArmState {
+            q: self.arm.joint_positions(&self.physics),
+            qdot: self.arm.joint_velocities(&self.physics),
+            world_from_camera: self.arm.world_from_camera(&self.physics),
+            jacobian: self.arm.camera_jacobian(&self.physics),
+        }
+    }
+
+    /// Command joint velocities and advance the physics `steps` steps.
+    pub fn step(&mut self, qdot: &JointVector, steps: usize) {
+        self.arm.command_velocities(&mut self.physics, qdot);
+        for _ in 0..steps {
+            self.physics.step();
+            self.physics_steps += 1;
+        }
+        self.time = self.physics_steps as f64 / self.physics_hz;
+    }
+
+    /// Pose of a rigid body in world.
+    pub fn body_pose(&self, body: RigidBodyHandle) -> Option<Isometry3<f64>> {
+        self.physics
+            .bodies
+            .get(body)
+            .map(|b| isometry_from_pose(b.position()))
+    }
+
+    /// A collider's shape and its pose in world.
+    pub fn collider(&self, handle: ColliderHandle) -> Option<(&dyn Shape, Isometry3<f64>)> {
+        self.physics
+            .colliders
+            .get(handle)
+            .map(|c| (c.shape(), isometry_from_pose(c.position())))
+    }
+
+    /// A collider's pose relative to its parent body.
+    pub fn collider_in_body(&self, handle: ColliderHandle) -> Option<Isometry3<f64>> {
+        self.physics.colliders.get(handle).map(|c| {
+            c.position_wrt_parent()
+                .map_or_else(Isometry3::identity, isometry_from_pose)
+        })
+    }
+
+    /// Distance along the segment `from → to` to the first collider present at the current time
+    /// that it hits, skipping the colliders of `skip_body`; `None` when the segment is clear.
+    pub fn first_hit(
+        &self,
+        from: &Point3<f64>,
+        to: &Point3<f64>,
+        skip_body: RigidBodyHandle,
+    ) -> Option<f64> {
+        let direction = to - from;
+        let length = direction.norm();
+        if length <= 0.0 {
+            return None;
+        }
+        let ray = Ray::new(
+            glam_from_vector(&from.coords),
+            glam_from_vector(&(direction / length)),
+        );
+        let absent: Vec<ColliderHandle> = self
+            .fixtures
+            .iter()
+            .filter(|f| !f.is_present(self.time))
+            .map(|f| f.collider)
+            .collect();
+        self.physics
+            .colliders
+            .iter()
+            .filter(|(handle, c)| c.parent() != Some(skip_body) && !absent.contains(handle))
+            .filter_map(|(_, c)| c.shape().cast_ray(c.position(), &ray, length as f32, true))
+            .map(f64::from)
+            .reduce(f64::min)
+    }
+
+    /// Centre of mass of a body in world (for tests and drawing).
+    pub fn center_of_mass(&self, body: RigidBodyHandle) -> Option<Vector3<f64>> {
+        self.physics
+            .bodies
+            .get(body)
+            .map(|b| vector_from_glam(b.center_of_mass()))
+    }
+}
+
+fn placed(center: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(center)),
+        rotation_from_rpy(rpy),
+    )
+}
+
+fn add_box(
+    physics: &mut PhysicsWorld,
+    name: &str,
+    role: Role,
+    world_from_box: &Isometry3<f64>,
+    size: Vector3<f64>,
+    sensor: bool,
+) -> Fixture {
+    let half = size / 2.0;
+    let collider = ColliderBuilder::cuboid(half.x as f32, half.y as f32, half.z as f32)
+        .position(pose_from_isometry(world_from_box))
+        .sensor(sensor)
+        .build();
+    Fixture {
+        name: name.to_owned(),
+        role,
+        collider: physics.colliders.insert(collider),
+        size,
+    }
+}

@@ -1,0 +1,122 @@
+//! Experiment 1 headless: the real physics, the real supervisor, the real Rerun SDK.
+
+use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::scene;
+use dmp_ibvs::summary::Summary;
+use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn run_exp1(sinks: &Sinks) -> Summary {
+    let scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
+    let duration = scene.duration;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let mut telemetry = Telemetry::open("exp1 test", sinks).expect("telemetry");
+    dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false)).expect("run")
+}
+
+#[test]
+fn experiment_1_switches_once_and_converges() {
+    let summary = run_exp1(&Sinks::default());
+    assert_eq!(
+        summary.corners_visible_at_start, 0,
+        "no corner in view at the start"
+    );
+    assert_eq!(summary.intervals[0].mode, Mode::Dmp, "starts in DMP");
+    assert_eq!(summary.switches.len(), 1, "{:#?}", summary.switches);
+    assert_eq!(summary.switches[0].to, Mode::Ibvs);
+    assert!(!summary.nan && !summary.diverged);
+    assert!(
+        summary.final_norms.e_p <= 0.02,
+        "final ‖e_p‖ = {} (paper's hardware: 0.0658)",
+        summary.final_norms.e_p
+    );
+    let [dmp, ibvs] = &summary.intervals[..] else {
+        panic!("expected two intervals: {:#?}", summary.intervals);
+    };
+    assert!(
+        dmp.v_end < dmp.v_start,
+        "V_d at the switch {} < at the start {}",
+        dmp.v_end,
+        dmp.v_start
+    );
+    assert!(
+        ibvs.v_end <= 0.01 * ibvs.v_start,
+        "V_v at the end {} ≤ 1 % of V_v at the switch {}",
+        ibvs.v_end,
+        ibvs.v_start
+    );
+    assert!(summary.final_norms.rho.is_some() && summary.final_norms.e_i.is_some());
+}
+
+#[test]
+fn the_same_scene_gives_the_same_summary_to_the_last_digit() {
+    let a = run_exp1(&Sinks::default());
+    let b = run_exp1(&Sinks::default());
+    assert_eq!(a, b);
+}
+
+/// Every entity path a recording holds.
+fn entity_paths(file: &Path) -> BTreeSet<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let mut paths = BTreeSet::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            paths.insert(
+                chunk
+                    .entity_path()
+                    .to_string()
+                    .trim_start_matches('/')
+                    .to_owned(),
+            );
+        }
+    }
+    paths
+}
+
+#[test]
+fn a_saved_recording_reads_back_with_the_documented_entities() {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("exp1.rrd");
+    let summary = run_exp1(&Sinks {
+        save: Some(file.clone()),
+        ..Sinks::default()
+    });
+    assert_eq!(summary.switches.len(), 1);
+    let paths = entity_paths(&file);
+    for expected in [
+        "world/robot/base",
+        "world/robot/right_upper_shoulder",
+        "world/robot/right_hand",
+        "world/camera",
+        "world/camera/image",
+        "world/camera/image/features/current",
+        "world/camera/image/features/desired",
+        "world/goal_camera",
+        "world/marker/corners",
+        "signals/q",
+        "signals/qdot",
+        "signals/e_p",
+        "signals/e_i",
+        "signals/xi",
+        "signals/accel",
+        "signals/V_d",
+        "signals/V_v",
+        "signals/mode",
+        "signals/usable",
+        "signals/supervisor",
+        "events/switch",
+        "events/mode",
+    ] {
+        assert!(
+            paths.contains(expected),
+            "{expected} missing from {paths:#?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

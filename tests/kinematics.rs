@@ -1,0 +1,80 @@
+//! Kinematics come from the simulated multibody: the camera pose against the published
+//! description, and the camera Jacobian against finite differences of the simulated pose.
+
+use dmp_ibvs::scene;
+use dmp_ibvs::world::World;
+use dmp_ibvs::world::arm::JointVector;
+use nalgebra::{Matrix4, Vector6};
+use std::path::Path;
+
+fn world() -> World {
+    let scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
+    World::new(&scene).expect("world")
+}
+
+#[test]
+fn camera_pose_at_zero_matches_the_published_description() {
+    let mut world = world();
+    world.set_configuration(&JointVector::zeros());
+    let base_from_camera = world.world_from_base.inverse() * world.arm_state().world_from_camera;
+    // baxter-facts.md, "Self-check at q = 0".
+    let expected = Matrix4::new(
+        -0.707108, -0.000000, 0.707105, 0.816805, //
+        -0.707105, -0.000000, -0.707108, -0.994837, //
+        0.000000, -1.000000, 0.000000, 0.282726, //
+        0.0, 0.0, 0.0, 1.0,
+    );
+    let error = (base_from_camera.to_homogeneous() - expected).abs().max();
+    assert!(
+        error < 1e-5,
+        "max |Δ| = {error}\n{}",
+        base_from_camera.to_homogeneous()
+    );
+}
+
+#[test]
+fn useful_configuration_looks_down_as_documented() {
+    let mut world = world();
+    world.set_configuration(&JointVector::from([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]));
+    let base_from_camera = world.world_from_base.inverse() * world.arm_state().world_from_camera;
+    let t = base_from_camera.translation.vector;
+    assert!(
+        (t - nalgebra::Vector3::new(0.617, -0.795, 0.200)).norm() < 1e-3,
+        "{t}"
+    );
+    let z = base_from_camera.rotation * nalgebra::Vector3::z();
+    assert!(
+        (z - nalgebra::Vector3::new(0.078, -0.078, -0.994)).norm() < 2e-3,
+        "{z}"
+    );
+}
+
+#[test]
+fn camera_jacobian_matches_finite_differences_of_the_simulated_pose() {
+    let mut world = world();
+    let q0 = JointVector::from([0.2, -0.6, 0.3, 0.9, -0.4, 1.0, 0.5]);
+    world.set_configuration(&q0);
+    let state = world.arm_state();
+    let h = 1e-3;
+    for j in 0..7 {
+        let mut plus = q0;
+        plus[j] += h;
+        let mut minus = q0;
+        minus[j] -= h;
+        world.set_configuration(&plus);
+        let p = world.arm_state().world_from_camera;
+        world.set_configuration(&minus);
+        let m = world.arm_state().world_from_camera;
+        let linear = (p.translation.vector - m.translation.vector) / (2.0 * h);
+        let angular = (p.rotation * m.rotation.inverse()).scaled_axis() / (2.0 * h);
+        let numeric = Vector6::new(
+            linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
+        );
+        let analytic = state.jacobian.column(j).into_owned();
+        let error = (numeric - analytic).norm();
+        assert!(
+            error < 2e-3 * analytic.norm().max(0.1),
+            "joint {j}: numeric {numeric:?} vs Jacobian {analytic:?} (|Δ| = {error})"
+        );
+    }
+}
