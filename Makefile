@@ -41,7 +41,7 @@ test: deps viewer
 
 ## Speed of Experiment 1 headless with --save (see README "Speed").
 bench: build
-	cargo bench --locked --bench realtime
+	taskset -c 0 cargo bench --locked --bench realtime
 
 ## Regenerate the shipped demonstration from the Experiment 1 scene.
 assets: build

@@ -102,11 +102,27 @@ pub fn run(
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
 ) -> Result<Summary, TelemetryError> {
+    let mut builder = SummaryBuilder::default();
+    let outcome = run_steps(sim, duration, telemetry, stop, &mut builder);
+    let summary = builder.finish(&sim.scene.name);
+    // Whatever happened, what was recorded reaches the sinks: a failed run leaves a readable file.
+    let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
+    let flushed = telemetry.flush();
+    outcome.and(logged).and(flushed)?;
+    Ok(summary)
+}
+
+fn run_steps(
+    sim: &mut Simulation,
+    duration: f64,
+    telemetry: &mut Telemetry,
+    stop: &AtomicBool,
+    builder: &mut SummaryBuilder,
+) -> Result<(), TelemetryError> {
     telemetry.log_static(sim)?;
     for (text, holds) in gain_report(sim) {
         telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
     }
-    let mut builder = SummaryBuilder::default();
     let mut was_held = false;
     let steps = (duration * sim.scene.rates.control_hz).round() as u64;
     for _ in 0..steps {
@@ -129,8 +145,5 @@ pub fn run(
             break;
         }
     }
-    let summary = builder.finish(&sim.scene.name);
-    telemetry.log_text("events/summary", &summary.to_string(), "INFO")?;
-    telemetry.flush()?;
-    Ok(summary)
+    Ok(())
 }

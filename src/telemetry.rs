@@ -4,6 +4,7 @@
 //! their documentation and must stay in step with this file.
 
 mod blueprint;
+mod columns;
 mod sinks;
 mod static_scene;
 
@@ -23,19 +24,21 @@ pub const STEP: &str = "step";
 pub struct Telemetry {
     rec: RecordingStream,
     present: Vec<bool>,
+    columns: columns::Columns,
 }
 
-fn transform(iso: &Isometry3<f64>) -> rerun::Transform3D {
+fn translation_rotation(iso: &Isometry3<f64>) -> ([f32; 3], rerun::Quaternion) {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion();
-    rerun::Transform3D::from_translation_rotation(
+    (
         [t.x as f32, t.y as f32, t.z as f32],
         rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
     )
 }
 
-fn scalars(values: impl IntoIterator<Item = f64>) -> rerun::Scalars {
-    rerun::Scalars::new(values)
+fn transform(iso: &Isometry3<f64>) -> rerun::Transform3D {
+    let (translation, rotation) = translation_rotation(iso);
+    rerun::Transform3D::from_translation_rotation(translation, rotation)
 }
 
 fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
@@ -51,6 +54,7 @@ impl Telemetry {
         Ok(Self {
             rec: sinks.open(name)?,
             present: Vec::new(),
+            columns: columns::Columns::default(),
         })
     }
 
@@ -61,19 +65,75 @@ impl Telemetry {
         Ok(())
     }
 
-    /// Log one control step.
+    /// Log one control step: poses and signals go to column buffers sent every
+    /// [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are logged at once.
     pub fn log_step(&mut self, sim: &Simulation, r: &StepRecord) -> Result<(), TelemetryError> {
-        let rec = &self.rec;
-        rec.set_duration_secs(SIM_TIME, r.t);
-        rec.set_time_sequence(STEP, r.step as i64);
-        for link in &sim.world.arm.links {
+        if !self.rec.is_enabled() {
+            return Ok(());
+        }
+        let (t, step) = (r.t, r.step as i64);
+        let c = &mut self.columns;
+        // The root link is fixed: its pose went out once, as static.
+        for link in sim.world.arm.links.iter().skip(1) {
             if let Some(pose) = sim.world.body_pose(link.body) {
-                rec.log(format!("world/robot/{}", link.name), &transform(&pose))?;
+                let (translation, rotation) = translation_rotation(&pose);
+                c.transform(
+                    &format!("world/robot/{}", link.name),
+                    t,
+                    step,
+                    translation,
+                    rotation,
+                );
             }
         }
-        rec.log("world/camera", &transform(&r.arm.world_from_camera))?;
+        let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);
+        c.transform("world/camera", t, step, translation, rotation);
+        c.scalars("signals/q", t, step, r.arm.q.iter().copied());
+        c.scalars("signals/qdot", t, step, r.arm.qdot.iter().copied());
+        c.scalars(
+            "signals/qdot_command",
+            t,
+            step,
+            r.qdot_command.iter().copied(),
+        );
+        c.scalars("signals/e_p", t, step, r.e_p.iter().copied());
+        c.scalars(
+            "signals/xi",
+            t,
+            step,
+            r.x.fixed_rows::<6>(6).iter().copied(),
+        );
+        c.scalars("signals/accel", t, step, r.accel.iter().copied());
+        if let Some(e_i) = r.e_i {
+            c.scalars("signals/e_i", t, step, e_i.iter().copied());
+        }
+        if let Some(v_d) = r.v_d {
+            c.scalars("signals/V_d", t, step, [v_d]);
+        }
+        if let Some(v_v) = r.v_v {
+            c.scalars("signals/V_v", t, step, [v_v]);
+        }
+        c.scalars("signals/mode", t, step, [r.decision.mode.as_signal()]);
+        c.scalars("signals/usable", t, step, [f64::from(u8::from(r.usable))]);
+        let s = &r.supervisor;
+        c.scalars(
+            "signals/supervisor",
+            t,
+            step,
+            [f64::from(s.n_sigma), s.t_e, s.t_c],
+        );
+        c.scalars("signals/compensation_left", t, step, [r.compensation_left]);
+        c.scalars("signals/sigma_min", t, step, [r.sigma_min]);
+        c.scalars("signals/phase", t, step, [r.phase.0, r.phase.1]);
+        if c.end_row() {
+            c.flush(&self.rec)?;
+        }
+
+        let rec = &self.rec;
+        rec.set_duration_secs(SIM_TIME, t);
+        rec.set_time_sequence(STEP, step);
         for (index, fixture) in sim.world.fixtures.iter().enumerate() {
-            let present = fixture.is_present(r.t);
+            let present = fixture.is_present(t);
             if present != self.present[index] {
                 static_scene::log_fixture(rec, sim, fixture, present)?;
                 self.present[index] = present;
@@ -98,47 +158,6 @@ impl Telemetry {
                     .with_radii([3.0]),
             )?;
         }
-        let q = &r.arm.q;
-        rec.log("signals/q", &scalars(q.iter().copied()))?;
-        rec.log("signals/qdot", &scalars(r.arm.qdot.iter().copied()))?;
-        rec.log(
-            "signals/qdot_command",
-            &scalars(r.qdot_command.iter().copied()),
-        )?;
-        rec.log("signals/e_p", &scalars(r.e_p.iter().copied()))?;
-        rec.log(
-            "signals/xi",
-            &scalars(r.x.fixed_rows::<6>(6).iter().copied()),
-        )?;
-        rec.log("signals/accel", &scalars(r.accel.iter().copied()))?;
-        if let Some(e_i) = r.e_i {
-            rec.log("signals/e_i", &scalars(e_i.iter().copied()))?;
-        }
-        if let Some(v_d) = r.v_d {
-            rec.log("signals/V_d", &rerun::Scalars::single(v_d))?;
-        }
-        if let Some(v_v) = r.v_v {
-            rec.log("signals/V_v", &rerun::Scalars::single(v_v))?;
-        }
-        rec.log(
-            "signals/mode",
-            &rerun::Scalars::single(r.decision.mode.as_signal()),
-        )?;
-        rec.log(
-            "signals/usable",
-            &rerun::Scalars::single(f64::from(u8::from(r.usable))),
-        )?;
-        let s = &r.supervisor;
-        rec.log(
-            "signals/supervisor",
-            &scalars([f64::from(s.n_sigma), s.t_e, s.t_c]),
-        )?;
-        rec.log(
-            "signals/compensation_left",
-            &rerun::Scalars::single(r.compensation_left),
-        )?;
-        rec.log("signals/sigma_min", &rerun::Scalars::single(r.sigma_min))?;
-        rec.log("signals/phase", &scalars([r.phase.0, r.phase.1]))?;
         Ok(())
     }
 
@@ -172,8 +191,10 @@ impl Telemetry {
         Ok(())
     }
 
-    /// Flush every sink; files get their footer when the stream is dropped.
-    pub fn flush(&self) -> Result<(), TelemetryError> {
+    /// Send the buffered columns and flush every sink; files get their footer when the stream
+    /// is dropped.
+    pub fn flush(&mut self) -> Result<(), TelemetryError> {
+        self.columns.flush(&self.rec)?;
         self.rec
             .flush_blocking()
             .map_err(|e| TelemetryError::Flush(e.to_string()))

@@ -57,14 +57,18 @@ pub struct Rates {
     pub control_hz: f64,
     /// Camera frame rate (the paper: 30 fps).
     pub camera_hz: f64,
+    /// Constraint-solver iterations per physics step (rapier's PGS; the joint servos are
+    /// solved there).
+    pub solver_iterations: usize,
 }
 
 impl Default for Rates {
     fn default() -> Self {
         Self {
-            physics_hz: 600.0,
+            physics_hz: 120.0,
             control_hz: 120.0,
             camera_hz: 30.0,
+            solver_iterations: 2,
         }
     }
 }
@@ -476,6 +480,11 @@ impl Scene {
             r.camera_hz <= r.control_hz,
             "rates.camera_hz",
             "must not exceed rates.control_hz",
+        )?;
+        check(
+            (1..=64).contains(&r.solver_iterations),
+            "rates.solver_iterations",
+            "must lie in 1..=64",
         )?;
         positive(self.robot.base_height, "robot.base_height")?;
         finite(&self.robot.initial_q, "robot.initial_q")?;

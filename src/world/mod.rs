@@ -84,6 +84,7 @@ impl World {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = (1.0 / scene.rates.physics_hz) as f32;
+        physics.integration_parameters.num_solver_iterations = scene.rates.solver_iterations;
         let world_from_base = Isometry3::translation(0.0, 0.0, scene.robot.base_height);
         let arm = Arm::load(
             &scene.robot.urdf,
