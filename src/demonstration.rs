@@ -133,10 +133,10 @@ impl Demonstration {
                 xi: Vector6::from_column_slice(&values[7..13]),
                 xi_dot: Vector6::from_column_slice(&values[13..19]),
             };
-            if let Some(previous) = samples.last() {
-                if sample.t <= previous.t {
-                    return Err(error(number, "column `t`: times must increase".into()));
-                }
+            if let Some(previous) = samples.last()
+                && sample.t <= previous.t
+            {
+                return Err(error(number, "column `t`: times must increase".into()));
             }
             samples.push(sample);
         }

@@ -109,10 +109,10 @@ pub fn measure(
             continue;
         }
         let distance = (corner - camera_center).norm();
-        if let Some(hit) = world.first_hit(&camera_center, corner, world.arm.camera_mount_body) {
-            if hit < distance - OCCLUSION_MARGIN {
-                measurement.status[j] = CornerStatus::Hidden;
-            }
+        if let Some(hit) = world.first_hit(&camera_center, corner, world.arm.camera_mount_body)
+            && hit < distance - OCCLUSION_MARGIN
+        {
+            measurement.status[j] = CornerStatus::Hidden;
         }
     }
     measurement

@@ -115,10 +115,10 @@ fn run(
     summary_json: Option<PathBuf>,
 ) -> Result<()> {
     let scene = scene::load(&path)?;
-    if let Some(d) = duration {
-        if !(d.is_finite() && d > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {d}");
-        }
+    if let Some(d) = duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration must be a positive number of seconds, got {d}");
     }
     let duration = duration.unwrap_or(scene.duration);
     let name = scene.name.clone();

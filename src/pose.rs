@@ -50,7 +50,7 @@ mod tests {
             Vector3::new(-1.0, 2.0, 0.1).normalize(),
         ];
         for axis in axes {
-            for angle in [0.0, 1e-9, 1e-4, 0.3, 1.5, 3.0, 3.14] {
+            for angle in [0.0, 1e-9, 1e-4, 0.3, 1.5, 3.0, 3.1] {
                 let r = axis * angle;
                 let q = quaternion_exp2(&r);
                 let back = quaternion_log2(&q);

@@ -185,8 +185,17 @@ impl SummaryBuilder {
     }
 }
 
+/// Four decimals as the paper's Table I, scientific notation below 1e-3.
+fn number(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-3 {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
 fn optional(v: Option<f64>) -> String {
-    v.map_or_else(|| "—".to_owned(), |v| format!("{v:.4}"))
+    v.map_or_else(|| "—".to_owned(), number)
 }
 
 impl fmt::Display for Summary {
@@ -206,11 +215,11 @@ impl fmt::Display for Summary {
         let n = &self.final_norms;
         writeln!(
             f,
-            "final (mean of last {FINAL_SAMPLES}): ‖x‖ = {:.4}  ‖ρ‖ = {}  ‖e_i‖ = {}  ‖e_p‖ = {:.4}",
-            n.x,
+            "final (mean of last {FINAL_SAMPLES}): ‖x‖ = {}  ‖ρ‖ = {}  ‖e_i‖ = {}  ‖e_p‖ = {}",
+            number(n.x),
             optional(n.rho),
             optional(n.e_i),
-            n.e_p
+            number(n.e_p)
         )?;
         if self.nan {
             writeln!(f, "NaN detected")?;

@@ -89,7 +89,7 @@ mod tests {
         // Integrate the body twist up to t = 0.5 with small steps.
         while t < 0.5 {
             let (v, w) = split(&xi_c(t));
-            pose = pose * Isometry3::new(v * dt, w * dt);
+            pose *= Isometry3::new(v * dt, w * dt);
             t += dt;
         }
         let goal_twist = |pose: &Isometry3<f64>, t: f64| rotate_twist(&pose.rotation, &xi_c(t));

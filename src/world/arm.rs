@@ -241,20 +241,20 @@ impl Arm {
     fn compensate_gravity(&self, physics: &mut PhysicsWorld) {
         let gravity = physics.gravity;
         for link in &self.links {
-            if let Some(body) = physics.bodies.get_mut(link.body) {
-                if body.is_dynamic() {
-                    // Mass properties are computed lazily; bring them up to date first.
-                    body.recompute_mass_properties_from_colliders(&physics.colliders);
-                    let weight = gravity * body.mass();
-                    body.add_force(-weight, false);
-                }
+            if let Some(body) = physics.bodies.get_mut(link.body)
+                && body.is_dynamic()
+            {
+                // Mass properties are computed lazily; bring them up to date first.
+                body.recompute_mass_properties_from_colliders(&physics.colliders);
+                let weight = gravity * body.mass();
+                body.add_force(-weight, false);
             }
         }
     }
 
     fn multibody<'a>(&self, physics: &'a PhysicsWorld) -> &'a Multibody {
         // The handle was validated at load time and the arm is never removed.
-        &physics
+        physics
             .multibody_joints
             .get(self.multibody)
             .expect("arm multibody")
