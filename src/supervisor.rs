@@ -1,7 +1,7 @@
 //! Algorithm 1: switching between IBVS and the DMP on feature visibility, keeping the
 //! average-dwell-time condition (eq:Dwell_time_condition) with the compensation time `t_c`.
 
-use crate::scene::SupervisorSpec;
+use crate::scene::{SupervisorReading, SupervisorSpec};
 
 /// The active subsystem σ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -54,6 +54,11 @@ pub struct Supervisor {
     pub t_c: f64,
     /// N_σ: switches counted since the last reset.
     pub n_sigma: u32,
+    /// Which reading of the algorithm runs.
+    pub reading: SupervisorReading,
+    /// Under [`SupervisorReading::InitialSwitch`]: no switch has happened yet, so the first
+    /// interval is not added to t_e.
+    before_first_switch: bool,
     mode: Option<Mode>,
 }
 
@@ -76,9 +81,24 @@ impl Supervisor {
             t_v: 0.0,
             t_e: 0.0,
             t_c: 0.0,
-            n_sigma: 0,
+            n_sigma: match spec.reading {
+                SupervisorReading::AsPrinted => 0,
+                SupervisorReading::InitialSwitch => 1,
+            },
+            reading: spec.reading,
+            before_first_switch: true,
             mode: None,
         }
+    }
+
+    /// `t_e ← t_e + interval`, except for the interval before the first switch under
+    /// [`SupervisorReading::InitialSwitch`] (t_e starts at the first switch there).
+    fn accumulate(&mut self, interval: f64) {
+        let skip = self.reading == SupervisorReading::InitialSwitch && self.before_first_switch;
+        if !skip {
+            self.t_e += interval;
+        }
+        self.before_first_switch = false;
     }
 
     /// One pass of the `while` loop at time `t`. `usable` is "features match & ι̲ ≤ e_i ≤ ῑ".
@@ -87,7 +107,7 @@ impl Supervisor {
         let held = usable && t <= self.t_v + self.t_c;
         let mode = if usable && t > self.t_v + self.t_c {
             if self.t_d > self.t_v {
-                self.t_e += self.t_d - self.t_v;
+                self.accumulate(self.t_d - self.t_v);
                 self.n_sigma += 1;
                 self.t_c = 0.0;
             }
@@ -96,7 +116,7 @@ impl Supervisor {
         } else {
             if self.t_v > self.t_d {
                 self.n_sigma += 1;
-                self.t_e += self.t_v - self.t_d;
+                self.accumulate(self.t_v - self.t_d);
                 if self.n_sigma >= self.n_bar {
                     self.t_c = f64::from(self.n_sigma - self.n_0) * self.tau_a - self.t_e;
                     self.t_e = 0.0;

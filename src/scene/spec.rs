@@ -310,6 +310,18 @@ impl Default for IbvsSpec {
     }
 }
 
+/// How Algorithm 1 counts switches (the paper's printed algorithm and its reported Experiment 2
+/// disagree; see the README).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SupervisorReading {
+    /// Algorithm 1 exactly as printed: N_σ = 0 and t_e = 0 at the start.
+    AsPrinted,
+    /// The initial DMP activation counts as a switch (N_σ starts at 1) and t_e starts at the
+    /// first switch; this reproduces the paper's reported 57.08 s in Experiment 2.
+    InitialSwitch,
+}
+
 /// Algorithm 1's constants.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -330,6 +342,8 @@ pub struct SupervisorSpec {
     pub n_0: u32,
     /// τ_a set directly, seconds; when absent, τ_a = ln μ / (β̲ − ε) as Algorithm 1 computes it.
     pub tau_a: Option<f64>,
+    /// How switches are counted.
+    pub reading: SupervisorReading,
 }
 
 impl Default for SupervisorSpec {
@@ -343,6 +357,7 @@ impl Default for SupervisorSpec {
             n_bar: 5,
             n_0: 2,
             tau_a: None,
+            reading: SupervisorReading::AsPrinted,
         }
     }
 }

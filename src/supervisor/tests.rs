@@ -137,3 +137,44 @@ fn staying_in_ibvs_counts_nothing() {
     assert_eq!(s.n_sigma, 1);
     assert_eq!(s.t_v, 10.0);
 }
+
+/// The paper's Experiment 2 switch instants, replayed with a 1 ms supervisor period: features
+/// usable on [15.56, 16.44) and [19.12, 21.48), and again from 22 s on (the paper says they were
+/// visible while the DMP was held). Returns when IBVS resumes after 21.48 s, and the t_c set.
+fn replay_experiment_2(reading: SupervisorReading) -> (f64, f64) {
+    let mut s = Supervisor::new(&SupervisorSpec {
+        tau_a: Some(13.82),
+        n_bar: 5,
+        n_0: 2,
+        reading,
+        ..SupervisorSpec::default()
+    });
+    let usable = |t: f64| (15.56..16.44).contains(&t) || (19.12..21.48).contains(&t) || t >= 22.0;
+    let mut compensation = 0.0;
+    for k in 0..80_000 {
+        let t = f64::from(k) * 1e-3;
+        let d = s.decide(t, usable(t));
+        if d.compensation_set {
+            compensation = s.t_c;
+        }
+        if t > 21.48 && d.mode == Mode::Ibvs {
+            return (t, compensation);
+        }
+    }
+    (f64::INFINITY, compensation)
+}
+
+#[test]
+fn as_printed_the_papers_switches_trigger_no_compensation() {
+    let (resume, compensation) = replay_experiment_2(SupervisorReading::AsPrinted);
+    assert_eq!(compensation, 0.0, "N_σ reaches only 4 by 21.48 s");
+    assert!((resume - 22.0).abs() < 2e-3, "IBVS resumes as soon as the features are back: {resume}");
+}
+
+#[test]
+fn counting_the_initial_activation_reproduces_the_papers_57_s() {
+    let (resume, compensation) = replay_experiment_2(SupervisorReading::InitialSwitch);
+    // t_c = (5 − 2)·13.82 − (21.48 − 15.56) = 35.54 s, from t_v ≈ 21.48 s.
+    assert!((compensation - 35.54).abs() < 5e-3, "t_c = {compensation}");
+    assert!((resume - 57.02).abs() < 5e-3, "IBVS resumes at {resume} (paper: 57.08 s)");
+}
