@@ -59,6 +59,24 @@ pub fn world_from_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
         )
 }
 
+/// The DMP's goal frame: the goal relative to the marker pose the demonstration was recorded
+/// with (`dmp.trained_marker_*`, default the marker's pose).
+pub fn world_from_dmp_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
+    let trained = Marker {
+        world_from_marker: Isometry3::from_parts(
+            Translation3::from(Vector3::from(
+                scene
+                    .dmp
+                    .trained_marker_position
+                    .unwrap_or(scene.marker.position),
+            )),
+            rotation_from_rpy(scene.dmp.trained_marker_rpy.unwrap_or(scene.marker.rpy)),
+        ),
+        ..marker.clone()
+    };
+    world_from_goal(scene, &trained)
+}
+
 /// The shipped demonstration's recipe applied to a scene: from the camera pose at
 /// `robot.initial_q` (read from the simulated arm) to the goal, through `via` (goal frame;
 /// default: the midpoint, 8 cm further from the marker).
@@ -71,7 +89,7 @@ pub fn demonstration_for(
     let mut world = World::new(scene)?;
     let marker = Marker::from(&scene.marker);
     let goal_from_start =
-        world_from_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;
+        world_from_dmp_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;
     let via = via.unwrap_or_else(|| {
         goal_from_start.translation.vector / 2.0 + Vector3::new(0.0, 0.0, -0.08)
     });
@@ -81,6 +99,19 @@ pub fn demonstration_for(
         duration,
         rate_hz,
     ))
+}
+
+/// Which controller runs: the paper's switched system, or one of its halves as a baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+pub enum Controller {
+    /// Algorithm 1 switches between the DMP and IBVS.
+    #[default]
+    Switched,
+    /// The DMP alone, whatever the camera sees.
+    Dmp,
+    /// IBVS alone; the arm is stopped as soon as the features are not usable (it never moves
+    /// blind).
+    Ibvs,
 }
 
 /// Phase of the two canonical systems.
@@ -135,6 +166,8 @@ pub struct StepRecord {
     pub damping: f64,
     /// Canonical variables (z_p, z_o).
     pub phase: (f64, f64),
+    /// IBVS-only baseline without usable features: the arm was stopped instead of moved.
+    pub halted: bool,
 }
 
 /// The closed-loop simulation of one scene.
@@ -147,12 +180,16 @@ pub struct Simulation {
     pub pinhole: Pinhole,
     /// The marker.
     pub marker: Marker,
-    /// T_{c*}^w, the goal camera frame in world.
+    /// T_{c*}^w, the goal camera frame in world (relative to where the marker is).
     pub world_from_goal: Isometry3<f64>,
+    /// The DMP's goal frame (relative to where the marker was when it was trained).
+    pub world_from_dmp_goal: Isometry3<f64>,
     /// The IBVS controller.
     pub ibvs: Ibvs,
     /// The fitted DMP.
     pub weights: Weights,
+    /// The controller that runs (default: the switched system).
+    pub controller: Controller,
     p_d: SMatrix<f64, 12, 12>,
     rate_estimator: FeatureRateEstimator,
     supervisor: Supervisor,
@@ -197,6 +234,7 @@ impl Simulation {
         let pinhole = Pinhole::from(&scene.camera);
         let marker = Marker::from(&scene.marker);
         let world_from_goal = world_from_goal(&scene, &marker);
+        let world_from_dmp_goal = world_from_dmp_goal(&scene, &marker);
         let at_goal = features::project(
             &pinhole,
             &world_from_goal.inverse(),
@@ -215,11 +253,13 @@ impl Simulation {
             step: 0,
             frames_taken: 0,
             previous_mode: None,
+            controller: Controller::Switched,
             scene,
             world,
             pinhole,
             marker,
             world_from_goal,
+            world_from_dmp_goal,
             ibvs,
             weights,
         })
@@ -285,8 +325,19 @@ impl Simulation {
         let e_i_rate = complete.then(|| self.rate_estimator.rate());
         let usable = e_i.is_some_and(|e| self.within_thresholds(&e));
 
-        // 3. Supervisor (Algorithm 1).
-        let decision = self.supervisor.decide(t, usable);
+        // 3. Supervisor (Algorithm 1), or a fixed subsystem for the baselines.
+        let fixed = |mode| Decision {
+            mode,
+            switched: false,
+            held: false,
+            compensation_set: false,
+        };
+        let decision = match self.controller {
+            Controller::Switched => self.supervisor.decide(t, usable),
+            Controller::Dmp => fixed(Mode::Dmp),
+            Controller::Ibvs => fixed(Mode::Ibvs),
+        };
+        let halted = self.controller == Controller::Ibvs && !usable;
         if decision.mode == Mode::Dmp
             && self.scene.dmp.phase == DmpPhase::Restart
             && self.previous_mode == Some(Mode::Ibvs)
@@ -297,17 +348,26 @@ impl Simulation {
 
         // 4. Controller.
         let (accel, v_d, v_v) = match decision.mode {
-            Mode::Dmp => (
-                dmp::acceleration(
-                    &self.weights,
-                    &e_p,
-                    &xi_goal,
-                    self.phase.z_p,
-                    self.phase.z_o,
-                ),
-                Some(state::dmp_lyapunov(&self.p_d, &x)),
-                None,
-            ),
+            Mode::Dmp => {
+                // The DMP works in its own goal frame (which differs from c* only when the
+                // marker moved after training); both frames are fixed, so the twist and its
+                // derivative convert by one rotation. V_d is of the DMP's own state.
+                let dmp_from_goal =
+                    self.world_from_dmp_goal.rotation.inverse() * self.world_from_goal.rotation;
+                let dmp_goal_from_camera =
+                    self.world_from_dmp_goal.inverse() * arm.world_from_camera;
+                let e_p_dmp = state::pose_error(&dmp_goal_from_camera);
+                let xi_dmp = twist::rotate_twist(&dmp_from_goal, &xi_goal);
+                let phase = (self.phase.z_p, self.phase.z_o);
+                let accel_dmp =
+                    dmp::acceleration(&self.weights, &e_p_dmp, &xi_dmp, phase.0, phase.1);
+                let x_dmp = state::common_state(&e_p_dmp, &xi_dmp);
+                (
+                    twist::rotate_twist(&dmp_from_goal.inverse(), &accel_dmp),
+                    Some(state::dmp_lyapunov(&self.p_d, &x_dmp)),
+                    None,
+                )
+            }
             Mode::Ibvs => {
                 let s = self.measurement.s;
                 let rate = e_i_rate.unwrap_or_default();
@@ -325,6 +385,10 @@ impl Simulation {
         };
 
         // 5. Integrate the acceleration; 6. resolved rate; 7. advance the world.
+        let accel = if halted { Vector6::zeros() } else { accel };
+        if halted {
+            self.integrator.xi_goal = Vector6::zeros();
+        }
         self.integrator.integrate(&accel, dt);
         let twist_in_world =
             twist::rotate_twist(&self.world_from_goal.rotation, &self.integrator.xi_goal);
@@ -364,6 +428,7 @@ impl Simulation {
             sigma_min: solution.sigma_min,
             damping: solution.damping,
             phase: (self.phase.z_p, self.phase.z_o),
+            halted,
         };
         self.step += 1;
         record

@@ -2,7 +2,7 @@
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::closed_loop::{Controller, Simulation};
 use dmp_ibvs::demonstration::Demonstration;
 use dmp_ibvs::dmp;
 use dmp_ibvs::scene;
@@ -43,6 +43,9 @@ enum Command {
         /// Also write the summary as JSON.
         #[arg(long)]
         summary_json: Option<PathBuf>,
+        /// The switched system, or a baseline: the DMP alone or IBVS alone.
+        #[arg(long, value_enum, default_value_t = Controller::Switched)]
+        controller: Controller,
     },
     /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
     Train {
@@ -83,6 +86,7 @@ fn main() -> Result<()> {
             connect,
             duration,
             summary_json,
+            controller,
         } => run(
             scene,
             Sinks {
@@ -92,6 +96,7 @@ fn main() -> Result<()> {
             },
             duration,
             summary_json,
+            controller,
         ),
         Command::Train {
             demonstration,
@@ -113,6 +118,7 @@ fn run(
     sinks: Sinks,
     duration: Option<f64>,
     summary_json: Option<PathBuf>,
+    controller: Controller,
 ) -> Result<()> {
     let scene = scene::load(&path)?;
     if let Some(d) = duration
@@ -124,6 +130,7 @@ fn run(
     let name = scene.name.clone();
     let mut sim =
         Simulation::new(scene).with_context(|| format!("setting up {}", path.display()))?;
+    sim.controller = controller;
     for (text, holds) in dmp_ibvs::run::gain_report(&sim) {
         if holds {
             println!("{text}");
@@ -155,6 +162,9 @@ fn run(
             "interrupted at t = {:.3} s; the recording holds everything up to then",
             summary.duration
         );
+    }
+    if let Some(reason) = &summary.stopped {
+        bail!("{reason}");
     }
     if summary.nan {
         bail!("a NaN appeared in the state or a command");

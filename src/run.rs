@@ -140,6 +140,16 @@ fn run_steps(
         was_held = record.decision.held
             || (was_held && record.decision.mode == Mode::Dmp && record.usable);
         builder.record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
+        if record.halted {
+            let reason = format!(
+                "IBVS-only: the features are not usable at t = {:.3} s ({}); the arm was stopped rather than moved blind",
+                record.t,
+                corners_text(&record)
+            );
+            telemetry.log_text("events/switch", &reason, "WARN")?;
+            builder.mark_stopped(reason);
+            break;
+        }
         if record.e_p.norm() > sim.scene.limits.max_pose_error || !record.e_p.norm().is_finite() {
             builder.mark_diverged();
             break;

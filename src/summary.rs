@@ -76,6 +76,8 @@ pub struct Summary {
     pub nan: bool,
     /// ‖e_p‖ exceeded `limits.max_pose_error` (the run was stopped).
     pub diverged: bool,
+    /// Why the run stopped before its duration, if it did (IBVS-only without usable features).
+    pub stopped: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -98,6 +100,7 @@ pub struct SummaryBuilder {
     samples: Vec<Sample>,
     nan: bool,
     diverged: bool,
+    stopped: Option<String>,
 }
 
 impl SummaryBuilder {
@@ -151,6 +154,11 @@ impl SummaryBuilder {
         self.nan |= !finite;
     }
 
+    /// Mark the run as stopped early, with the reason.
+    pub fn mark_stopped(&mut self, reason: String) {
+        self.stopped = Some(reason);
+    }
+
     /// Mark the run as diverged.
     pub fn mark_diverged(&mut self) {
         self.diverged = true;
@@ -181,6 +189,7 @@ impl SummaryBuilder {
             },
             nan: self.nan,
             diverged: self.diverged,
+            stopped: self.stopped,
         }
     }
 }
@@ -223,6 +232,9 @@ impl fmt::Display for Summary {
         )?;
         if self.nan {
             writeln!(f, "NaN detected")?;
+        }
+        if let Some(reason) = &self.stopped {
+            writeln!(f, "stopped: {reason}")?;
         }
         if self.diverged {
             writeln!(

@@ -245,6 +245,14 @@ pub struct DmpSpec {
     /// Canonical-system behaviour across switches.
     #[serde(default = "d_phase")]
     pub phase: DmpPhase,
+    /// Where the marker was when the demonstration was recorded (world, m); the DMP's goal is
+    /// the scene's goal relative to this pose. Default: `marker.position` (Experiment 3 moves the
+    /// marker without telling the DMP).
+    #[serde(default)]
+    pub trained_marker_position: Option<[f64; 3]>,
+    /// Orientation of the marker at recording time (default: `marker.rpy`).
+    #[serde(default)]
+    pub trained_marker_rpy: Option<[f64; 3]>,
 }
 
 fn d_alpha_v() -> f64 {

@@ -168,7 +168,10 @@ fn replay_experiment_2(reading: SupervisorReading) -> (f64, f64) {
 fn as_printed_the_papers_switches_trigger_no_compensation() {
     let (resume, compensation) = replay_experiment_2(SupervisorReading::AsPrinted);
     assert_eq!(compensation, 0.0, "N_σ reaches only 4 by 21.48 s");
-    assert!((resume - 22.0).abs() < 2e-3, "IBVS resumes as soon as the features are back: {resume}");
+    assert!(
+        (resume - 22.0).abs() < 2e-3,
+        "IBVS resumes as soon as the features are back: {resume}"
+    );
 }
 
 #[test]
@@ -176,5 +179,8 @@ fn counting_the_initial_activation_reproduces_the_papers_57_s() {
     let (resume, compensation) = replay_experiment_2(SupervisorReading::InitialSwitch);
     // t_c = (5 − 2)·13.82 − (21.48 − 15.56) = 35.54 s, from t_v ≈ 21.48 s.
     assert!((compensation - 35.54).abs() < 5e-3, "t_c = {compensation}");
-    assert!((resume - 57.02).abs() < 5e-3, "IBVS resumes at {resume} (paper: 57.08 s)");
+    assert!(
+        (resume - 57.02).abs() < 5e-3,
+        "IBVS resumes at {resume} (paper: 57.08 s)"
+    );
 }

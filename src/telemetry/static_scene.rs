@@ -67,6 +67,17 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
         &pinhole.clone().with_image_plane_distance(0.12),
     )?;
     rec.log_static("world/goal_camera", &transform(&sim.world_from_goal))?;
+    if sim.world_from_dmp_goal != sim.world_from_goal {
+        // Experiment 3: the goal the DMP was trained for, where the marker used to be.
+        rec.log_static(
+            "world/dmp_goal_camera",
+            &transform(&sim.world_from_dmp_goal),
+        )?;
+        rec.log_static(
+            "world/dmp_goal_camera/axes",
+            &rerun::TransformAxes3D::new(0.05),
+        )?;
+    }
     rec.log_static(
         "world/goal_camera/image",
         &pinhole.with_image_plane_distance(0.06),
