@@ -8,7 +8,7 @@ RERUN_VERSION := 0.36.3
 DEB_PACKAGES := pkg-config
 BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 
-.PHONY: demo test deps viewer build bench assets clean-recordings
+.PHONY: demo test deps viewer build bench assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -46,3 +46,9 @@ bench: build
 ## Regenerate the shipped demonstration from the Experiment 1 scene.
 assets: build
 	$(BIN) demo scenes/exp1.toml -o assets/exp1_demo.csv
+
+## The paper's experiments and baselines: table, figures, recordings under out/report; the table
+## and figures shown in the README are refreshed under docs/report.
+report: build
+	$(BIN) report -o out/report
+	$(BIN) report -o docs/report --without-recordings

@@ -18,6 +18,7 @@ pub mod dmp;
 pub mod features;
 pub mod ibvs;
 pub mod pose;
+pub mod report;
 pub mod resolved_rate;
 pub mod run;
 pub mod scene;

@@ -58,6 +58,19 @@ enum Command {
         #[arg(long)]
         scene: Option<PathBuf>,
     },
+    /// Run the paper's three experiments and the baselines; write a table beside the paper's
+    /// numbers (Markdown, CSV), the figure panels (SVG) and one .rrd per run.
+    Report {
+        /// Output folder.
+        #[arg(short, long, default_value = "out/report")]
+        output: PathBuf,
+        /// Folder with exp1.toml, exp2.toml, exp3.toml.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+        /// Skip the .rrd recordings (table and figures only).
+        #[arg(long)]
+        without_recordings: bool,
+    },
     /// Generate the minimum-jerk demonstration from a scene's start pose to its goal.
     Demo {
         /// Scene file whose initial configuration and goal define the demonstration.
@@ -103,6 +116,16 @@ fn main() -> Result<()> {
             output,
             scene,
         } => train(demonstration, output, scene),
+        Command::Report {
+            output,
+            scenes,
+            without_recordings,
+        } => {
+            let rows = dmp_ibvs::report::make(&scenes, &output, !without_recordings)?;
+            print!("{}", dmp_ibvs::report::table_markdown(&rows));
+            println!("wrote {}", output.display());
+            Ok(())
+        }
         Command::Demo {
             scene,
             output,

@@ -102,8 +102,19 @@ pub fn run(
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
 ) -> Result<Summary, TelemetryError> {
+    run_observed(sim, duration, telemetry, stop, &mut |_| {})
+}
+
+/// [`run`], also handing every step's record to `observe` (the report draws figures from them).
+pub fn run_observed(
+    sim: &mut Simulation,
+    duration: f64,
+    telemetry: &mut Telemetry,
+    stop: &AtomicBool,
+    observe: &mut dyn FnMut(&StepRecord),
+) -> Result<Summary, TelemetryError> {
     let mut builder = SummaryBuilder::default();
-    let outcome = run_steps(sim, duration, telemetry, stop, &mut builder);
+    let outcome = run_steps(sim, duration, telemetry, stop, &mut builder, observe);
     let summary = builder.finish(&sim.scene.name);
     // Whatever happened, what was recorded reaches the sinks: a failed run leaves a readable file.
     let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
@@ -118,6 +129,7 @@ fn run_steps(
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
     builder: &mut SummaryBuilder,
+    observe: &mut dyn FnMut(&StepRecord),
 ) -> Result<(), TelemetryError> {
     telemetry.log_static(sim)?;
     for (text, holds) in gain_report(sim) {
@@ -131,6 +143,7 @@ fn run_steps(
         }
         let record = sim.step();
         telemetry.log_step(sim, &record)?;
+        observe(&record);
         let event = event_text(&record, was_held);
         if let Some((text, switched)) = &event {
             telemetry.log_event(&record, text, *switched)?;

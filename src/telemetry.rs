@@ -134,8 +134,15 @@ impl Telemetry {
         rec.set_time_sequence(STEP, step);
         for (index, fixture) in sim.world.fixtures.iter().enumerate() {
             let present = fixture.is_present(t);
-            if present != self.present[index] {
+            if present != self.present[index] || (r.step == 0 && fixture.is_occluder()) {
                 static_scene::log_fixture(rec, sim, fixture, present)?;
+                if fixture.is_occluder() {
+                    let state = if present { "covering" } else { "away" };
+                    rec.log(
+                        format!("events/occluders/{}", fixture.name),
+                        &rerun::StateChange::single(state),
+                    )?;
+                }
                 self.present[index] = present;
             }
         }

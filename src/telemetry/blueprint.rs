@@ -26,8 +26,8 @@ pub fn default_blueprint() -> Blueprint {
         series("(b) pose error e_p", &["signals/e_p"]),
         series("(c) image error e_i", &["signals/e_i"]),
         series("(d) Lyapunov V_d, V_v", &["signals/V_d", "signals/V_v"]),
-        StateTimelineView::new("mode σ")
-            .with_contents(["events/mode".to_owned()])
+        StateTimelineView::new("mode σ and occluders")
+            .with_contents(["events/mode".to_owned(), "events/occluders/**".to_owned()])
             .into(),
     ]);
     let more = Tabs::new([

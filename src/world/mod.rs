@@ -41,6 +41,11 @@ pub struct Fixture {
 }
 
 impl Fixture {
+    /// Whether it is an occluder.
+    pub fn is_occluder(&self) -> bool {
+        matches!(self.role, Role::Occluder { .. })
+    }
+
     /// Whether the fixture exists at time `t` (occluders come and go).
     pub fn is_present(&self, t: f64) -> bool {
         match &self.role {

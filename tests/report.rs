@@ -1,0 +1,43 @@
+//! `dmp-ibvs report`: every run, a table with the paper's numbers beside ours, figures and
+//! recordings.
+
+use dmp_ibvs::report::{self, RUNS};
+use std::path::Path;
+
+#[test]
+fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
+    let out = std::env::temp_dir().join(format!("dmp-ibvs-report-{}", std::process::id()));
+    let rows = report::make(Path::new("scenes"), &out, true).expect("report");
+    assert_eq!(rows.len(), RUNS.len());
+    let markdown = std::fs::read_to_string(out.join("table.md")).expect("table.md");
+    let csv = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
+    assert_eq!(
+        csv.lines().count(),
+        RUNS.len() + 1,
+        "header + one line per run"
+    );
+    // The paper's numbers stand beside ours.
+    for paper in ["(0.0658)", "(0.0082)", "(0.0092)", "(0.1105)", "57.08"] {
+        assert!(markdown.contains(paper), "{paper} missing from\n{markdown}");
+    }
+    for spec in RUNS {
+        let svg = std::fs::read_to_string(out.join(format!("{}.svg", spec.id))).expect("svg");
+        assert!(
+            svg.contains("(d) V_σ") && svg.contains("<polyline"),
+            "{} figure",
+            spec.id
+        );
+        let rrd = std::fs::metadata(out.join(format!("{}.rrd", spec.id))).expect("rrd");
+        assert!(rrd.len() > 10_000, "{} recording", spec.id);
+    }
+    // The switched system converges in every experiment; the DMP alone misses Experiment 3's
+    // moved goal; IBVS alone cannot start without the marker.
+    let row = |id: &str| rows.iter().find(|r| r.spec.id == id).expect("row");
+    for id in ["exp1", "exp2", "exp3"] {
+        assert!(row(id).summary.final_norms.e_p <= 0.02, "{id}");
+        assert!(row(id).converged_at.is_some(), "{id}");
+    }
+    assert!(row("exp3_dmp").summary.final_norms.e_p > 0.02);
+    assert!(row("exp1_ibvs").summary.stopped.is_some());
+    std::fs::remove_dir_all(&out).ok();
+}
