@@ -27,4 +27,5 @@ pub mod summary;
 pub mod supervisor;
 pub mod telemetry;
 pub mod twist;
+pub mod vision;
 pub mod world;

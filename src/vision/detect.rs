@@ -1,0 +1,193 @@
+//! OpenCV's ArUco detector (contrib `aruco`, OpenCV 4.6) with sub-pixel corner refinement: the
+//! paper's "features match" is the scene's marker id found in the frame.
+
+use super::VisionError;
+use super::render::camera_matrix;
+use crate::camera::{Marker, Pinhole};
+use crate::features::{CornerStatus, FeatureVector, Measurement, POINTS};
+use nalgebra::Point2;
+use opencv::core::{self, Mat, Point2f, Ptr, Vector};
+use opencv::prelude::*;
+use opencv::{aruco, calib3d};
+
+/// What the detector found in one frame.
+#[derive(Debug, Clone, Default)]
+pub struct Detection {
+    /// The scene's marker corners (paper's order), in recorded pixels, when found.
+    pub corners: Option<[Point2<f64>; POINTS]>,
+    /// Other markers found (ids not the scene's), their corners in pixels.
+    pub other_markers: Vec<(i32, [Point2<f64>; POINTS])>,
+    /// Candidates the detector rejected, in pixels.
+    pub rejected: Vec<Vec<Point2<f64>>>,
+}
+
+/// The detector for one marker and camera.
+pub struct Detector {
+    dictionary: Ptr<aruco::Dictionary>,
+    parameters: Ptr<aruco::DetectorParameters>,
+    id: i32,
+    pinhole: Pinhole,
+    camera_matrix: Mat,
+    distortion: Option<Mat>,
+}
+
+/// OpenCV's predefined dictionary of that name.
+pub fn dictionary(name: &str) -> Result<Ptr<aruco::Dictionary>, VisionError> {
+    use aruco::PREDEFINED_DICTIONARY_NAME as D;
+    let id = match name {
+        "DICT_4X4_50" => D::DICT_4X4_50,
+        "DICT_4X4_100" => D::DICT_4X4_100,
+        "DICT_4X4_250" => D::DICT_4X4_250,
+        "DICT_4X4_1000" => D::DICT_4X4_1000,
+        "DICT_5X5_50" => D::DICT_5X5_50,
+        "DICT_5X5_100" => D::DICT_5X5_100,
+        "DICT_5X5_250" => D::DICT_5X5_250,
+        "DICT_5X5_1000" => D::DICT_5X5_1000,
+        "DICT_6X6_50" => D::DICT_6X6_50,
+        "DICT_6X6_100" => D::DICT_6X6_100,
+        "DICT_6X6_250" => D::DICT_6X6_250,
+        "DICT_6X6_1000" => D::DICT_6X6_1000,
+        "DICT_7X7_50" => D::DICT_7X7_50,
+        "DICT_7X7_100" => D::DICT_7X7_100,
+        "DICT_7X7_250" => D::DICT_7X7_250,
+        "DICT_7X7_1000" => D::DICT_7X7_1000,
+        "DICT_ARUCO_ORIGINAL" => D::DICT_ARUCO_ORIGINAL,
+        "DICT_APRILTAG_16h5" => D::DICT_APRILTAG_16h5,
+        "DICT_APRILTAG_25h9" => D::DICT_APRILTAG_25h9,
+        "DICT_APRILTAG_36h10" => D::DICT_APRILTAG_36h10,
+        // The scene validation admits only the names above and this one.
+        _ => D::DICT_APRILTAG_36h11,
+    };
+    Ok(aruco::get_predefined_dictionary(id)?)
+}
+
+fn corners_of(points: &Vector<Point2f>) -> Vec<Point2<f64>> {
+    points
+        .iter()
+        .map(|p| Point2::new(f64::from(p.x), f64::from(p.y)))
+        .collect()
+}
+
+impl Detector {
+    /// A detector for `marker`; `distortion` are the lens' plumb-bob coefficients, if any, used
+    /// to undistort the detected corners.
+    pub fn new(
+        pinhole: &Pinhole,
+        marker: &Marker,
+        distortion: Option<[f64; 5]>,
+    ) -> Result<Self, VisionError> {
+        let mut parameters = aruco::DetectorParameters::create()?;
+        parameters.set_corner_refinement_method(aruco::CORNER_REFINE_SUBPIX);
+        // OpenCV stops refining at 0.1 px by default; the features deserve better.
+        parameters.set_corner_refinement_min_accuracy(0.001);
+        parameters.set_corner_refinement_max_iterations(100);
+        Ok(Self {
+            dictionary: dictionary(&marker.dictionary)?,
+            parameters,
+            id: marker.id as i32,
+            pinhole: *pinhole,
+            camera_matrix: camera_matrix(pinhole)?,
+            distortion: distortion
+                .map(|d| Mat::from_slice(&d).map(|m| m.clone_pointee()))
+                .transpose()?,
+        })
+    }
+
+    /// The dictionary (the renderer draws its marker from it).
+    pub fn dictionary(&self) -> &Ptr<aruco::Dictionary> {
+        &self.dictionary
+    }
+
+    /// Run the detector on a frame.
+    pub fn detect(&self, frame: &Mat) -> Result<Detection, VisionError> {
+        let mut corners: Vector<Vector<Point2f>> = Vector::new();
+        let mut ids: Vector<i32> = Vector::new();
+        let mut rejected: Vector<Vector<Point2f>> = Vector::new();
+        aruco::detect_markers(
+            frame,
+            &self.dictionary,
+            &mut corners,
+            &mut ids,
+            &self.parameters,
+            &mut rejected,
+        )?;
+        let mut detection = Detection {
+            rejected: rejected.iter().map(|r| corners_of(&r)).collect(),
+            ..Detection::default()
+        };
+        for (id, points) in ids.iter().zip(corners.iter()) {
+            let points = corners_of(&points);
+            let Ok(four) = <[Point2<f64>; POINTS]>::try_from(points) else {
+                continue;
+            };
+            if id == self.id && detection.corners.is_none() {
+                detection.corners = Some(four);
+            } else {
+                detection.other_markers.push((id, four));
+            }
+        }
+        Ok(detection)
+    }
+
+    /// Normalised coordinates of recorded pixels: undistorted when the lens distorts.
+    pub fn normalized(
+        &self,
+        pixels: &[Point2<f64>; POINTS],
+    ) -> Result<[Point2<f64>; POINTS], VisionError> {
+        match &self.distortion {
+            None => Ok(pixels.map(|p| self.pinhole.normalized_from_pixel(&p))),
+            Some(coefficients) => {
+                let recorded: Vector<Point2f> = pixels
+                    .iter()
+                    .map(|p| Point2f::new(p.x as f32, p.y as f32))
+                    .collect();
+                let mut ideal: Vector<Point2f> = Vector::new();
+                calib3d::undistort_points(
+                    &recorded,
+                    &mut ideal,
+                    &self.camera_matrix,
+                    coefficients,
+                    &core::no_array(),
+                    &core::no_array(),
+                )?;
+                let mut out = [Point2::origin(); POINTS];
+                for (o, p) in out.iter_mut().zip(ideal.iter()) {
+                    *o = Point2::new(f64::from(p.x), f64::from(p.y));
+                }
+                Ok(out)
+            }
+        }
+    }
+
+    /// The [`Measurement`] of a detection: all four corners when the scene's marker was found,
+    /// none otherwise. `reference` is the analytic projection, kept for the depths.
+    pub fn measurement(
+        &self,
+        detection: &Detection,
+        reference: &Measurement,
+    ) -> Result<Measurement, VisionError> {
+        let Some(pixels) = detection.corners else {
+            let status = reference.status.map(|s| match s {
+                CornerStatus::Visible => CornerStatus::Hidden,
+                other => other,
+            });
+            return Ok(Measurement {
+                status,
+                ..reference.clone()
+            });
+        };
+        let normalized = self.normalized(&pixels)?;
+        let mut s = FeatureVector::zeros();
+        for (j, n) in normalized.iter().enumerate() {
+            s[2 * j] = n.x;
+            s[2 * j + 1] = n.y;
+        }
+        let ideal_pixels = normalized.map(|n| self.pinhole.pixel_from_normalized(&n));
+        Ok(Measurement {
+            status: [CornerStatus::Visible; POINTS],
+            pixels: ideal_pixels,
+            depths: reference.depths,
+            s,
+        })
+    }
+}

@@ -1,0 +1,15 @@
+//! Real vision in the loop: the simulated camera renders a grayscale frame of what it sees and
+//! OpenCV's ArUco detector finds the marker in it. This plugs into the feature seam of
+//! [`crate::features`] and returns the same [`crate::features::Measurement`].
+
+pub mod detect;
+pub mod render;
+mod rng;
+
+pub use detect::{Detection, Detector};
+pub use render::{Renderer, Surface};
+
+/// OpenCV failed (a bug or a broken installation, never bad user data).
+#[derive(Debug, thiserror::Error)]
+#[error("OpenCV: {0}")]
+pub struct VisionError(#[from] pub opencv::Error);
