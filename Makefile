@@ -5,7 +5,7 @@ SHELL := /bin/bash
 CARGO_TARGET_DIR ?= $(HOME)/.cache/dmp-ibvs-target
 export CARGO_TARGET_DIR
 RERUN_VERSION := 0.36.3
-DEB_PACKAGES := pkg-config
+DEB_PACKAGES := pkg-config libopencv-dev clang libclang-dev
 BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 
 .PHONY: demo test deps viewer build bench assets report

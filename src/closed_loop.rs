@@ -9,10 +9,12 @@ use crate::features::{self, FeatureVector, Measurement};
 use crate::ibvs::{self, FeatureRateEstimator, Ibvs};
 use crate::pose::rotation_from_rpy;
 use crate::resolved_rate;
-use crate::scene::{DmpPhase, Scene};
+use crate::scene::{DmpPhase, FeatureSource, Scene};
 use crate::state::{self, CommonState};
 use crate::supervisor::{Decision, Mode, Supervisor};
 use crate::twist::{self, TwistIntegrator};
+use crate::vision::render::Degradation;
+use crate::vision::{Detection, Detector, Renderer, VisionError};
 use crate::world::arm::{ArmError, JointVector};
 use crate::world::{ArmState, World};
 use nalgebra::{Isometry3, SMatrix, Translation3, Vector3, Vector6};
@@ -34,6 +36,9 @@ pub enum SetupError {
         /// Why.
         source: FitError,
     },
+    /// OpenCV could not build the renderer or the detector.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
     /// The initial configuration is outside the joint limits.
     #[error(
         "key `robot.initial_q`: joint {joint} = {value} rad lies outside its limits [{lower}, {upper}]"
@@ -121,6 +126,44 @@ struct Phase {
     z_o: f64,
 }
 
+/// A rendered camera frame and what the detector made of it.
+#[derive(Debug, Clone)]
+pub struct CameraFrame {
+    /// Gray levels, row-major, `width × height`.
+    pub image: Vec<u8>,
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// The detector's output (recorded pixels).
+    pub detection: Detection,
+    /// The analytic projection of the corners (ideal pixels), for comparison.
+    pub projected: Measurement,
+}
+
+/// Wall-clock time spent in each block, accumulated over a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Timings {
+    /// Rendering camera frames.
+    pub render: std::time::Duration,
+    /// ArUco detection.
+    pub detect: std::time::Duration,
+    /// Everything else in a control step: kinematics, projection, supervisor, controllers, DLS.
+    pub control: std::time::Duration,
+    /// Physics steps.
+    pub physics: std::time::Duration,
+    /// Telemetry (measured by the run loop).
+    pub logging: std::time::Duration,
+    /// Camera frames taken.
+    pub frames: u64,
+}
+
+/// The renderer and detector of the `detected` feature source.
+struct Vision {
+    renderer: Renderer,
+    detector: Detector,
+}
+
 /// Everything one control step produced, for telemetry and the summary.
 #[derive(Debug, Clone)]
 pub struct StepRecord {
@@ -168,6 +211,8 @@ pub struct StepRecord {
     pub phase: (f64, f64),
     /// IBVS-only baseline without usable features: the arm was stopped instead of moved.
     pub halted: bool,
+    /// The rendered frame of this step's camera frame (`features = "detected"`).
+    pub camera_frame: Option<CameraFrame>,
 }
 
 /// The closed-loop simulation of one scene.
@@ -190,6 +235,9 @@ pub struct Simulation {
     pub weights: Weights,
     /// The controller that runs (default: the switched system).
     pub controller: Controller,
+    /// Time spent per block so far.
+    pub timings: Timings,
+    vision: Option<Vision>,
     p_d: SMatrix<f64, 12, 12>,
     rate_estimator: FeatureRateEstimator,
     supervisor: Supervisor,
@@ -243,7 +291,26 @@ impl Simulation {
         let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
         let arm = world.arm_state();
         let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
+        let vision = match scene.features {
+            FeatureSource::Projected => None,
+            FeatureSource::Detected => {
+                let v = &scene.vision;
+                let detector = Detector::new(&pinhole, &marker, v.distortion)?;
+                let degradation = Degradation {
+                    noise_sigma: v.noise_sigma,
+                    blur_sigma: v.blur_sigma,
+                    brightness: v.brightness,
+                    distortion: v.distortion,
+                    seed: v.seed,
+                };
+                let renderer =
+                    Renderer::new(&pinhole, &marker, detector.dictionary(), degradation)?;
+                Some(Vision { renderer, detector })
+            }
+        };
         Ok(Self {
+            timings: Timings::default(),
+            vision,
             p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
             rate_estimator: FeatureRateEstimator::new(&scene.ibvs),
             supervisor: Supervisor::new(&scene.supervisor),
@@ -288,8 +355,43 @@ impl Simulation {
             .all(|(k, e)| (lower[k % 2]..=upper[k % 2]).contains(e))
     }
 
+    /// Measure the features of a camera frame: the analytic projection, and with the
+    /// `detected` source the rendered frame through the ArUco detector.
+    fn take_frame(
+        &mut self,
+        world_from_camera: &Isometry3<f64>,
+    ) -> Result<(Measurement, Option<CameraFrame>), VisionError> {
+        let projected =
+            features::measure(&self.world, &self.pinhole, &self.marker, world_from_camera);
+        let Some(vision) = &mut self.vision else {
+            return Ok((projected, None));
+        };
+        let started = std::time::Instant::now();
+        let eye = nalgebra::Point3::from(world_from_camera.translation.vector);
+        let (table, objects) = self.world.surfaces(&eye);
+        let image = vision
+            .renderer
+            .render(world_from_camera, &table, &objects)?;
+        let rendered = std::time::Instant::now();
+        let detection = vision.detector.detect(&image)?;
+        let measurement = vision.detector.measurement(&detection, &projected)?;
+        self.timings.render += rendered - started;
+        self.timings.detect += rendered.elapsed();
+        use opencv::prelude::MatTraitConstManual as _;
+        let frame = CameraFrame {
+            image: image.data_bytes()?.to_vec(),
+            width: self.pinhole.width,
+            height: self.pinhole.height,
+            detection,
+            projected,
+        };
+        Ok((measurement, Some(frame)))
+    }
+
     /// Run one control step.
-    pub fn step(&mut self) -> StepRecord {
+    pub fn step(&mut self) -> Result<StepRecord, VisionError> {
+        let started = std::time::Instant::now();
+        let vision_before = self.timings.render + self.timings.detect;
         let t = self.world.time;
         let dt = self.control_dt();
         // 1. The arm, read from the multibody.
@@ -302,14 +404,12 @@ impl Simulation {
 
         // 2. Camera & features, at the camera rate.
         let frame_due = t + 1e-9 >= self.frames_taken as f64 / self.scene.rates.camera_hz;
-        let frame = frame_due.then(|| {
+        let mut camera_frame = None;
+        let frame = if frame_due {
             self.frames_taken += 1;
-            let m = features::measure(
-                &self.world,
-                &self.pinhole,
-                &self.marker,
-                &arm.world_from_camera,
-            );
+            self.timings.frames += 1;
+            let (m, rendered) = self.take_frame(&arm.world_from_camera)?;
+            camera_frame = rendered;
             if m.is_complete() {
                 let e_i = self.ibvs.error(&m.s);
                 let model = ibvs::model_feature_rate(&self.ibvs, &m.s, &xi_c);
@@ -318,8 +418,10 @@ impl Simulation {
                 self.rate_estimator.reset();
             }
             self.measurement = m.clone();
-            m
-        });
+            Some(m)
+        } else {
+            None
+        };
         let complete = self.measurement.is_complete();
         let e_i = complete.then(|| self.ibvs.error(&self.measurement.s));
         let e_i_rate = complete.then(|| self.rate_estimator.rate());
@@ -402,8 +504,11 @@ impl Simulation {
             &self.world_from_goal.rotation.inverse(),
             &Vector6::from_column_slice(achieved_in_world.as_slice()),
         );
+        let physics_started = std::time::Instant::now();
         self.world
             .step(&qdot_command, self.scene.physics_steps_per_control());
+        let physics_time = physics_started.elapsed();
+        self.timings.physics += physics_time;
         self.advance_phase(decision.mode, dt);
 
         let record = StepRecord {
@@ -429,9 +534,15 @@ impl Simulation {
             damping: solution.damping,
             phase: (self.phase.z_p, self.phase.z_o),
             halted,
+            camera_frame,
         };
         self.step += 1;
-        record
+        let vision_after = self.timings.render + self.timings.detect;
+        self.timings.control += started
+            .elapsed()
+            .saturating_sub(physics_time)
+            .saturating_sub(vision_after.saturating_sub(vision_before));
+        Ok(record)
     }
 
     /// Advance the canonical systems (eq:Canonical System) by `dt` (exact solution of

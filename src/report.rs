@@ -5,7 +5,7 @@
 mod figures;
 
 use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
-use crate::scene::{self, SceneError};
+use crate::scene::{self, FeatureSource, SceneError};
 use crate::summary::Summary;
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
 use std::fmt::Write as _;
@@ -32,6 +32,8 @@ pub struct RunSpec {
     pub scene: &'static str,
     /// Controller.
     pub controller: Controller,
+    /// Feature source.
+    pub features: FeatureSource,
     /// The paper's numbers for it.
     pub paper: Paper,
 }
@@ -42,12 +44,14 @@ const NOTHING: Paper = Paper {
     e_p: None,
 };
 
-/// The runs: each experiment with the switched system, and its baselines.
-pub const RUNS: [RunSpec; 7] = [
+/// The runs: each experiment with the switched system and detected features (as the paper),
+/// its baselines, and the switched system again with the analytic projection.
+pub const RUNS: [RunSpec; 10] = [
     RunSpec {
         id: "exp1",
         scene: "exp1.toml",
         controller: Controller::Switched,
+        features: FeatureSource::Detected,
         paper: Paper {
             switches: "16.4",
             table: Some([0.0660, 0.0240, 0.0239]),
@@ -58,18 +62,21 @@ pub const RUNS: [RunSpec; 7] = [
         id: "exp1_dmp",
         scene: "exp1.toml",
         controller: Controller::Dmp,
+        features: FeatureSource::Detected,
         paper: NOTHING,
     },
     RunSpec {
         id: "exp1_ibvs",
         scene: "exp1.toml",
         controller: Controller::Ibvs,
+        features: FeatureSource::Detected,
         paper: NOTHING,
     },
     RunSpec {
         id: "exp2",
         scene: "exp2.toml",
         controller: Controller::Switched,
+        features: FeatureSource::Detected,
         paper: Paper {
             switches: "15.56, 16.44, 19.12, 21.48, 57.08",
             table: Some([0.0089, 0.0078, 0.0078]),
@@ -80,12 +87,14 @@ pub const RUNS: [RunSpec; 7] = [
         id: "exp2_dmp",
         scene: "exp2.toml",
         controller: Controller::Dmp,
+        features: FeatureSource::Detected,
         paper: NOTHING,
     },
     RunSpec {
         id: "exp3",
         scene: "exp3.toml",
         controller: Controller::Switched,
+        features: FeatureSource::Detected,
         paper: Paper {
             switches: "9.40",
             table: None,
@@ -96,11 +105,33 @@ pub const RUNS: [RunSpec; 7] = [
         id: "exp3_dmp",
         scene: "exp3.toml",
         controller: Controller::Dmp,
+        features: FeatureSource::Detected,
         paper: Paper {
             switches: "—",
             table: None,
             e_p: Some(0.1105),
         },
+    },
+    RunSpec {
+        id: "exp1_projected",
+        scene: "exp1.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Projected,
+        paper: NOTHING,
+    },
+    RunSpec {
+        id: "exp2_projected",
+        scene: "exp2.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Projected,
+        paper: NOTHING,
+    },
+    RunSpec {
+        id: "exp3_projected",
+        scene: "exp3.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Projected,
+        paper: NOTHING,
     },
 ];
 
@@ -116,6 +147,9 @@ pub enum ReportError {
     /// Telemetry failed.
     #[error(transparent)]
     Telemetry(#[from] TelemetryError),
+    /// The run failed.
+    #[error(transparent)]
+    Run(#[from] crate::run::RunError),
     /// An output file could not be written.
     #[error("{file}: {source}")]
     Io {
@@ -207,9 +241,13 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
     std::fs::create_dir_all(out).map_err(io(out))?;
     let mut rows = Vec::new();
     for spec in RUNS {
-        let scene = scene::load(&scenes.join(spec.scene))?;
+        let mut scene = scene::load(&scenes.join(spec.scene))?;
+        scene.features = spec.features;
         let duration = scene.duration;
-        let title = format!("{} — controller: {:?}", scene.name, spec.controller);
+        let title = format!(
+            "{} — controller: {:?}, features: {:?}",
+            scene.name, spec.controller, spec.features
+        );
         let mut sim = Simulation::new(scene)?;
         sim.controller = spec.controller;
         let sinks = Sinks {
@@ -276,7 +314,7 @@ fn status(summary: &Summary) -> String {
 /// The Markdown table: ours, with the paper's number in parentheses where it reports one.
 pub fn table_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| run | controller | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | status |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| run | controller | features | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | status |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for row in rows {
         let n = &row.summary.final_norms;
@@ -288,9 +326,10 @@ pub fn table_markdown(rows: &[Row]) -> String {
         let table = |k: usize| p.table.map(|t| t[k]);
         let _ = writeln!(
             out,
-            "| {} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} |",
+            "| {} | {:?} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} |",
             row.spec.id,
             row.spec.controller,
+            row.spec.features,
             switches(&row.summary),
             p.switches,
             pair(Some(n.x), table(0)),
@@ -308,7 +347,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
 /// The same table as CSV (numbers unrounded, empty where absent).
 pub fn table_csv(rows: &[Row]) -> String {
     let mut out = String::from(
-        "run,controller,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,status\n",
+        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,status\n",
     );
     let cell = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for row in rows {
@@ -317,9 +356,10 @@ pub fn table_csv(rows: &[Row]) -> String {
         let table = |k: usize| p.table.map(|t| t[k]);
         let _ = writeln!(
             out,
-            "{},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{}",
+            "{},{:?},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{}",
             row.spec.id,
             row.spec.controller,
+            row.spec.features,
             switches(&row.summary),
             p.switches,
             n.x,

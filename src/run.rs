@@ -7,6 +7,18 @@ use crate::state::DmpGainCheck;
 use crate::summary::{Summary, SummaryBuilder};
 use crate::supervisor::Mode;
 use crate::telemetry::{Telemetry, TelemetryError};
+use crate::vision::VisionError;
+
+/// A run that could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Telemetry failed.
+    #[error(transparent)]
+    Telemetry(#[from] TelemetryError),
+    /// OpenCV failed while rendering or detecting.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+}
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), with a
@@ -101,7 +113,7 @@ pub fn run(
     duration: f64,
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
-) -> Result<Summary, TelemetryError> {
+) -> Result<Summary, RunError> {
     run_observed(sim, duration, telemetry, stop, &mut |_| {})
 }
 
@@ -112,14 +124,16 @@ pub fn run_observed(
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
     observe: &mut dyn FnMut(&StepRecord),
-) -> Result<Summary, TelemetryError> {
+) -> Result<Summary, RunError> {
     let mut builder = SummaryBuilder::default();
     let outcome = run_steps(sim, duration, telemetry, stop, &mut builder, observe);
     let summary = builder.finish(&sim.scene.name);
     // Whatever happened, what was recorded reaches the sinks: a failed run leaves a readable file.
     let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
     let flushed = telemetry.flush();
-    outcome.and(logged).and(flushed)?;
+    outcome
+        .and(logged.map_err(RunError::from))
+        .and(flushed.map_err(RunError::from))?;
     Ok(summary)
 }
 
@@ -130,7 +144,7 @@ fn run_steps(
     stop: &AtomicBool,
     builder: &mut SummaryBuilder,
     observe: &mut dyn FnMut(&StepRecord),
-) -> Result<(), TelemetryError> {
+) -> Result<(), RunError> {
     telemetry.log_static(sim)?;
     for (text, holds) in gain_report(sim) {
         telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
@@ -141,7 +155,8 @@ fn run_steps(
         if stop.load(Ordering::Relaxed) {
             break;
         }
-        let record = sim.step();
+        let record = sim.step()?;
+        let logging = std::time::Instant::now();
         telemetry.log_step(sim, &record)?;
         observe(&record);
         let event = event_text(&record, was_held);
@@ -152,6 +167,7 @@ fn run_steps(
         }
         was_held = record.decision.held
             || (was_held && record.decision.mode == Mode::Dmp && record.usable);
+        sim.timings.logging += logging.elapsed();
         builder.record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
         if record.halted {
             let reason = format!(

@@ -25,6 +25,20 @@ pub struct Telemetry {
     rec: RecordingStream,
     present: Vec<bool>,
     columns: columns::Columns,
+    frames: u64,
+}
+
+/// JPEG bytes of a rendered gray frame.
+fn encode_jpeg(frame: &crate::closed_loop::CameraFrame) -> Result<Vec<u8>, opencv::Error> {
+    use opencv::core::{Mat, Vector};
+    use opencv::prelude::*;
+    let flat = Mat::from_slice(&frame.image)?;
+    let image = flat.reshape(1, frame.height as i32)?;
+    let mut buffer: Vector<u8> = Vector::new();
+    let parameters: Vector<i32> =
+        Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 85]);
+    opencv::imgcodecs::imencode(".jpg", &image, &mut buffer, &parameters)?;
+    Ok(buffer.to_vec())
 }
 
 fn translation_rotation(iso: &Isometry3<f64>) -> ([f32; 3], rerun::Quaternion) {
@@ -55,6 +69,7 @@ impl Telemetry {
             rec: sinks.open(name)?,
             present: Vec::new(),
             columns: columns::Columns::default(),
+            frames: 0,
         })
     }
 
@@ -146,6 +161,10 @@ impl Telemetry {
                 self.present[index] = present;
             }
         }
+        if let Some(frame) = &r.camera_frame {
+            self.log_camera_frame(sim, frame)?;
+        }
+        let rec = &self.rec;
         if r.frame.is_some() {
             let m = &r.measurement;
             let (found, missing): (Vec<_>, Vec<_>) = (0..m.pixels.len())
@@ -165,6 +184,63 @@ impl Telemetry {
                     .with_radii([3.0]),
             )?;
         }
+        Ok(())
+    }
+
+    /// Log a rendered frame (at `vision.image_log_hz`), and what the detector saw in it: the
+    /// detected corners, the projected ones, and the rejected candidates.
+    fn log_camera_frame(
+        &mut self,
+        sim: &Simulation,
+        frame: &crate::closed_loop::CameraFrame,
+    ) -> Result<(), TelemetryError> {
+        let rec = &self.rec;
+        self.frames += 1;
+        let every = (sim.scene.rates.camera_hz / sim.scene.vision.image_log_hz.max(1e-9))
+            .round()
+            .max(1.0) as u64;
+        if sim.scene.vision.image_log_hz > 0.0 && (self.frames - 1).is_multiple_of(every) {
+            let jpeg = encode_jpeg(frame).map_err(|e| TelemetryError::Flush(e.to_string()))?;
+            rec.log(
+                "world/camera/image",
+                &rerun::EncodedImage::from_file_contents(jpeg)
+                    .with_media_type(rerun::MediaType::JPEG),
+            )?;
+        }
+        let detected: Vec<[f32; 2]> = frame.detection.corners.map(points2d).unwrap_or_default();
+        rec.log(
+            "world/camera/image/features/detected",
+            &rerun::Points2D::new(detected)
+                .with_colors([[250, 200, 0]])
+                .with_radii([2.5]),
+        )?;
+        let p = &frame.projected;
+        let projected: Vec<_> = (0..p.pixels.len())
+            .filter(|&j| p.status[j] != CornerStatus::Behind)
+            .map(|j| p.pixels[j])
+            .collect();
+        rec.log(
+            "world/camera/image/features/projected",
+            &rerun::Points2D::new(points2d(projected))
+                .with_colors([[200, 0, 200]])
+                .with_radii([1.5]),
+        )?;
+        let rejected: Vec<Vec<[f32; 2]>> = frame
+            .detection
+            .rejected
+            .iter()
+            .map(|c| {
+                let mut strip = points2d(c.iter().copied());
+                if let Some(first) = strip.first().copied() {
+                    strip.push(first);
+                }
+                strip
+            })
+            .collect();
+        rec.log(
+            "world/camera/image/features/rejected",
+            &rerun::LineStrips2D::new(rejected).with_colors([[255, 60, 60]]),
+        )?;
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! Experiment 1 headless: the real physics, the real supervisor, the real Rerun SDK.
 
 use dmp_ibvs::closed_loop::Simulation;
-use dmp_ibvs::scene;
+use dmp_ibvs::scene::{self, FeatureSource};
 use dmp_ibvs::summary::Summary;
 use dmp_ibvs::supervisor::Mode;
 use dmp_ibvs::telemetry::{Sinks, Telemetry};
@@ -10,7 +10,12 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 fn run_exp1(sinks: &Sinks) -> Summary {
-    let scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
+    run_exp1_with(sinks, FeatureSource::Detected)
+}
+
+fn run_exp1_with(sinks: &Sinks, features: FeatureSource) -> Summary {
+    let mut scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
+    scene.features = features;
     let duration = scene.duration;
     let mut sim = Simulation::new(scene).expect("simulation");
     let mut telemetry = Telemetry::open("exp1 test", sinks).expect("telemetry");
@@ -18,8 +23,16 @@ fn run_exp1(sinks: &Sinks) -> Summary {
 }
 
 #[test]
-fn experiment_1_switches_once_and_converges() {
-    let summary = run_exp1(&Sinks::default());
+fn experiment_1_switches_once_and_converges_with_detected_features() {
+    check_experiment_1(&run_exp1(&Sinks::default()));
+}
+
+#[test]
+fn experiment_1_switches_once_and_converges_with_projected_features() {
+    check_experiment_1(&run_exp1_with(&Sinks::default(), FeatureSource::Projected));
+}
+
+fn check_experiment_1(summary: &Summary) {
     assert_eq!(
         summary.corners_visible_at_start, 0,
         "no corner in view at the start"

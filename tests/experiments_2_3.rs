@@ -68,22 +68,38 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
         let jump = (pair[1].e_p_start - pair[0].e_p_end).abs();
         assert!(jump < 5e-3, "‖e_p‖ jumps by {jump} at {} s", pair[1].start);
     }
-    // Each IBVS interval decreases V_v; each DMP interval long enough for its forcing term to
-    // fade (≥ τ/5) decreases V_d.
+    // Lyapunov functions, per active interval: every DMP interval long enough for its forcing
+    // term to fade (≥ τ/5) decreases V_d; every IBVS interval decreases the pose error, and the
+    // last one takes V_v down by two orders of magnitude. (Short IBVS intervals need not
+    // decrease V_v itself: with detected corners its ė̂_i term carries the detector's noise, about
+    // 1e-2 here, above the V_v of a nearly converged start: V_v falls to its bound, not to 0.)
     for interval in &summary.intervals {
         let long = interval.end - interval.start >= 5.0;
-        if interval.mode == Mode::Ibvs || long {
-            assert!(
+        let context = format!("{:?} [{}, {}]", interval.mode, interval.start, interval.end);
+        match interval.mode {
+            Mode::Dmp if long => assert!(
                 interval.v_end < interval.v_start,
-                "{:?} [{}, {}]: V from {} to {}",
-                interval.mode,
-                interval.start,
-                interval.end,
+                "{context}: V_d {} → {}",
                 interval.v_start,
                 interval.v_end
-            );
+            ),
+            Mode::Dmp => {}
+            Mode::Ibvs => assert!(
+                interval.e_p_end < interval.e_p_start,
+                "{context}: ‖e_p‖ {} → {}",
+                interval.e_p_start,
+                interval.e_p_end
+            ),
         }
     }
+    let last = summary.intervals.last().expect("intervals");
+    assert_eq!(last.mode, Mode::Ibvs);
+    assert!(
+        last.v_end <= 0.01 * last.v_start,
+        "final V_v {} → {}",
+        last.v_start,
+        last.v_end
+    );
 }
 
 #[test]

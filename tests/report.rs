@@ -33,7 +33,14 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
     // The switched system converges in every experiment; the DMP alone misses Experiment 3's
     // moved goal; IBVS alone cannot start without the marker.
     let row = |id: &str| rows.iter().find(|r| r.spec.id == id).expect("row");
-    for id in ["exp1", "exp2", "exp3"] {
+    for id in [
+        "exp1",
+        "exp2",
+        "exp3",
+        "exp1_projected",
+        "exp2_projected",
+        "exp3_projected",
+    ] {
         assert!(row(id).summary.final_norms.e_p <= 0.02, "{id}");
         assert!(row(id).converged_at.is_some(), "{id}");
     }

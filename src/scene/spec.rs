@@ -11,6 +11,13 @@ pub struct Scene {
     pub name: String,
     /// Simulated duration of a run, seconds.
     pub duration: f64,
+    /// Where the image features come from: OpenCV's ArUco detector on rendered frames (the
+    /// paper's pipeline) or the analytic projection of the corners.
+    #[serde(default = "d_features")]
+    pub features: FeatureSource,
+    /// Rendering and detection options (used with `features = "detected"`).
+    #[serde(default)]
+    pub vision: VisionSpec,
     /// Simulation, control and camera rates.
     #[serde(default)]
     pub rates: Rates,
@@ -45,6 +52,51 @@ pub struct Scene {
     /// When a run counts as diverged.
     #[serde(default)]
     pub limits: RunLimits,
+}
+
+/// The feature source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureSource {
+    /// Render the camera frame and detect the marker with OpenCV's ArUco module.
+    Detected,
+    /// Project the corners analytically (visibility by ray casts).
+    Projected,
+}
+
+fn d_features() -> FeatureSource {
+    FeatureSource::Detected
+}
+
+/// Rendering and detection options.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VisionSpec {
+    /// σ of Gaussian pixel noise, gray levels.
+    pub noise_sigma: f64,
+    /// σ of a Gaussian blur, pixels (0: none).
+    pub blur_sigma: f64,
+    /// Brightness gain (1: unchanged).
+    pub brightness: f64,
+    /// Plumb-bob lens distortion [k1, k2, p1, p2, k3]; the detector path undistorts the corners.
+    pub distortion: Option<[f64; 5]>,
+    /// Seed of the pixel noise.
+    pub seed: u64,
+    /// Rate at which camera frames are logged to Rerun (JPEG), Hz; 0 logs none.
+    pub image_log_hz: f64,
+}
+
+impl Default for VisionSpec {
+    fn default() -> Self {
+        Self {
+            noise_sigma: 0.0,
+            blur_sigma: 0.0,
+            brightness: 1.0,
+            distortion: None,
+            seed: 1,
+            image_log_hz: 5.0,
+        }
+    }
 }
 
 /// Rates of the three clocks, in Hz.
@@ -508,6 +560,26 @@ impl Scene {
             (1..=64).contains(&r.solver_iterations),
             "rates.solver_iterations",
             "must lie in 1..=64",
+        )?;
+        let v = &self.vision;
+        check(
+            v.noise_sigma.is_finite() && v.noise_sigma >= 0.0,
+            "vision.noise_sigma",
+            "must be ≥ 0",
+        )?;
+        check(
+            v.blur_sigma.is_finite() && v.blur_sigma >= 0.0,
+            "vision.blur_sigma",
+            "must be ≥ 0",
+        )?;
+        positive(v.brightness, "vision.brightness")?;
+        if let Some(d) = &v.distortion {
+            finite(d, "vision.distortion")?;
+        }
+        check(
+            v.image_log_hz.is_finite() && v.image_log_hz >= 0.0 && v.image_log_hz <= r.camera_hz,
+            "vision.image_log_hz",
+            "must lie in [0, rates.camera_hz]",
         )?;
         positive(self.robot.base_height, "robot.base_height")?;
         finite(&self.robot.initial_q, "robot.initial_q")?;

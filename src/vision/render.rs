@@ -201,7 +201,7 @@ impl Renderer {
                 .map(|i| {
                     let (a, b) = (image_corners.get(i), image_corners.get((i + 1) % 4));
                     match (a, b) {
-                        (Ok(a), Ok(b)) => f64::from((a - b).norm()),
+                        (Ok(a), Ok(b)) => (a - b).norm(),
                         _ => 0.0,
                     }
                 })
@@ -223,22 +223,43 @@ impl Renderer {
             ]
             .into_iter()
             .collect();
-            let homography = imgproc::get_perspective_transform(
-                &texture_corners,
-                &image_corners,
-                core::DECOMP_LU,
-            )?;
-            let mut warped = frame.clone();
-            imgproc::warp_perspective(
-                texture,
-                &mut warped,
-                &homography,
-                size,
-                imgproc::INTER_LINEAR,
-                core::BORDER_TRANSPARENT,
-                Scalar::default(),
-            )?;
-            frame = warped;
+            // Warp only into the marker's bounding box (clipped to the frame): the homography is
+            // shifted so the sub-image's origin is the box corner.
+            let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+            for c in image_corners.iter() {
+                x0 = x0.min(c.x);
+                y0 = y0.min(c.y);
+                x1 = x1.max(c.x);
+                y1 = y1.max(c.y);
+            }
+            let left = (x0.floor() as i32 - 1).clamp(0, size.width);
+            let top = (y0.floor() as i32 - 1).clamp(0, size.height);
+            let right = (x1.ceil() as i32 + 2).clamp(0, size.width);
+            let bottom = (y1.ceil() as i32 + 2).clamp(0, size.height);
+            if right > left && bottom > top {
+                let shifted: Vector<Point2f> = image_corners
+                    .iter()
+                    .map(|c| Point2f::new(c.x - left as f32, c.y - top as f32))
+                    .collect();
+                let homography = imgproc::get_perspective_transform(
+                    &texture_corners,
+                    &shifted,
+                    core::DECOMP_LU,
+                )?;
+                let roi = core::Rect::new(left, top, right - left, bottom - top);
+                let mut region = Mat::roi(&frame, roi)?.try_clone()?;
+                imgproc::warp_perspective(
+                    texture,
+                    &mut region,
+                    &homography,
+                    roi.size(),
+                    imgproc::INTER_LINEAR,
+                    core::BORDER_TRANSPARENT,
+                    Scalar::default(),
+                )?;
+                let mut target = Mat::roi_mut(&mut frame, roi)?;
+                region.copy_to(&mut target)?;
+            }
         }
         let mut faces: Vec<(f64, Vec<Point3<f64>>, u8)> = objects
             .iter()

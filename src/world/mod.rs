@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod convert;
+mod surfaces;
 
 use crate::pose::rotation_from_rpy;
 use crate::scene::Scene;
