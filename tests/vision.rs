@@ -6,15 +6,9 @@ use dmp_ibvs::vision::render::{Degradation, Renderer};
 use dmp_ibvs::vision::{Detector, Surface};
 use nalgebra::{Isometry3, Point2, Point3, Rotation3, UnitQuaternion, Vector3};
 
+/// The paper's camera (the scene defaults).
 fn pinhole() -> Pinhole {
-    Pinhole {
-        fx: 407.1,
-        fy: 407.1,
-        cx: 323.4,
-        cy: 205.6,
-        width: 640,
-        height: 420,
-    }
+    Pinhole::from(&dmp_ibvs::scene::Camera::default())
 }
 
 fn marker(id: u32) -> Marker {
@@ -40,8 +34,7 @@ fn table() -> Surface {
 }
 
 /// A camera at `distance` from the marker centre, its optical axis through the centre, tilted by
-/// `tilt` from the marker normal towards azimuth `azimuth`, rolled by `roll`, and aimed
-/// `offset` (normalised image units) off the centre.
+/// `tilt` from the marker normal towards azimuth `azimuth`, and rolled by `roll`.
 fn camera(distance: f64, tilt: f64, azimuth: f64, roll: f64) -> Isometry3<f64> {
     let direction = Vector3::new(
         tilt.sin() * azimuth.cos(),

@@ -10,7 +10,7 @@ mod surfaces;
 use crate::pose::rotation_from_rpy;
 use crate::scene::Scene;
 use arm::{Arm, ArmError, JointVector};
-use convert::{glam_from_vector, isometry_from_pose, pose_from_isometry, vector_from_glam};
+use convert::{glam_from_vector, isometry_from_pose, pose_from_isometry};
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rapier3d::prelude::*;
 
@@ -224,14 +224,6 @@ impl World {
             .filter_map(|(_, c)| c.shape().cast_ray(c.position(), &ray, length as f32, true))
             .map(f64::from)
             .reduce(f64::min)
-    }
-
-    /// Centre of mass of a body in world (for tests and drawing).
-    pub fn center_of_mass(&self, body: RigidBodyHandle) -> Option<Vector3<f64>> {
-        self.physics
-            .bodies
-            .get(body)
-            .map(|b| vector_from_glam(b.center_of_mass()))
     }
 }
 
