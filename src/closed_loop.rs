@@ -1,123 +1,26 @@
-//! One control step of the switched system, wired as the paper's block diagram:
+//! The closed-loop simulation of one scene, one control step at a time, wired as the paper's block
+//! diagram:
 //! world (arm) → camera & features → supervisor (Algorithm 1) → controller (IBVS | DMP)
 //! → twist integrator → resolved rate → world.
 
 use crate::camera::{Marker, Pinhole};
-use crate::demonstration::{Demonstration, DemonstrationError};
-use crate::dmp::{self, FitError, Weights};
+use crate::dmp::{self, Weights};
 use crate::features::{self, FeatureVector, Measurement};
 use crate::ibvs::{self, FeatureRateEstimator, Ibvs};
-use crate::pose::rotation_from_rpy;
 use crate::resolved_rate;
-use crate::scene::{DmpPhase, FeatureSource, Scene};
-use crate::state::{self, CommonState};
+use crate::scene::{DmpPhase, Scene};
+use crate::state;
 use crate::supervisor::{Decision, Mode, Supervisor};
 use crate::twist::{self, TwistIntegrator};
-use crate::vision::render::Degradation;
-use crate::vision::{Detection, Detector, Renderer, VisionError};
-use crate::world::arm::{ArmError, JointVector};
-use crate::world::{ArmState, World};
-use nalgebra::{Isometry3, SMatrix, Translation3, Vector3, Vector6};
+use crate::vision::{Detector, Renderer, VisionError};
+use crate::world::World;
+use nalgebra::{Isometry3, SMatrix, Vector6};
 
-/// A scene that cannot be simulated.
-#[derive(Debug, thiserror::Error)]
-pub enum SetupError {
-    /// The arm could not be built.
-    #[error(transparent)]
-    Arm(#[from] ArmError),
-    /// The demonstration could not be read.
-    #[error(transparent)]
-    Demonstration(#[from] DemonstrationError),
-    /// The DMP could not be fitted.
-    #[error("{file}: {source}")]
-    Fit {
-        /// The demonstration file.
-        file: String,
-        /// Why.
-        source: FitError,
-    },
-    /// OpenCV could not build the renderer or the detector.
-    #[error(transparent)]
-    Vision(#[from] VisionError),
-    /// The initial configuration is outside the joint limits.
-    #[error(
-        "key `robot.initial_q`: joint {joint} = {value} rad lies outside its limits [{lower}, {upper}]"
-    )]
-    InitialConfiguration {
-        /// Joint name.
-        joint: String,
-        /// Requested angle.
-        value: f64,
-        /// Lower limit.
-        lower: f64,
-        /// Upper limit.
-        upper: f64,
-    },
-}
+mod record;
+mod setup;
 
-/// T_{c*}^w: the scene's goal camera frame, given relative to the marker.
-pub fn world_from_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
-    marker.world_from_marker
-        * Isometry3::from_parts(
-            Translation3::from(Vector3::from(scene.goal.position)),
-            rotation_from_rpy(scene.goal.rpy),
-        )
-}
-
-/// The DMP's goal frame: the goal relative to the marker pose the demonstration was recorded
-/// with (`dmp.trained_marker_*`, default the marker's pose).
-pub fn world_from_dmp_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
-    let trained = Marker {
-        world_from_marker: Isometry3::from_parts(
-            Translation3::from(Vector3::from(
-                scene
-                    .dmp
-                    .trained_marker_position
-                    .unwrap_or(scene.marker.position),
-            )),
-            rotation_from_rpy(scene.dmp.trained_marker_rpy.unwrap_or(scene.marker.rpy)),
-        ),
-        ..marker.clone()
-    };
-    world_from_goal(scene, &trained)
-}
-
-/// The shipped demonstration's recipe applied to a scene: from the camera pose at
-/// `robot.initial_q` (read from the simulated arm) to the goal, through `via` (goal frame;
-/// default: the midpoint, 8 cm further from the marker).
-pub fn demonstration_for(
-    scene: &Scene,
-    via: Option<Vector3<f64>>,
-    duration: f64,
-    rate_hz: f64,
-) -> Result<Demonstration, SetupError> {
-    let mut world = World::new(scene)?;
-    let marker = Marker::from(&scene.marker);
-    let goal_from_start =
-        world_from_dmp_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;
-    let via = via.unwrap_or_else(|| {
-        goal_from_start.translation.vector / 2.0 + Vector3::new(0.0, 0.0, -0.08)
-    });
-    Ok(Demonstration::minimum_jerk(
-        &goal_from_start,
-        &via,
-        duration,
-        rate_hz,
-    ))
-}
-
-/// Which controller runs: the paper's switched system, or one of its halves as a baseline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
-pub enum Controller {
-    /// Algorithm 1 switches between the DMP and IBVS.
-    #[default]
-    Switched,
-    /// The DMP alone, whatever the camera sees.
-    Dmp,
-    /// IBVS alone; the arm is stopped as soon as the features are not usable (it never moves
-    /// blind).
-    Ibvs,
-}
+pub use record::{CameraFrame, Controller, StepRecord, Timings};
+pub use setup::{SetupError, demonstration_for, world_from_dmp_goal, world_from_goal};
 
 /// Phase of the two canonical systems.
 #[derive(Debug, Clone, Copy)]
@@ -126,93 +29,10 @@ struct Phase {
     z_o: f64,
 }
 
-/// A rendered camera frame and what the detector made of it.
-#[derive(Debug, Clone)]
-pub struct CameraFrame {
-    /// Gray levels, row-major, `width × height`.
-    pub image: Vec<u8>,
-    /// Width, px.
-    pub width: u32,
-    /// Height, px.
-    pub height: u32,
-    /// The detector's output (recorded pixels).
-    pub detection: Detection,
-    /// The analytic projection of the corners (ideal pixels), for comparison.
-    pub projected: Measurement,
-}
-
-/// Wall-clock time spent in each block, accumulated over a run.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Timings {
-    /// Rendering camera frames.
-    pub render: std::time::Duration,
-    /// ArUco detection.
-    pub detect: std::time::Duration,
-    /// Everything else in a control step: kinematics, projection, supervisor, controllers, DLS.
-    pub control: std::time::Duration,
-    /// Physics steps.
-    pub physics: std::time::Duration,
-    /// Telemetry (measured by the run loop).
-    pub logging: std::time::Duration,
-    /// Camera frames taken.
-    pub frames: u64,
-}
-
 /// The renderer and detector of the `detected` feature source.
 struct Vision {
     renderer: Renderer,
     detector: Detector,
-}
-
-/// Everything one control step produced, for telemetry and the summary.
-#[derive(Debug, Clone)]
-pub struct StepRecord {
-    /// Control step index.
-    pub step: u64,
-    /// Simulated time at the start of the step, seconds.
-    pub t: f64,
-    /// The arm as read at the start of the step.
-    pub arm: ArmState,
-    /// T_c^{c*}.
-    pub goal_from_camera: Isometry3<f64>,
-    /// e_p.
-    pub e_p: Vector6<f64>,
-    /// x = [e_p; ξ_{c*}].
-    pub x: CommonState,
-    /// The camera frame taken at this step, if one was due.
-    pub frame: Option<Measurement>,
-    /// Features of the latest camera frame.
-    pub measurement: Measurement,
-    /// e_i of the latest frame (when all four corners were found).
-    pub e_i: Option<FeatureVector>,
-    /// ė̂_i (when all four corners were found).
-    pub e_i_rate: Option<FeatureVector>,
-    /// Features match and ι̲ ≤ e_i ≤ ῑ.
-    pub usable: bool,
-    /// Algorithm 1's decision.
-    pub decision: Decision,
-    /// Algorithm 1's state after the decision.
-    pub supervisor: Supervisor,
-    /// Compensation time left, seconds.
-    pub compensation_left: f64,
-    /// Commanded acceleration ξ̇_{c*} (goal frame).
-    pub accel: Vector6<f64>,
-    /// V_d, while the DMP is active.
-    pub v_d: Option<f64>,
-    /// V_v, while IBVS is active.
-    pub v_v: Option<f64>,
-    /// Commanded joint velocities after clamping, rad/s.
-    pub qdot_command: JointVector,
-    /// Smallest singular value of the camera Jacobian.
-    pub sigma_min: f64,
-    /// DLS damping used.
-    pub damping: f64,
-    /// Canonical variables (z_p, z_o).
-    pub phase: (f64, f64),
-    /// IBVS-only baseline without usable features: the arm was stopped instead of moved.
-    pub halted: bool,
-    /// The rendered frame of this step's camera frame (`features = "detected"`).
-    pub camera_frame: Option<CameraFrame>,
 }
 
 /// The closed-loop simulation of one scene.
@@ -250,88 +70,6 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Build the world, fit the DMP to the scene's demonstration and record `s_i^*` at the goal.
-    pub fn new(scene: Scene) -> Result<Self, SetupError> {
-        let demonstration = Demonstration::read(&scene.dmp.demonstration)?;
-        let weights = dmp::fit(
-            &demonstration,
-            (&scene.dmp).into(),
-            scene.dmp.basis_p,
-            scene.dmp.basis_o,
-        )
-        .map_err(|source| SetupError::Fit {
-            file: scene.dmp.demonstration.display().to_string(),
-            source,
-        })?;
-        Self::with_weights(scene, weights)
-    }
-
-    /// Build with already fitted weights.
-    pub fn with_weights(scene: Scene, weights: Weights) -> Result<Self, SetupError> {
-        let mut world = World::new(&scene)?;
-        for (joint, value) in world.arm.joints.iter().zip(scene.robot.initial_q) {
-            if !(joint.lower..=joint.upper).contains(&value) {
-                return Err(SetupError::InitialConfiguration {
-                    joint: joint.name.clone(),
-                    value,
-                    lower: joint.lower,
-                    upper: joint.upper,
-                });
-            }
-        }
-        let pinhole = Pinhole::from(&scene.camera);
-        let marker = Marker::from(&scene.marker);
-        let world_from_goal = world_from_goal(&scene, &marker);
-        let world_from_dmp_goal = world_from_dmp_goal(&scene, &marker);
-        let at_goal = features::project(
-            &pinhole,
-            &world_from_goal.inverse(),
-            &marker.corners_in_world(),
-        );
-        let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
-        let arm = world.arm_state();
-        let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
-        let vision = match scene.features {
-            FeatureSource::Projected => None,
-            FeatureSource::Detected => {
-                let v = &scene.vision;
-                let detector = Detector::new(&pinhole, &marker, v.distortion)?;
-                let degradation = Degradation {
-                    noise_sigma: v.noise_sigma,
-                    blur_sigma: v.blur_sigma,
-                    brightness: v.brightness,
-                    distortion: v.distortion,
-                    seed: v.seed,
-                };
-                let renderer =
-                    Renderer::new(&pinhole, &marker, detector.dictionary(), degradation)?;
-                Some(Vision { renderer, detector })
-            }
-        };
-        Ok(Self {
-            timings: Timings::default(),
-            vision,
-            p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
-            rate_estimator: FeatureRateEstimator::new(&scene.ibvs),
-            supervisor: Supervisor::new(&scene.supervisor),
-            integrator: TwistIntegrator::default(),
-            phase: Phase { z_p: 1.0, z_o: 1.0 },
-            measurement,
-            step: 0,
-            frames_taken: 0,
-            previous_mode: None,
-            controller: Controller::Switched,
-            scene,
-            world,
-            pinhole,
-            marker,
-            world_from_goal,
-            world_from_dmp_goal,
-            ibvs,
-            weights,
-        })
-    }
-
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
         self.world.time

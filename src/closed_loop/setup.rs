@@ -1,0 +1,191 @@
+//! Building a [`Simulation`] from a scene: the world, the fitted DMP, the goal frames, the
+//! feature source; and the shipped demonstration's recipe.
+
+use super::record::{Controller, Timings};
+use super::{Phase, Simulation, Vision};
+use crate::camera::{Marker, Pinhole};
+use crate::demonstration::{Demonstration, DemonstrationError};
+use crate::dmp::{self, FitError, Weights};
+use crate::features;
+use crate::ibvs::{FeatureRateEstimator, Ibvs};
+use crate::pose::rotation_from_rpy;
+use crate::scene::{FeatureSource, Scene};
+use crate::state;
+use crate::supervisor::Supervisor;
+use crate::twist::TwistIntegrator;
+use crate::vision::render::Degradation;
+use crate::vision::{Detector, Renderer, VisionError};
+use crate::world::World;
+use crate::world::arm::ArmError;
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+/// A scene that cannot be simulated.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The arm could not be built.
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+    /// The demonstration could not be read.
+    #[error(transparent)]
+    Demonstration(#[from] DemonstrationError),
+    /// The DMP could not be fitted.
+    #[error("{file}: {source}")]
+    Fit {
+        /// The demonstration file.
+        file: String,
+        /// Why.
+        source: FitError,
+    },
+    /// OpenCV could not build the renderer or the detector.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+    /// The initial configuration is outside the joint limits.
+    #[error(
+        "key `robot.initial_q`: joint {joint} = {value} rad lies outside its limits [{lower}, {upper}]"
+    )]
+    InitialConfiguration {
+        /// Joint name.
+        joint: String,
+        /// Requested angle.
+        value: f64,
+        /// Lower limit.
+        lower: f64,
+        /// Upper limit.
+        upper: f64,
+    },
+}
+
+/// T_{c*}^w: the scene's goal camera frame, given relative to the marker.
+pub fn world_from_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
+    marker.world_from_marker
+        * Isometry3::from_parts(
+            Translation3::from(Vector3::from(scene.goal.position)),
+            rotation_from_rpy(scene.goal.rpy),
+        )
+}
+
+/// The DMP's goal frame: the goal relative to the marker pose the demonstration was recorded
+/// with (`dmp.trained_marker_*`, default the marker's pose).
+pub fn world_from_dmp_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
+    let trained = Marker {
+        world_from_marker: Isometry3::from_parts(
+            Translation3::from(Vector3::from(
+                scene
+                    .dmp
+                    .trained_marker_position
+                    .unwrap_or(scene.marker.position),
+            )),
+            rotation_from_rpy(scene.dmp.trained_marker_rpy.unwrap_or(scene.marker.rpy)),
+        ),
+        ..marker.clone()
+    };
+    world_from_goal(scene, &trained)
+}
+
+/// The shipped demonstration's recipe applied to a scene: from the camera pose at
+/// `robot.initial_q` (read from the simulated arm) to the goal, through `via` (goal frame;
+/// default: the midpoint, 8 cm further from the marker).
+pub fn demonstration_for(
+    scene: &Scene,
+    via: Option<Vector3<f64>>,
+    duration: f64,
+    rate_hz: f64,
+) -> Result<Demonstration, SetupError> {
+    let mut world = World::new(scene)?;
+    let marker = Marker::from(&scene.marker);
+    let goal_from_start =
+        world_from_dmp_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;
+    let via = via.unwrap_or_else(|| {
+        goal_from_start.translation.vector / 2.0 + Vector3::new(0.0, 0.0, -0.08)
+    });
+    Ok(Demonstration::minimum_jerk(
+        &goal_from_start,
+        &via,
+        duration,
+        rate_hz,
+    ))
+}
+
+impl Simulation {
+    /// Build the world, fit the DMP to the scene's demonstration and record `s_i^*` at the goal.
+    pub fn new(scene: Scene) -> Result<Self, SetupError> {
+        let demonstration = Demonstration::read(&scene.dmp.demonstration)?;
+        let weights = dmp::fit(
+            &demonstration,
+            (&scene.dmp).into(),
+            scene.dmp.basis_p,
+            scene.dmp.basis_o,
+        )
+        .map_err(|source| SetupError::Fit {
+            file: scene.dmp.demonstration.display().to_string(),
+            source,
+        })?;
+        Self::with_weights(scene, weights)
+    }
+
+    /// Build with already fitted weights.
+    pub fn with_weights(scene: Scene, weights: Weights) -> Result<Self, SetupError> {
+        let mut world = World::new(&scene)?;
+        for (joint, value) in world.arm.joints.iter().zip(scene.robot.initial_q) {
+            if !(joint.lower..=joint.upper).contains(&value) {
+                return Err(SetupError::InitialConfiguration {
+                    joint: joint.name.clone(),
+                    value,
+                    lower: joint.lower,
+                    upper: joint.upper,
+                });
+            }
+        }
+        let pinhole = Pinhole::from(&scene.camera);
+        let marker = Marker::from(&scene.marker);
+        let world_from_goal = world_from_goal(&scene, &marker);
+        let world_from_dmp_goal = world_from_dmp_goal(&scene, &marker);
+        let at_goal = features::project(
+            &pinhole,
+            &world_from_goal.inverse(),
+            &marker.corners_in_world(),
+        );
+        let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
+        let arm = world.arm_state();
+        let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
+        let vision = match scene.features {
+            FeatureSource::Projected => None,
+            FeatureSource::Detected => {
+                let v = &scene.vision;
+                let detector = Detector::new(&pinhole, &marker, v.distortion)?;
+                let degradation = Degradation {
+                    noise_sigma: v.noise_sigma,
+                    blur_sigma: v.blur_sigma,
+                    brightness: v.brightness,
+                    distortion: v.distortion,
+                    seed: v.seed,
+                };
+                let renderer =
+                    Renderer::new(&pinhole, &marker, detector.dictionary(), degradation)?;
+                Some(Vision { renderer, detector })
+            }
+        };
+        Ok(Self {
+            timings: Timings::default(),
+            vision,
+            p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
+            rate_estimator: FeatureRateEstimator::new(&scene.ibvs),
+            supervisor: Supervisor::new(&scene.supervisor),
+            integrator: TwistIntegrator::default(),
+            phase: Phase { z_p: 1.0, z_o: 1.0 },
+            measurement,
+            step: 0,
+            frames_taken: 0,
+            previous_mode: None,
+            controller: Controller::Switched,
+            scene,
+            world,
+            pinhole,
+            marker,
+            world_from_goal,
+            world_from_dmp_goal,
+            ibvs,
+            weights,
+        })
+    }
+}
