@@ -6,8 +6,10 @@
 
 mod keys;
 mod spec;
+mod validate;
 
 pub use spec::*;
+pub use validate::{ARUCO_DICTIONARIES, Invalid};
 
 use std::path::{Path, PathBuf};
 

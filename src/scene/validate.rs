@@ -1,0 +1,258 @@
+//! Range checks that the schema alone cannot express.
+
+use super::spec::Scene;
+
+/// A range violation: the key and what is wrong.
+#[derive(Debug)]
+pub struct Invalid {
+    /// Dotted key path.
+    pub key: String,
+    /// Explanation.
+    pub message: String,
+}
+
+fn check(ok: bool, key: impl Into<String>, message: impl Into<String>) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Invalid {
+            key: key.into(),
+            message: message.into(),
+        })
+    }
+}
+
+fn positive(value: f64, key: &str) -> Result<(), Invalid> {
+    check(
+        value.is_finite() && value > 0.0,
+        key,
+        format!("must be a positive number, got {value}"),
+    )
+}
+
+fn finite(values: &[f64], key: &str) -> Result<(), Invalid> {
+    check(
+        values.iter().all(|v| v.is_finite()),
+        key,
+        "must hold finite numbers",
+    )
+}
+
+/// OpenCV's predefined ArUco dictionaries, by the names its `PREDEFINED_DICTIONARY_NAME` uses.
+pub const ARUCO_DICTIONARIES: [&str; 21] = [
+    "DICT_4X4_50",
+    "DICT_4X4_100",
+    "DICT_4X4_250",
+    "DICT_4X4_1000",
+    "DICT_5X5_50",
+    "DICT_5X5_100",
+    "DICT_5X5_250",
+    "DICT_5X5_1000",
+    "DICT_6X6_50",
+    "DICT_6X6_100",
+    "DICT_6X6_250",
+    "DICT_6X6_1000",
+    "DICT_7X7_50",
+    "DICT_7X7_100",
+    "DICT_7X7_250",
+    "DICT_7X7_1000",
+    "DICT_ARUCO_ORIGINAL",
+    "DICT_APRILTAG_16h5",
+    "DICT_APRILTAG_25h9",
+    "DICT_APRILTAG_36h10",
+    "DICT_APRILTAG_36h11",
+];
+
+/// Number of markers in a predefined dictionary (from its name's suffix).
+fn dictionary_size(name: &str) -> u32 {
+    match name {
+        "DICT_ARUCO_ORIGINAL" => 1024,
+        "DICT_APRILTAG_16h5" => 30,
+        "DICT_APRILTAG_25h9" => 35,
+        "DICT_APRILTAG_36h10" => 2320,
+        "DICT_APRILTAG_36h11" => 587,
+        _ => name
+            .rsplit('_')
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0),
+    }
+}
+
+impl Scene {
+    /// Range checks that the schema alone cannot express.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        positive(self.duration, "duration")?;
+        let r = &self.rates;
+        positive(r.physics_hz, "rates.physics_hz")?;
+        positive(r.control_hz, "rates.control_hz")?;
+        positive(r.camera_hz, "rates.camera_hz")?;
+        let ratio = r.physics_hz / r.control_hz;
+        check(
+            ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9,
+            "rates.physics_hz",
+            format!(
+                "must be a whole multiple of rates.control_hz ({}), got {}",
+                r.control_hz, r.physics_hz
+            ),
+        )?;
+        check(
+            r.camera_hz <= r.control_hz,
+            "rates.camera_hz",
+            "must not exceed rates.control_hz",
+        )?;
+        check(
+            (1..=64).contains(&r.solver_iterations),
+            "rates.solver_iterations",
+            "must lie in 1..=64",
+        )?;
+        let v = &self.vision;
+        check(
+            v.noise_sigma.is_finite() && v.noise_sigma >= 0.0,
+            "vision.noise_sigma",
+            "must be ≥ 0",
+        )?;
+        check(
+            v.blur_sigma.is_finite() && v.blur_sigma >= 0.0,
+            "vision.blur_sigma",
+            "must be ≥ 0",
+        )?;
+        positive(v.brightness, "vision.brightness")?;
+        if let Some(d) = &v.distortion {
+            finite(d, "vision.distortion")?;
+        }
+        check(
+            v.image_log_hz.is_finite() && v.image_log_hz >= 0.0 && v.image_log_hz <= r.camera_hz,
+            "vision.image_log_hz",
+            "must lie in [0, rates.camera_hz]",
+        )?;
+        positive(self.robot.base_height, "robot.base_height")?;
+        finite(&self.robot.initial_q, "robot.initial_q")?;
+        let c = &self.camera;
+        positive(c.fx, "camera.fx")?;
+        positive(c.fy, "camera.fy")?;
+        check(c.width > 0, "camera.width", "must be at least 1 pixel")?;
+        check(c.height > 0, "camera.height", "must be at least 1 pixel")?;
+        check(
+            (0.0..=f64::from(c.width)).contains(&c.cx),
+            "camera.cx",
+            format!("must lie inside the image width [0, {}]", c.width),
+        )?;
+        check(
+            (0.0..=f64::from(c.height)).contains(&c.cy),
+            "camera.cy",
+            format!("must lie inside the image height [0, {}]", c.height),
+        )?;
+        finite(&self.table.top_center, "table.top_center")?;
+        for (i, s) in self.table.size.iter().enumerate() {
+            positive(*s, &format!("table.size[{i}]"))?;
+        }
+        let m = &self.marker;
+        check(
+            ARUCO_DICTIONARIES.contains(&m.dictionary.as_str()),
+            "marker.dictionary",
+            format!(
+                "unknown dictionary `{}`; one of {}",
+                m.dictionary,
+                ARUCO_DICTIONARIES.join(", ")
+            ),
+        )?;
+        check(
+            m.id < dictionary_size(&m.dictionary),
+            "marker.id",
+            format!(
+                "must be below {} for {}",
+                dictionary_size(&m.dictionary),
+                m.dictionary
+            ),
+        )?;
+        positive(m.side, "marker.side")?;
+        finite(&m.position, "marker.position")?;
+        finite(&m.rpy, "marker.rpy")?;
+        finite(&self.goal.position, "goal.position")?;
+        finite(&self.goal.rpy, "goal.rpy")?;
+        check(
+            self.goal.position[2] > 0.0,
+            "goal.position",
+            "the goal camera must stand in front of the marker (z > 0 in the marker frame)",
+        )?;
+        for (i, b) in self.obstacles.iter().enumerate() {
+            for (j, s) in b.size.iter().enumerate() {
+                positive(*s, &format!("obstacles[{i}].size[{j}]"))?;
+            }
+        }
+        for (i, o) in self.occluders.iter().enumerate() {
+            for (j, s) in o.size.iter().enumerate() {
+                positive(*s, &format!("occluders[{i}].size[{j}]"))?;
+            }
+            for w in &o.windows {
+                check(
+                    w[0].is_finite() && w[1].is_finite() && w[0] < w[1],
+                    format!("occluders[{i}].windows"),
+                    format!("each window must be [start, end] with start < end, got {w:?}"),
+                )?;
+            }
+        }
+        let d = &self.dmp;
+        for (value, key) in [
+            (d.alpha_v, "dmp.alpha_v"),
+            (d.beta_v, "dmp.beta_v"),
+            (d.alpha_w, "dmp.alpha_w"),
+            (d.beta_w, "dmp.beta_w"),
+            (d.alpha_zp, "dmp.alpha_zp"),
+            (d.alpha_zo, "dmp.alpha_zo"),
+            (d.tau, "dmp.tau"),
+            (d.epsilon_2, "dmp.epsilon_2"),
+        ] {
+            positive(value, key)?;
+        }
+        check(
+            d.basis_p >= 2,
+            "dmp.basis_p",
+            "needs at least 2 basis functions",
+        )?;
+        check(
+            d.basis_o >= 2,
+            "dmp.basis_o",
+            "needs at least 2 basis functions",
+        )?;
+        let i = &self.ibvs;
+        positive(i.k_p, "ibvs.k_p")?;
+        positive(i.k_v, "ibvs.k_v")?;
+        positive(i.rate_filter, "ibvs.rate_filter")?;
+        positive(i.epsilon_1, "ibvs.epsilon_1")?;
+        let s = &self.supervisor;
+        positive(s.iota_upper[0], "supervisor.iota_upper")?;
+        positive(s.iota_upper[1], "supervisor.iota_upper")?;
+        if let Some(lower) = s.iota_lower {
+            check(
+                lower[0] < s.iota_upper[0] && lower[1] < s.iota_upper[1],
+                "supervisor.iota_lower",
+                "must be below supervisor.iota_upper element-wise",
+            )?;
+        }
+        check(
+            s.mu.is_finite() && s.mu >= 1.0,
+            "supervisor.mu",
+            format!("μ = κ̄/κ̲ must be at least 1, got {}", s.mu),
+        )?;
+        positive(s.beta, "supervisor.beta")?;
+        check(
+            s.epsilon_fraction > 0.0 && s.epsilon_fraction < 1.0,
+            "supervisor.epsilon_fraction",
+            "ε/β̲ must lie in (0, 1) so that 0 < ε < β̲",
+        )?;
+        check(s.n_bar >= 1, "supervisor.n_bar", "N̄ must be at least 1")?;
+        check(s.n_0 >= 1, "supervisor.n_0", "N_0 must be at least 1")?;
+        if let Some(tau_a) = s.tau_a {
+            positive(tau_a, "supervisor.tau_a")?;
+        }
+        positive(self.resolved_rate.damping_max, "resolved_rate.damping_max")?;
+        positive(
+            self.resolved_rate.singular_threshold,
+            "resolved_rate.singular_threshold",
+        )?;
+        positive(self.limits.max_pose_error, "limits.max_pose_error")?;
+        Ok(())
+    }
+}
