@@ -71,24 +71,27 @@ fn the_same_scene_gives_the_same_summary_to_the_last_digit() {
     assert_eq!(a, b);
 }
 
-/// Every entity path a recording holds.
-fn entity_paths(file: &Path) -> BTreeSet<String> {
+/// Every entity path a recording holds, and every `entity:component` pair.
+fn entity_paths(file: &Path) -> (BTreeSet<String>, BTreeSet<String>) {
     use rerun::external::re_log_encoding::DecoderApp;
     let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let mut paths = BTreeSet::new();
+    let mut components = BTreeSet::new();
     for message in DecoderApp::decode_lazy(reader) {
         if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
             let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            paths.insert(
-                chunk
-                    .entity_path()
-                    .to_string()
-                    .trim_start_matches('/')
-                    .to_owned(),
-            );
+            let path = chunk
+                .entity_path()
+                .to_string()
+                .trim_start_matches('/')
+                .to_owned();
+            for descriptor in chunk.component_descriptors() {
+                components.insert(format!("{path}:{}", descriptor.component));
+            }
+            paths.insert(path);
         }
     }
-    paths
+    (paths, components)
 }
 
 #[test]
@@ -101,7 +104,18 @@ fn a_saved_recording_reads_back_with_the_documented_entities() {
         ..Sinks::default()
     });
     assert_eq!(summary.switches.len(), 1);
-    let paths = entity_paths(&file);
+    let (paths, components) = entity_paths(&file);
+    // The rendered frames are in the recording, under the camera's Pinhole.
+    assert!(
+        components
+            .iter()
+            .any(|c| c.starts_with("world/camera/image:EncodedImage:blob")),
+        "no camera frame in {:#?}",
+        components
+            .iter()
+            .filter(|c| c.starts_with("world/camera/image"))
+            .collect::<Vec<_>>()
+    );
     for expected in [
         "world/robot/base",
         "world/robot/right_upper_shoulder",
@@ -110,6 +124,9 @@ fn a_saved_recording_reads_back_with_the_documented_entities() {
         "world/camera/image",
         "world/camera/image/features/current",
         "world/camera/image/features/desired",
+        "world/camera/image/features/detected",
+        "world/camera/image/features/projected",
+        "world/camera/image/features/rejected",
         "world/goal_camera",
         "world/marker/corners",
         "signals/q",
