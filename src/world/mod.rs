@@ -12,6 +12,7 @@ use crate::scene::Scene;
 use arm::{Arm, ArmError, JointVector};
 use convert::{glam_from_vector, isometry_from_pose, pose_from_isometry};
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use parry3d::query::Ray;
 use rapier3d::prelude::*;
 
 /// What an environment collider stands for.
@@ -207,6 +208,8 @@ impl World {
         if length <= 0.0 {
             return None;
         }
+        // parry3d's ray cast against each collider's shape at its pose (the same parry3d that
+        // rapier builds on).
         let ray = Ray::new(
             glam_from_vector(&from.coords),
             glam_from_vector(&(direction / length)),
