@@ -8,7 +8,6 @@
 
 use crate::pose::{quaternion_exp2, quaternion_log2};
 use nalgebra::{Isometry3, Vector3, Vector6};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The CSV header.
@@ -154,9 +153,9 @@ impl Demonstration {
         let mut out = HEADER.join(",");
         out.push('\n');
         for s in &self.samples {
-            let _ = write!(out, "{:.6}", s.t);
+            out.push_str(&format!("{:.6}", s.t));
             for v in s.e_p.iter().chain(s.xi.iter()).chain(s.xi_dot.iter()) {
-                let _ = write!(out, ",{v:.9e}");
+                out.push_str(&format!(",{v:.9e}"));
             }
             out.push('\n');
         }

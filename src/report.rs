@@ -8,7 +8,6 @@ use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
 use crate::scene::{self, FeatureSource, SceneError};
 use crate::summary::Summary;
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -324,8 +323,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
             None => number(ours),
         };
         let table = |k: usize| p.table.map(|t| t[k]);
-        let _ = writeln!(
-            out,
+        out.push_str(&format!(
             "| {} | {:?} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} |",
             row.spec.id,
             row.spec.controller,
@@ -339,7 +337,8 @@ pub fn table_markdown(rows: &[Row]) -> String {
             row.converged_at
                 .map_or_else(|| "—".to_owned(), |t| format!("{t:.2}")),
             status(&row.summary),
-        );
+        ));
+        out.push('\n');
     }
     out
 }
@@ -354,8 +353,7 @@ pub fn table_csv(rows: &[Row]) -> String {
         let n = &row.summary.final_norms;
         let p = row.spec.paper;
         let table = |k: usize| p.table.map(|t| t[k]);
-        let _ = writeln!(
-            out,
+        out.push_str(&format!(
             "{},{:?},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{}",
             row.spec.id,
             row.spec.controller,
@@ -372,7 +370,8 @@ pub fn table_csv(rows: &[Row]) -> String {
             cell(p.e_p),
             cell(row.converged_at),
             status(&row.summary),
-        );
+        ));
+        out.push('\n');
     }
     out
 }
