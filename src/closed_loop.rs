@@ -211,7 +211,7 @@ impl Simulation {
             Mode::Ibvs => {
                 let s = self.measurement.s;
                 let rate = e_i_rate.unwrap_or_default();
-                let xi_c_dot = self.ibvs.acceleration(&s, &rate);
+                let (xi_c_dot, v_v) = self.ibvs.law(&s, &rate);
                 (
                     twist::goal_acceleration_from_camera(
                         &goal_from_camera.rotation,
@@ -219,7 +219,7 @@ impl Simulation {
                         &xi_c_dot,
                     ),
                     None,
-                    Some(self.ibvs.lyapunov(&s, &rate)),
+                    Some(v_v),
                 )
             }
         };

@@ -78,19 +78,26 @@ impl Ibvs {
     /// Eq. (eq:IBVS_control): `ξ̇_c = L̂_i^+(s_i, Z^*) (−k_p e_i − k_v ė̂_i)`, the camera
     /// acceleration in the camera frame.
     pub fn acceleration(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> Vector6<f64> {
-        let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
-        l_pinv * (-self.k_p * self.error(s) - self.k_v * e_i_rate)
+        self.law(s, e_i_rate).0
     }
 
     /// Eq. (eq:IBVS_Lyapunov): `V_v = ρᵀ Q ρ` with `ρ = [e_i; ė_i]` and
     /// `Q = [[½M, ε₁/4 M], [ε₁/4 M, ½M]]`, `M = (L̂_i^+)ᵀ L̂_i^+`.
     pub fn lyapunov(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> f64 {
+        self.law(s, e_i_rate).1
+    }
+
+    /// The acceleration of (eq:IBVS_control) and `V_v` of (eq:IBVS_Lyapunov) together, sharing
+    /// one pseudo-inverse `L̂_i^+` (what a control step needs).
+    pub fn law(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> (Vector6<f64>, f64) {
         let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
-        let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
         let e = self.error(s);
-        0.5 * e.dot(&(m * e))
+        let acceleration = l_pinv * (-self.k_p * e - self.k_v * e_i_rate);
+        let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
+        let v_v = 0.5 * e.dot(&(m * e))
             + 0.5 * self.epsilon_1 * e.dot(&(m * e_i_rate))
-            + 0.5 * e_i_rate.dot(&(m * e_i_rate))
+            + 0.5 * e_i_rate.dot(&(m * e_i_rate));
+        (acceleration, v_v)
     }
 }
 
