@@ -269,7 +269,6 @@ impl Simulation {
             v_v,
             qdot_command,
             sigma_min: solution.sigma_min,
-            damping: solution.damping,
             phase: (self.phase.z_p, self.phase.z_o),
             halted,
             camera_frame,

@@ -136,7 +136,6 @@ mod tests {
                 lower: -1.0,
                 upper: 1.0,
                 velocity: 1.5,
-                effort: 50.0,
             })
             .collect();
         let q = JointVector::from_element(0.0);

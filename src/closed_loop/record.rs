@@ -94,8 +94,6 @@ pub struct StepRecord {
     pub qdot_command: JointVector,
     /// Smallest singular value of the camera Jacobian.
     pub sigma_min: f64,
-    /// DLS damping used.
-    pub damping: f64,
     /// Canonical variables (z_p, z_o).
     pub phase: (f64, f64),
     /// IBVS-only baseline without usable features: the arm was stopped instead of moved.

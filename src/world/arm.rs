@@ -41,8 +41,6 @@ pub struct Joint {
     pub upper: f64,
     /// Velocity limit, rad/s.
     pub velocity: f64,
-    /// Effort limit, N·m.
-    pub effort: f64,
 }
 
 /// One rigid link, for drawing.
@@ -178,7 +176,6 @@ impl Arm {
                 lower: limit.lower,
                 upper: limit.upper,
                 velocity: limit.velocity,
-                effort: limit.effort,
             });
         }
         let links: Vec<Link> = handles
