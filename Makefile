@@ -39,13 +39,16 @@ demo: build viewer
 test: deps viewer
 	cargo test --release --locked
 
-## Speed of Experiment 1 headless with --save (see README "Speed").
+## Speed of Experiment 1 headless with --save (see README "Speed"), and how much detector noise
+## reaches the commanded acceleration (README "Vision").
 bench: build
 	taskset -c 0 cargo bench --locked --bench realtime
+	cargo bench --locked --bench accel_noise
 
-## Regenerate the shipped demonstration from the Experiment 1 scene.
+## Regenerate the shipped demonstrations from their scenes (Experiment 1, behind the walls).
 assets: build
 	$(BIN) demo scenes/exp1.toml -o assets/exp1_demo.csv
+	$(BIN) demo scenes/exp3_walls.toml -o assets/exp3_walls_demo.csv
 
 ## The paper's experiments and baselines: table, figures, recordings under out/report; the table
 ## and figures shown in the README are refreshed under docs/report.

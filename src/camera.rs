@@ -66,12 +66,73 @@ impl Pinhole {
     }
 }
 
+/// How the marker's centre moves: an offset from its initial position, in world.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MarkerMotion {
+    /// Constant velocity (m/s) from `start` to `end` (s).
+    Velocity {
+        /// Velocity in world, m/s.
+        velocity: Vector3<f64>,
+        /// Start time, s.
+        start: f64,
+        /// End time, s.
+        end: f64,
+    },
+    /// Piecewise-linear offsets `(t, offset)`, held before the first and after the last.
+    Waypoints(Vec<(f64, Vector3<f64>)>),
+}
+
+impl MarkerMotion {
+    /// The offset from the initial position at time `t`, m.
+    pub fn offset(&self, t: f64) -> Vector3<f64> {
+        match self {
+            MarkerMotion::Velocity {
+                velocity,
+                start,
+                end,
+            } => velocity * (t.min(*end) - start).max(0.0),
+            MarkerMotion::Waypoints(points) => {
+                let after = points.iter().position(|(time, _)| *time > t);
+                match after {
+                    None => points.last().map_or_else(Vector3::zeros, |p| p.1),
+                    Some(0) => points[0].1,
+                    Some(k) => {
+                        let ((t0, a), (t1, b)) = (points[k - 1], points[k]);
+                        a + (b - a) * ((t - t0) / (t1 - t0))
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl From<&scene::MotionSpec> for MarkerMotion {
+    fn from(m: &scene::MotionSpec) -> Self {
+        match (&m.velocity, &m.waypoints) {
+            (Some(v), _) => MarkerMotion::Velocity {
+                velocity: Vector3::from(*v),
+                start: m.start,
+                end: m.end.unwrap_or(f64::INFINITY),
+            },
+            (None, waypoints) => MarkerMotion::Waypoints(
+                waypoints
+                    .iter()
+                    .flatten()
+                    .map(|r| (r[0], Vector3::new(r[1], r[2], r[3])))
+                    .collect(),
+            ),
+        }
+    }
+}
+
 /// The ArUco marker: its pose and its four corners.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Marker {
-    /// Marker frame in world: origin at the centre, z out of the printed face, x to the right
-    /// and y up as the marker is read.
+    /// Marker frame in world at the start: origin at the centre, z out of the printed face, x to
+    /// the right and y up as the marker is read.
     pub world_from_marker: Isometry3<f64>,
+    /// How it moves, if it does.
+    pub motion: Option<MarkerMotion>,
     /// Side length of the black square, metres.
     pub side: f64,
     /// Dictionary name.
@@ -87,6 +148,7 @@ impl From<&scene::Marker> for Marker {
                 Translation3::from(Vector3::from(m.position)),
                 rotation_from_rpy(m.rpy),
             ),
+            motion: m.motion.as_ref().map(MarkerMotion::from),
             side: m.side,
             dictionary: m.dictionary.clone(),
             id: m.id,
@@ -95,6 +157,36 @@ impl From<&scene::Marker> for Marker {
 }
 
 impl Marker {
+    /// Where the marker is at time `t` (its initial pose when it does not move).
+    pub fn world_from_marker_at(&self, t: f64) -> Isometry3<f64> {
+        match &self.motion {
+            None => self.world_from_marker,
+            Some(motion) => Translation3::from(motion.offset(t)) * self.world_from_marker,
+        }
+    }
+
+    /// Cells across the marker's black square (its bit grid plus the black border), from the
+    /// predefined dictionary's name.
+    pub fn cells(&self) -> i32 {
+        match self.dictionary.as_str() {
+            d if d.starts_with("DICT_4X4") => 6,
+            d if d.starts_with("DICT_5X5") | (d == "DICT_ARUCO_ORIGINAL") => 7,
+            d if d.starts_with("DICT_6X6") | d.starts_with("DICT_APRILTAG_36") => 8,
+            d if d.starts_with("DICT_APRILTAG_16") => 6,
+            d if d.starts_with("DICT_APRILTAG_25") => 7,
+            _ => 9,
+        }
+    }
+
+    /// The marker as it is at time `t`, standing still there.
+    pub fn at(&self, t: f64) -> Marker {
+        Marker {
+            world_from_marker: self.world_from_marker_at(t),
+            motion: None,
+            ..self.clone()
+        }
+    }
+
     /// The four corners in the marker frame, in OpenCV's ArUco order (top-left, top-right,
     /// bottom-right, bottom-left as the marker is read). This is the feature order of `s_i`.
     pub fn corners_in_marker(&self) -> [Point3<f64>; 4] {
@@ -111,5 +203,29 @@ impl Marker {
     pub fn corners_in_world(&self) -> [Point3<f64>; 4] {
         self.corners_in_marker()
             .map(|corner| self.world_from_marker * corner)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn waypoints_interpolate_and_hold_and_velocity_starts_and_ends() {
+        let path = MarkerMotion::Waypoints(vec![
+            (1.0, Vector3::new(0.0, 0.0, 0.0)),
+            (3.0, Vector3::new(0.2, 0.0, 0.0)),
+        ]);
+        assert_eq!(path.offset(0.0), Vector3::zeros());
+        assert!((path.offset(2.0) - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
+        assert_eq!(path.offset(9.0), Vector3::new(0.2, 0.0, 0.0));
+        let constant = MarkerMotion::Velocity {
+            velocity: Vector3::new(0.0, 0.01, 0.0),
+            start: 10.0,
+            end: 20.0,
+        };
+        assert_eq!(constant.offset(5.0), Vector3::zeros());
+        assert!((constant.offset(15.0) - Vector3::new(0.0, 0.05, 0.0)).norm() < 1e-12);
+        assert!((constant.offset(30.0) - Vector3::new(0.0, 0.1, 0.0)).norm() < 1e-12);
     }
 }

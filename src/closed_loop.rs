@@ -5,21 +5,26 @@
 
 use crate::camera::{Marker, Pinhole};
 use crate::dmp::{self, Weights};
-use crate::features::{self, FeatureVector, Measurement};
-use crate::ibvs::{self, FeatureRateEstimator, Ibvs};
+use crate::faults::Faults;
+use crate::features::{FeatureVector, Measurement};
+use crate::handover::Handover;
+use crate::ibvs::{FeatureRateEstimator, Ibvs};
 use crate::resolved_rate;
 use crate::scene::{DmpPhase, Scene};
 use crate::state;
 use crate::supervisor::{Decision, Mode, Supervisor};
 use crate::twist::{self, TwistIntegrator};
+use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, VisionError};
-use crate::world::World;
+use crate::world::arm::JointVector;
+use crate::world::{ArmState, World};
 use nalgebra::{Isometry3, SMatrix, Vector6};
 
 mod record;
+mod sense;
 mod setup;
 
-pub use record::{CameraFrame, Controller, StepRecord, Timings};
+pub use record::{CameraFrame, Controller, RejectedCorners, Sensed, StepRecord, Timings};
 pub use setup::{SetupError, demonstration_for, world_from_dmp_goal, world_from_goal};
 
 /// Phase of the two canonical systems.
@@ -29,10 +34,41 @@ struct Phase {
     z_o: f64,
 }
 
-/// The renderer and detector of the `detected` feature source.
+/// The renderer, detector and trust gates of the `detected` feature source.
 struct Vision {
     renderer: Renderer,
     detector: Detector,
+    gates: TrustGates,
+}
+
+/// Stage 1's output: where the camera is relative to the goal.
+struct Pose {
+    goal_from_camera: Isometry3<f64>,
+    e_p: Vector6<f64>,
+    x: state::CommonState,
+    /// ξ_c, the camera twist in the camera frame.
+    xi_c: Vector6<f64>,
+}
+
+/// The image error of the held features.
+struct ImageError {
+    e_i: Option<FeatureVector>,
+    e_i_rate: Option<FeatureVector>,
+    usable: bool,
+}
+
+/// Stage 4's output.
+struct Command {
+    accel: Vector6<f64>,
+    v_d: Option<f64>,
+    v_v: Option<f64>,
+}
+
+/// Stages 5–7's output.
+struct Actuation {
+    qdot_command: JointVector,
+    sigma_min: f64,
+    physics_time: std::time::Duration,
 }
 
 /// The closed-loop simulation of one scene.
@@ -45,8 +81,10 @@ pub struct Simulation {
     pub pinhole: Pinhole,
     /// The marker.
     pub marker: Marker,
-    /// T_{c*}^w, the goal camera frame in world (relative to where the marker is).
+    /// T_{c*}^w, the goal camera frame in world (relative to where the marker is now).
     pub world_from_goal: Isometry3<f64>,
+    /// The goal camera frame c* in the marker frame (the scene's `goal`).
+    pub marker_from_goal: Isometry3<f64>,
     /// The DMP's goal frame (relative to where the marker was when it was trained).
     pub world_from_dmp_goal: Isometry3<f64>,
     /// The IBVS controller.
@@ -58,6 +96,8 @@ pub struct Simulation {
     /// Time spent per block so far.
     pub timings: Timings,
     vision: Option<Vision>,
+    faults: Faults,
+    handover: Handover,
     p_d: SMatrix<f64, 12, 12>,
     rate_estimator: FeatureRateEstimator,
     supervisor: Supervisor,
@@ -66,6 +106,8 @@ pub struct Simulation {
     measurement: Measurement,
     step: u64,
     frames_taken: u64,
+    /// Camera frames in a row without complete features.
+    frames_missing: usize,
     previous_mode: Option<Mode>,
 }
 
@@ -93,79 +135,98 @@ impl Simulation {
             .all(|(k, e)| (lower[k % 2]..=upper[k % 2]).contains(e))
     }
 
-    /// Measure the features of a camera frame: the analytic projection, and with the
-    /// `detected` source the rendered frame through the ArUco detector.
-    fn take_frame(
-        &mut self,
-        world_from_camera: &Isometry3<f64>,
-    ) -> Result<(Measurement, Option<CameraFrame>), VisionError> {
-        let projected =
-            features::measure(&self.world, &self.pinhole, &self.marker, world_from_camera);
-        let Some(vision) = &mut self.vision else {
-            return Ok((projected, None));
-        };
-        let started = std::time::Instant::now();
-        let eye = nalgebra::Point3::from(world_from_camera.translation.vector);
-        let (table, objects) = self.world.surfaces(&eye);
-        let image = vision
-            .renderer
-            .render(world_from_camera, &table, &objects)?;
-        let rendered = std::time::Instant::now();
-        let detection = vision.detector.detect(&image)?;
-        let measurement = vision.detector.measurement(&detection, &projected)?;
-        self.timings.render += rendered - started;
-        self.timings.detect += rendered.elapsed();
-        use opencv::prelude::MatTraitConstManual as _;
-        let frame = CameraFrame {
-            image: image.data_bytes()?.to_vec(),
-            width: self.pinhole.width,
-            height: self.pinhole.height,
-            detection,
-            projected,
-        };
-        Ok((measurement, Some(frame)))
-    }
-
-    /// Run one control step.
+    /// Run one control step: one call per block of the paper's diagram.
     pub fn step(&mut self) -> Result<StepRecord, VisionError> {
         let started = std::time::Instant::now();
         let vision_before = self.timings.render + self.timings.detect;
         let t = self.world.time;
-        let dt = self.control_dt();
-        // 1. The arm, read from the multibody.
+        // 1. The arm, read from the multibody, and the goal where the marker is now.
+        self.world_from_goal = self.marker.world_from_marker_at(t) * self.marker_from_goal;
         let arm = self.world.arm_state();
+        let pose = self.pose(&arm);
+        // 2. Camera & features, at the camera rate.
+        let sensed = self.sense(t, &arm.world_from_camera, &pose.xi_c)?;
+        let image = self.image_error();
+        // 3. Supervisor (Algorithm 1), or a fixed subsystem for the baselines; the hand-over
+        //    options (off by default) act on its input and on the DMP's initial twist.
+        let seen_usable = self.handover.debounce(t, image.usable);
+        let decision = self.supervise(t, seen_usable);
+        self.hand_over(&decision);
+        let halted = self.controller == Controller::Ibvs && !image.usable;
+        // 4. Controller.
+        let command = self.control(decision.mode, &arm, &pose, &image);
+        // 5. Integrate the acceleration; 6. resolved rate; 7. advance the world.
+        let accel = if halted {
+            Vector6::zeros()
+        } else {
+            command.accel
+        };
+        let actuation = self.actuate(&arm, &accel, halted);
+        self.advance_phase(decision.mode, self.control_dt());
+
+        let record = StepRecord {
+            step: self.step,
+            t,
+            arm,
+            goal_from_camera: pose.goal_from_camera,
+            e_p: pose.e_p,
+            x: pose.x,
+            frame: sensed.frame,
+            measurement: self.measurement.clone(),
+            e_i: image.e_i,
+            e_i_rate: image.e_i_rate,
+            usable: image.usable,
+            decision,
+            compensation_left: self.supervisor.compensation_left(t),
+            supervisor: self.supervisor.clone(),
+            accel,
+            v_d: command.v_d,
+            v_v: command.v_v,
+            qdot_command: actuation.qdot_command,
+            sigma_min: actuation.sigma_min,
+            phase: (self.phase.z_p, self.phase.z_o),
+            halted,
+            camera_frame: sensed.camera_frame,
+            fault: sensed.fault,
+            rejection: sensed.rejection,
+            world_from_marker: self.marker.world_from_marker_at(t),
+        };
+        self.step += 1;
+        let vision_after = self.timings.render + self.timings.detect;
+        self.timings.control += started
+            .elapsed()
+            .saturating_sub(actuation.physics_time)
+            .saturating_sub(vision_after.saturating_sub(vision_before));
+        Ok(record)
+    }
+
+    /// Stage 1: the pose error and twists of the camera relative to the goal.
+    fn pose(&self, arm: &ArmState) -> Pose {
         let goal_from_camera = self.world_from_goal.inverse() * arm.world_from_camera;
         let e_p = state::pose_error(&goal_from_camera);
         let xi_goal = self.integrator.xi_goal;
-        let x = state::common_state(&e_p, &xi_goal);
-        let xi_c = twist::camera_twist(&goal_from_camera.rotation, &xi_goal);
+        Pose {
+            goal_from_camera,
+            e_p,
+            x: state::common_state(&e_p, &xi_goal),
+            xi_c: twist::camera_twist(&goal_from_camera.rotation, &xi_goal),
+        }
+    }
 
-        // 2. Camera & features, at the camera rate.
-        let frame_due = t + 1e-9 >= self.frames_taken as f64 / self.scene.rates.camera_hz;
-        let mut camera_frame = None;
-        let frame = if frame_due {
-            self.frames_taken += 1;
-            self.timings.frames += 1;
-            let (m, rendered) = self.take_frame(&arm.world_from_camera)?;
-            camera_frame = rendered;
-            if m.is_complete() {
-                let e_i = self.ibvs.error(&m.s);
-                let model = ibvs::model_feature_rate(&self.ibvs, &m.s, &xi_c);
-                self.rate_estimator.update(t, &e_i, &model);
-            } else {
-                self.rate_estimator.reset();
-            }
-            self.measurement = m.clone();
-            Some(m)
-        } else {
-            None
-        };
+    /// `e_i`, ė̂_i and usability of the features held from the latest camera frame.
+    fn image_error(&self) -> ImageError {
         let complete = self.measurement.is_complete();
         let e_i = complete.then(|| self.ibvs.error(&self.measurement.s));
-        let e_i_rate = complete.then(|| self.rate_estimator.rate());
-        let usable = e_i.is_some_and(|e| self.within_thresholds(&e));
+        ImageError {
+            e_i,
+            e_i_rate: complete.then(|| self.rate_estimator.rate()),
+            usable: e_i.is_some_and(|e| self.within_thresholds(&e)),
+        }
+    }
 
-        // 3. Supervisor (Algorithm 1), or a fixed subsystem for the baselines.
+    /// Stage 3: Algorithm 1 for the switched system, a fixed subsystem for a baseline; the
+    /// `restart` phase reading resets the canonical systems at a DMP activation.
+    fn supervise(&mut self, t: f64, usable: bool) -> Decision {
         let fixed = |mode| Decision {
             mode,
             switched: false,
@@ -177,7 +238,6 @@ impl Simulation {
             Controller::Dmp => fixed(Mode::Dmp),
             Controller::Ibvs => fixed(Mode::Ibvs),
         };
-        let halted = self.controller == Controller::Ibvs && !usable;
         if decision.mode == Mode::Dmp
             && self.scene.dmp.phase == DmpPhase::Restart
             && self.previous_mode == Some(Mode::Ibvs)
@@ -185,9 +245,20 @@ impl Simulation {
             self.phase = Phase { z_p: 1.0, z_o: 1.0 };
         }
         self.previous_mode = Some(decision.mode);
+        decision
+    }
 
-        // 4. Controller.
-        let (accel, v_d, v_v) = match decision.mode {
+    /// At a switch to the DMP, the twist it inherits from IBVS (bounded when `handover.max_twist`
+    /// is set).
+    fn hand_over(&mut self, decision: &Decision) {
+        if decision.switched && decision.mode == Mode::Dmp {
+            self.integrator.xi_goal = self.handover.inherited_twist(&self.integrator.xi_goal);
+        }
+    }
+
+    /// Stage 4: the active subsystem's acceleration ξ̇_{c*} (goal frame) and Lyapunov value.
+    fn control(&self, mode: Mode, arm: &ArmState, pose: &Pose, image: &ImageError) -> Command {
+        match mode {
             Mode::Dmp => {
                 // The DMP works in its own goal frame (which differs from c* only when the
                 // marker moved after training); both frames are fixed, so the twist and its
@@ -197,39 +268,49 @@ impl Simulation {
                 let dmp_goal_from_camera =
                     self.world_from_dmp_goal.inverse() * arm.world_from_camera;
                 let e_p_dmp = state::pose_error(&dmp_goal_from_camera);
-                let xi_dmp = twist::rotate_twist(&dmp_from_goal, &xi_goal);
-                let phase = (self.phase.z_p, self.phase.z_o);
-                let accel_dmp =
-                    dmp::acceleration(&self.weights, &e_p_dmp, &xi_dmp, phase.0, phase.1);
+                let xi_dmp = twist::rotate_twist(&dmp_from_goal, &self.integrator.xi_goal);
+                let accel_dmp = dmp::acceleration(
+                    &self.weights,
+                    &e_p_dmp,
+                    &xi_dmp,
+                    self.phase.z_p,
+                    self.phase.z_o,
+                );
                 let x_dmp = state::common_state(&e_p_dmp, &xi_dmp);
-                (
-                    twist::rotate_twist(&dmp_from_goal.inverse(), &accel_dmp),
-                    Some(state::dmp_lyapunov(&self.p_d, &x_dmp)),
-                    None,
-                )
+                Command {
+                    accel: twist::rotate_twist(&dmp_from_goal.inverse(), &accel_dmp),
+                    v_d: Some(state::dmp_lyapunov(&self.p_d, &x_dmp)),
+                    v_v: None,
+                }
             }
             Mode::Ibvs => {
-                let s = self.measurement.s;
-                let rate = e_i_rate.unwrap_or_default();
+                let rate = image.e_i_rate.unwrap_or_default();
+                let s = match (self.scene.ibvs.filtered_error, self.rate_estimator.error()) {
+                    (true, Some(e)) => e + self.ibvs.s_star,
+                    _ => self.measurement.s,
+                };
                 let (xi_c_dot, v_v) = self.ibvs.law(&s, &rate);
-                (
-                    twist::goal_acceleration_from_camera(
-                        &goal_from_camera.rotation,
-                        &xi_c,
+                Command {
+                    accel: twist::goal_acceleration_from_camera(
+                        &pose.goal_from_camera.rotation,
+                        &pose.xi_c,
                         &xi_c_dot,
                     ),
-                    None,
-                    Some(v_v),
-                )
+                    v_d: None,
+                    v_v: Some(v_v),
+                }
             }
-        };
+        }
+    }
 
-        // 5. Integrate the acceleration; 6. resolved rate; 7. advance the world.
-        let accel = if halted { Vector6::zeros() } else { accel };
+    /// Stages 5–7: integrate ξ̇_{c*}, map the twist to joint rates (DLS, limits), step the
+    /// physics. `halted` (IBVS alone without usable features) stops the arm.
+    fn actuate(&mut self, arm: &ArmState, accel: &Vector6<f64>, halted: bool) -> Actuation {
+        let dt = self.control_dt();
         if halted {
             self.integrator.xi_goal = Vector6::zeros();
         }
-        self.integrator.integrate(&accel, dt);
+        self.integrator.integrate(accel, dt);
         let twist_in_world =
             twist::rotate_twist(&self.world_from_goal.rotation, &self.integrator.xi_goal);
         let solution =
@@ -247,39 +328,11 @@ impl Simulation {
             .step(&qdot_command, self.scene.physics_steps_per_control());
         let physics_time = physics_started.elapsed();
         self.timings.physics += physics_time;
-        self.advance_phase(decision.mode, dt);
-
-        let record = StepRecord {
-            step: self.step,
-            t,
-            arm,
-            goal_from_camera,
-            e_p,
-            x,
-            frame,
-            measurement: self.measurement.clone(),
-            e_i,
-            e_i_rate,
-            usable,
-            decision,
-            compensation_left: self.supervisor.compensation_left(t),
-            supervisor: self.supervisor.clone(),
-            accel,
-            v_d,
-            v_v,
+        Actuation {
             qdot_command,
             sigma_min: solution.sigma_min,
-            phase: (self.phase.z_p, self.phase.z_o),
-            halted,
-            camera_frame,
-        };
-        self.step += 1;
-        let vision_after = self.timings.render + self.timings.detect;
-        self.timings.control += started
-            .elapsed()
-            .saturating_sub(physics_time)
-            .saturating_sub(vision_after.saturating_sub(vision_before));
-        Ok(record)
+            physics_time,
+        }
     }
 
     /// Advance the canonical systems (eq:Canonical System) by `dt` (exact solution of

@@ -1,9 +1,9 @@
 //! Image features `s_i` (Eq. eq:Feature-Dyn): the marker's four corners (m = 4) in normalised
 //! coordinates, and whether the set is usable.
 //!
-//! This is the one seam for the feature source. Today it is the analytic projection with
-//! visibility tested by parry ray casts; rendered frames with OpenCV ArUco detection will plug
-//! in here and return the same [`Measurement`].
+//! This is the seam for the feature source: the analytic projection with visibility tested by
+//! parry ray casts (here), or rendered frames through OpenCV's ArUco detector
+//! ([`crate::vision`]); both return a [`Measurement`].
 
 use crate::camera::{Marker, Pinhole};
 use crate::world::World;
@@ -23,8 +23,14 @@ pub enum CornerStatus {
     Behind,
     /// Projects outside the image.
     OutsideImage,
-    /// Something (table, obstacle, occluder, arm) lies between the camera and the corner.
+    /// Something (table, obstacle, occluder, arm) lies between the camera and the corner, or
+    /// the detector did not find the marker.
     Hidden,
+    /// The detector found the marker but the detection failed a trust gate
+    /// ([`crate::vision::trust`]).
+    Rejected,
+    /// A detection dropout injected on purpose (`[faults]`).
+    Dropped,
 }
 
 /// One camera frame's features.
@@ -44,6 +50,37 @@ impl Measurement {
     /// The paper's "features match": all four corners found.
     pub fn is_complete(&self) -> bool {
         self.status.iter().all(|s| *s == CornerStatus::Visible)
+    }
+
+    /// All four corners found at `normalized` (ideal, undistorted) coordinates, at `depths`.
+    pub fn found(
+        pinhole: &Pinhole,
+        normalized: &[Point2<f64>; POINTS],
+        depths: [f64; POINTS],
+    ) -> Self {
+        let mut s = FeatureVector::zeros();
+        for (j, n) in normalized.iter().enumerate() {
+            s[2 * j] = n.x;
+            s[2 * j + 1] = n.y;
+        }
+        Self {
+            status: [CornerStatus::Visible; POINTS],
+            pixels: normalized.map(|n| pinhole.pixel_from_normalized(&n)),
+            depths,
+            s,
+        }
+    }
+
+    /// The same measurement with every visible corner marked `status` instead (the marker was
+    /// not found, or its detection was not trusted or dropped).
+    pub fn with_visible_marked(&self, status: CornerStatus) -> Self {
+        Self {
+            status: self.status.map(|s| match s {
+                CornerStatus::Visible => status,
+                other => other,
+            }),
+            ..self.clone()
+        }
     }
 
     /// Number of corners found.

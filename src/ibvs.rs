@@ -2,8 +2,12 @@
 //! Lyapunov function (eq:IBVS_Lyapunov) and the feature-rate estimate ė̂_i (Assumption 1).
 
 use crate::features::{FeatureVector, POINTS};
-use crate::scene::{FeatureRate, IbvsSpec};
+use crate::scene::IbvsSpec;
 use nalgebra::{SMatrix, SVector, Vector6};
+
+mod feature_rate;
+
+pub use feature_rate::FeatureRateEstimator;
 
 /// The interaction matrix `L_i ∈ R^{2m×6}`.
 pub type InteractionMatrix = SMatrix<f64, { 2 * POINTS }, 6>;
@@ -98,58 +102,6 @@ impl Ibvs {
             + 0.5 * self.epsilon_1 * e.dot(&(m * e_i_rate))
             + 0.5 * e_i_rate.dot(&(m * e_i_rate));
         (acceleration, v_v)
-    }
-}
-
-/// ė̂_i: the approximation of `ė_i` the IBVS law uses (the Remark after Assumption 1).
-#[derive(Debug, Clone)]
-pub struct FeatureRateEstimator {
-    mode: FeatureRate,
-    filter_time_constant: f64,
-    last: Option<(f64, FeatureVector)>,
-    rate: FeatureVector,
-}
-
-impl FeatureRateEstimator {
-    /// An estimator with no history.
-    pub fn new(spec: &IbvsSpec) -> Self {
-        Self {
-            mode: spec.feature_rate,
-            filter_time_constant: spec.rate_filter,
-            last: None,
-            rate: FeatureVector::zeros(),
-        }
-    }
-
-    /// Feed the features of a new camera frame at time `t`; `model_rate = L̂_i ξ_c` is used in
-    /// `Model` mode and to seed the finite difference when there is no previous frame.
-    pub fn update(
-        &mut self,
-        t: f64,
-        e_i: &FeatureVector,
-        model_rate: &FeatureVector,
-    ) -> FeatureVector {
-        self.rate = match (self.mode, self.last) {
-            (FeatureRate::Model, _) | (FeatureRate::FiniteDifference, None) => *model_rate,
-            (FeatureRate::FiniteDifference, Some((t_prev, e_prev))) => {
-                let dt = t - t_prev;
-                let raw = (e_i - e_prev) / dt;
-                let blend = dt / (self.filter_time_constant + dt);
-                self.rate + blend * (raw - self.rate)
-            }
-        };
-        self.last = Some((t, *e_i));
-        self.rate
-    }
-
-    /// Forget the history (the features were lost).
-    pub fn reset(&mut self) {
-        self.last = None;
-    }
-
-    /// The latest estimate.
-    pub fn rate(&self) -> FeatureVector {
-        self.rate
     }
 }
 
@@ -290,20 +242,5 @@ mod tests {
         assert!(expected.is_some_and(|e| (e - accel).norm() < 1e-9));
         assert_eq!(ibvs.lyapunov(&s_star, &FeatureVector::zeros()), 0.0);
         assert!(ibvs.lyapunov(&s, &rate) > 0.0);
-    }
-
-    #[test]
-    fn finite_difference_rate_is_seeded_by_the_model_and_then_filtered() {
-        let spec = IbvsSpec::default();
-        let mut estimator = FeatureRateEstimator::new(&spec);
-        let model = FeatureVector::from_element(0.5);
-        let e0 = FeatureVector::zeros();
-        assert_eq!(estimator.update(0.0, &e0, &model), model);
-        let e1 = FeatureVector::from_element(0.01);
-        let rate = estimator.update(1.0 / 30.0, &e1, &model);
-        // raw = 0.3/s; the filter blends from 0.5 toward 0.3.
-        assert!(rate[0] < 0.5 && rate[0] > 0.3, "{rate}");
-        estimator.reset();
-        assert_eq!(estimator.update(1.0, &e1, &model), model);
     }
 }

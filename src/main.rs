@@ -197,14 +197,8 @@ fn run(
             summary.duration
         );
     }
-    if let Some(reason) = &summary.stopped {
-        bail!("{reason}");
-    }
-    if summary.nan {
-        bail!("a NaN appeared in the state or a command");
-    }
-    if summary.diverged {
-        bail!("the run diverged: ‖e_p‖ exceeded limits.max_pose_error");
+    if !summary.converged {
+        bail!("did not converge: {}", summary.verdict());
     }
     Ok(())
 }

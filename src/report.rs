@@ -5,7 +5,7 @@
 mod figures;
 
 use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
-use crate::scene::{self, FeatureSource, SceneError};
+use crate::scene::{self, FeatureSource, HandoverSpec, SceneError};
 use crate::summary::Summary;
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
 use std::path::{Path, PathBuf};
@@ -35,6 +35,43 @@ pub struct RunSpec {
     pub features: FeatureSource,
     /// The paper's numbers for it.
     pub paper: Paper,
+    /// The scene as it is, or with some of what goes beyond the paper turned off.
+    pub variant: Variant,
+}
+
+/// What a report run changes in its scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// The scene as written.
+    AsScene,
+    /// `[handover]` reset to its defaults: Algorithm 1 as printed.
+    AsPrinted,
+    /// The detector's trust gates off (every detection handed on).
+    Untrusted,
+    /// Both: the trust gates off and Algorithm 1 as printed.
+    UntrustedAsPrinted,
+}
+
+impl Variant {
+    /// Apply the variant to a scene.
+    pub fn apply(self, scene: &mut scene::Scene) {
+        if matches!(self, Variant::AsPrinted | Variant::UntrustedAsPrinted) {
+            scene.handover = HandoverSpec::default();
+        }
+        if matches!(self, Variant::Untrusted | Variant::UntrustedAsPrinted) {
+            scene.vision.trust.enabled = false;
+        }
+    }
+
+    /// How the variant reads in a figure title.
+    fn title(self) -> &'static str {
+        match self {
+            Variant::AsScene => "",
+            Variant::AsPrinted => ", Algorithm 1 as printed",
+            Variant::Untrusted => ", no trust gates",
+            Variant::UntrustedAsPrinted => ", no trust gates, Algorithm 1 as printed",
+        }
+    }
 }
 
 const NOTHING: Paper = Paper {
@@ -44,8 +81,9 @@ const NOTHING: Paper = Paper {
 };
 
 /// The runs: each experiment with the switched system and detected features (as the paper),
-/// its baselines, and the switched system again with the analytic projection.
-pub const RUNS: [RunSpec; 10] = [
+/// its baselines, the switched system again with the analytic projection, and the
+/// behind-the-walls scene with and without its hand-over options.
+pub const RUNS: [RunSpec; 15] = [
     RunSpec {
         id: "exp1",
         scene: "exp1.toml",
@@ -56,6 +94,7 @@ pub const RUNS: [RunSpec; 10] = [
             table: Some([0.0660, 0.0240, 0.0239]),
             e_p: Some(0.0658),
         },
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp1_dmp",
@@ -63,6 +102,7 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Dmp,
         features: FeatureSource::Detected,
         paper: NOTHING,
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp1_ibvs",
@@ -70,6 +110,7 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Ibvs,
         features: FeatureSource::Detected,
         paper: NOTHING,
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp2",
@@ -81,6 +122,7 @@ pub const RUNS: [RunSpec; 10] = [
             table: Some([0.0089, 0.0078, 0.0078]),
             e_p: Some(0.0082),
         },
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp2_dmp",
@@ -88,6 +130,7 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Dmp,
         features: FeatureSource::Detected,
         paper: NOTHING,
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp3",
@@ -99,6 +142,7 @@ pub const RUNS: [RunSpec; 10] = [
             table: None,
             e_p: Some(0.0092),
         },
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp3_dmp",
@@ -110,6 +154,7 @@ pub const RUNS: [RunSpec; 10] = [
             table: None,
             e_p: Some(0.1105),
         },
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp1_projected",
@@ -117,6 +162,7 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Switched,
         features: FeatureSource::Projected,
         paper: NOTHING,
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp2_projected",
@@ -124,6 +170,7 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Switched,
         features: FeatureSource::Projected,
         paper: NOTHING,
+        variant: Variant::AsScene,
     },
     RunSpec {
         id: "exp3_projected",
@@ -131,6 +178,47 @@ pub const RUNS: [RunSpec; 10] = [
         controller: Controller::Switched,
         features: FeatureSource::Projected,
         paper: NOTHING,
+        variant: Variant::AsScene,
+    },
+    RunSpec {
+        id: "exp3_walls",
+        scene: "exp3_walls.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::AsScene,
+    },
+    RunSpec {
+        id: "exp3_walls_as_printed",
+        scene: "exp3_walls.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::AsPrinted,
+    },
+    RunSpec {
+        id: "exp3_walls_untrusted",
+        scene: "exp3_walls.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::Untrusted,
+    },
+    RunSpec {
+        id: "exp3_walls_untrusted_as_printed",
+        scene: "exp3_walls.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::UntrustedAsPrinted,
+    },
+    RunSpec {
+        id: "exp3_walls_dmp",
+        scene: "exp3_walls.toml",
+        controller: Controller::Dmp,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::AsScene,
     },
 ];
 
@@ -223,12 +311,9 @@ pub struct Row {
     pub spec: RunSpec,
     /// Its summary.
     pub summary: Summary,
-    /// When ‖e_p‖ settled below 0.02.
+    /// When ‖e_p‖ settled below the scene's `limits.converged_pose_error`.
     pub converged_at: Option<f64>,
 }
-
-/// ‖e_p‖ a run must stay below to count as converged (the tests' bound).
-pub const CONVERGED: f64 = 0.02;
 
 /// Run every report run with scenes from `scenes`, writing into `out` (recordings only when
 /// `recordings` is set). Returns the rows in [`RUNS`] order.
@@ -242,10 +327,14 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
     for spec in RUNS {
         let mut scene = scene::load(&scenes.join(spec.scene))?;
         scene.features = spec.features;
+        spec.variant.apply(&mut scene);
         let duration = scene.duration;
         let title = format!(
-            "{} — controller: {:?}, features: {:?}",
-            scene.name, spec.controller, spec.features
+            "{} — controller: {:?}, features: {:?}{}",
+            scene.name,
+            spec.controller,
+            spec.features,
+            spec.variant.title()
         );
         let mut sim = Simulation::new(scene)?;
         sim.controller = spec.controller;
@@ -269,13 +358,14 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
             message: e.to_string(),
         })?;
         rows.push(Row {
-            converged_at: trace.time_to_converge(CONVERGED),
+            converged_at: trace.time_to_converge(sim.scene.limits.converged_pose_error),
             spec,
             summary,
         });
     }
     let markdown = out.join("table.md");
-    std::fs::write(&markdown, table_markdown(&rows)).map_err(io(&markdown))?;
+    let text = format!("{}\n{}", table_markdown(&rows), noise_markdown(&rows));
+    std::fs::write(&markdown, text).map_err(io(&markdown))?;
     let csv = out.join("table.csv");
     std::fs::write(&csv, table_csv(&rows)).map_err(io(&csv))?;
     Ok(rows)
@@ -306,14 +396,55 @@ fn status(summary: &Summary) -> String {
         Some(_) => "stopped: features not usable".to_owned(),
         None if summary.diverged => "diverged".to_owned(),
         None if summary.nan => "NaN".to_owned(),
-        None => "ran to the end".to_owned(),
+        None if summary.converged => "converged".to_owned(),
+        None => "did not converge".to_owned(),
     }
+}
+
+/// RMS of ξ̇ over the last IBVS interval, `linear / angular`.
+fn accel_rms(summary: &Summary) -> String {
+    summary.last_ibvs_accel_rms.map_or_else(
+        || "—".to_owned(),
+        |[linear, angular]| format!("{linear:.4} / {angular:.4}"),
+    )
+}
+
+/// How much detector noise reaches the command: each experiment's RMS ξ̇ over its last IBVS
+/// interval with detected features over the same with projected ones.
+pub fn noise_markdown(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "| experiment | RMS ξ̇ linear, detected / projected | ratio | RMS ξ̇ angular, detected / projected | ratio |\n|---|---|---|---|---|\n",
+    );
+    let find = |id: &str| rows.iter().find(|r| r.spec.id == id);
+    for (detected, projected) in [
+        ("exp1", "exp1_projected"),
+        ("exp2", "exp2_projected"),
+        ("exp3", "exp3_projected"),
+    ] {
+        let (Some(d), Some(p)) = (find(detected), find(projected)) else {
+            continue;
+        };
+        let (Some(d), Some(p)) = (d.summary.last_ibvs_accel_rms, p.summary.last_ibvs_accel_rms)
+        else {
+            continue;
+        };
+        out.push_str(&format!(
+            "| {detected} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |\n",
+            d[0],
+            p[0],
+            d[0] / p[0],
+            d[1],
+            p[1],
+            d[1] / p[1]
+        ));
+    }
+    out
 }
 
 /// The Markdown table: ours, with the paper's number in parentheses where it reports one.
 pub fn table_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| run | controller | features | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | status |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | controller | features | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | RMS ξ̇ last IBVS (lin / ang) | status |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for row in rows {
         let n = &row.summary.final_norms;
@@ -324,7 +455,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
         };
         let table = |k: usize| p.table.map(|t| t[k]);
         out.push_str(&format!(
-            "| {} | {:?} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} |",
+            "| {} | {:?} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |",
             row.spec.id,
             row.spec.controller,
             row.spec.features,
@@ -336,6 +467,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
             pair(Some(n.e_p), p.e_p),
             row.converged_at
                 .map_or_else(|| "—".to_owned(), |t| format!("{t:.2}")),
+            accel_rms(&row.summary),
             status(&row.summary),
         ));
         out.push('\n');
@@ -346,7 +478,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
 /// The same table as CSV (numbers unrounded, empty where absent).
 pub fn table_csv(rows: &[Row]) -> String {
     let mut out = String::from(
-        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,status\n",
+        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,accel_rms_linear,accel_rms_angular,status\n",
     );
     let cell = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for row in rows {
@@ -354,7 +486,7 @@ pub fn table_csv(rows: &[Row]) -> String {
         let p = row.spec.paper;
         let table = |k: usize| p.table.map(|t| t[k]);
         out.push_str(&format!(
-            "{},{:?},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{}",
+            "{},{:?},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{}",
             row.spec.id,
             row.spec.controller,
             row.spec.features,
@@ -369,6 +501,8 @@ pub fn table_csv(rows: &[Row]) -> String {
             cell(table(2)),
             cell(p.e_p),
             cell(row.converged_at),
+            cell(row.summary.last_ibvs_accel_rms.map(|a| a[0])),
+            cell(row.summary.last_ibvs_accel_rms.map(|a| a[1])),
             status(&row.summary),
         ));
         out.push('\n');

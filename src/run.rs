@@ -76,13 +76,16 @@ fn corners_text(r: &StepRecord) -> String {
 fn event_text(r: &StepRecord, was_held: bool) -> Option<(String, bool)> {
     let d = &r.decision;
     if d.switched {
-        let text = match d.mode {
-            Mode::Ibvs if was_held => {
+        let text = match (d.mode, &r.rejection) {
+            (Mode::Ibvs, _) if was_held => {
                 "DMP → IBVS: features usable and the dwell-time compensation has elapsed".to_owned()
             }
-            Mode::Ibvs => "DMP → IBVS: all 4 corners visible and e_i within [ι̲, ῑ]".to_owned(),
-            Mode::Dmp if r.measurement.is_complete() => "IBVS → DMP: e_i left [ι̲, ῑ]".to_owned(),
-            Mode::Dmp => format!("IBVS → DMP: marker lost, {}", corners_text(r)),
+            (Mode::Ibvs, _) => "DMP → IBVS: all 4 corners visible and e_i within [ι̲, ῑ]".to_owned(),
+            (Mode::Dmp, _) if r.measurement.is_complete() => {
+                "IBVS → DMP: e_i left [ι̲, ῑ]".to_owned()
+            }
+            (Mode::Dmp, Some((reason, _))) => format!("IBVS → DMP: detection rejected ({reason})"),
+            (Mode::Dmp, None) => format!("IBVS → DMP: marker lost, {}", corners_text(r)),
         };
         let text = if d.compensation_set {
             format!(
@@ -127,7 +130,7 @@ pub fn run_observed(
 ) -> Result<Summary, RunError> {
     let mut builder = SummaryBuilder::default();
     let outcome = run_steps(sim, duration, telemetry, stop, &mut builder, observe);
-    let summary = builder.finish(&sim.scene.name);
+    let summary = builder.finish(&sim.scene.name, sim.scene.limits.converged_pose_error);
     // Whatever happened, what was recorded reaches the sinks: a failed run leaves a readable file.
     let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
     let flushed = telemetry.flush();

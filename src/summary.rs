@@ -78,6 +78,17 @@ pub struct Summary {
     pub diverged: bool,
     /// Why the run stopped before its duration, if it did (IBVS-only without usable features).
     pub stopped: Option<String>,
+    /// `limits.converged_pose_error`, the bound on the final ‖e_p‖.
+    pub converged_pose_error: f64,
+    /// Ran to the end, no NaN, and the final ‖e_p‖ within `converged_pose_error`.
+    pub converged: bool,
+    /// RMS of the commanded acceleration ξ̇_{c*} over the last IBVS interval, [linear (m/s²),
+    /// angular (rad/s²)]: how much detector noise reaches the command.
+    pub last_ibvs_accel_rms: Option<[f64; 2]>,
+    /// Camera frames whose detection the trust gates rejected.
+    pub rejected_frames: u64,
+    /// Camera frames with an injected fault.
+    pub faulted_frames: u64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -101,6 +112,10 @@ pub struct SummaryBuilder {
     nan: bool,
     diverged: bool,
     stopped: Option<String>,
+    rejected_frames: u64,
+    faulted_frames: u64,
+    /// Σ‖a_linear‖², Σ‖a_angular‖² and the step count of the current (or last) IBVS interval.
+    ibvs_accel: Option<(f64, f64, u64)>,
 }
 
 impl SummaryBuilder {
@@ -110,6 +125,8 @@ impl SummaryBuilder {
         self.last_t = r.t;
         let e_p = r.e_p.norm();
         self.initial_e_p.get_or_insert(e_p);
+        self.rejected_frames += u64::from(r.rejection.is_some());
+        self.faulted_frames += u64::from(r.fault.is_some());
         if let Some(frame) = &r.frame {
             self.corners_at_start.get_or_insert(frame.visible_count());
             let rho = r
@@ -131,6 +148,16 @@ impl SummaryBuilder {
             });
         }
         let v = r.v_d.or(r.v_v).unwrap_or(f64::NAN);
+        if r.decision.mode == Mode::Ibvs {
+            let starts = self.intervals.last().is_none_or(|i| i.mode != Mode::Ibvs);
+            let sums = self.ibvs_accel.get_or_insert((0.0, 0.0, 0));
+            if starts {
+                *sums = (0.0, 0.0, 0);
+            }
+            sums.0 += r.accel.fixed_rows::<3>(0).norm_squared();
+            sums.1 += r.accel.fixed_rows::<3>(3).norm_squared();
+            sums.2 += 1;
+        }
         match self.intervals.last_mut() {
             Some(last) if last.mode == r.decision.mode => {
                 last.end = r.t;
@@ -164,8 +191,9 @@ impl SummaryBuilder {
         self.diverged = true;
     }
 
-    /// The summary of everything recorded.
-    pub fn finish(self, scene: &str) -> Summary {
+    /// The summary of everything recorded; a run converged when its final ‖e_p‖ is at most
+    /// `converged_pose_error`.
+    pub fn finish(self, scene: &str, converged_pose_error: f64) -> Summary {
         let tail = &self.samples[self.samples.len().saturating_sub(FINAL_SAMPLES)..];
         let mean = |f: &dyn Fn(&Sample) -> Option<f64>| {
             let values: Option<Vec<f64>> = tail.iter().map(f).collect();
@@ -173,6 +201,9 @@ impl SummaryBuilder {
                 .filter(|v| !v.is_empty())
                 .map(|v| v.iter().sum::<f64>() / v.len() as f64)
         };
+        let e_p = mean(&|s| Some(s.e_p)).unwrap_or(f64::NAN);
+        let converged =
+            !self.nan && !self.diverged && self.stopped.is_none() && e_p <= converged_pose_error;
         Summary {
             scene: scene.to_owned(),
             duration: self.last_t,
@@ -185,12 +216,43 @@ impl SummaryBuilder {
                 x: mean(&|s| Some(s.x)).unwrap_or(f64::NAN),
                 rho: mean(&|s| s.rho),
                 e_i: mean(&|s| s.e_i),
-                e_p: mean(&|s| Some(s.e_p)).unwrap_or(f64::NAN),
+                e_p,
             },
             nan: self.nan,
             diverged: self.diverged,
             stopped: self.stopped,
+            converged_pose_error,
+            converged,
+            last_ibvs_accel_rms: self.ibvs_accel.map(|(linear, angular, n)| {
+                let n = n.max(1) as f64;
+                [(linear / n).sqrt(), (angular / n).sqrt()]
+            }),
+            rejected_frames: self.rejected_frames,
+            faulted_frames: self.faulted_frames,
         }
+    }
+}
+
+impl Summary {
+    /// Why the run did not converge (empty when it did).
+    pub fn verdict(&self) -> String {
+        if self.converged {
+            return String::new();
+        }
+        if let Some(reason) = &self.stopped {
+            return format!("stopped: {reason}");
+        }
+        if self.nan {
+            return "a NaN appeared in the state or a command".to_owned();
+        }
+        if self.diverged {
+            return "‖e_p‖ exceeded limits.max_pose_error".to_owned();
+        }
+        format!(
+            "final ‖e_p‖ = {} > limits.converged_pose_error = {}",
+            number(self.final_norms.e_p),
+            self.converged_pose_error
+        )
     }
 }
 
@@ -230,6 +292,13 @@ impl fmt::Display for Summary {
             optional(n.e_i),
             number(n.e_p)
         )?;
+        if self.rejected_frames > 0 || self.faulted_frames > 0 {
+            writeln!(
+                f,
+                "camera frames rejected by the trust gates: {}; with an injected fault: {}",
+                self.rejected_frames, self.faulted_frames
+            )?;
+        }
         if self.nan {
             writeln!(f, "NaN detected")?;
         }
@@ -241,6 +310,16 @@ impl fmt::Display for Summary {
                 f,
                 "diverged: ‖e_p‖ exceeded the scene's limits.max_pose_error"
             )?;
+        }
+        if self.converged {
+            writeln!(
+                f,
+                "converged: final ‖e_p‖ = {} ≤ limits.converged_pose_error = {}",
+                number(n.e_p),
+                self.converged_pose_error
+            )?;
+        } else {
+            writeln!(f, "did not converge: {}", self.verdict())?;
         }
         Ok(())
     }

@@ -103,6 +103,12 @@ impl Telemetry {
         }
         let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);
         c.transform("world/camera", t, step, translation, rotation);
+        if sim.marker.motion.is_some() {
+            let (translation, rotation) = translation_rotation(&r.world_from_marker);
+            c.transform("world/marker", t, step, translation, rotation);
+            let (translation, rotation) = translation_rotation(&sim.world_from_goal);
+            c.transform("world/goal_camera", t, step, translation, rotation);
+        }
         c.scalars("signals/q", t, step, r.arm.q.iter().copied());
         c.scalars("signals/qdot", t, step, r.arm.qdot.iter().copied());
         c.scalars(
@@ -164,6 +170,7 @@ impl Telemetry {
         if let Some(frame) = &r.camera_frame {
             self.log_camera_frame(sim, frame)?;
         }
+        self.log_frame_verdict(r)?;
         let rec = &self.rec;
         if r.frame.is_some() {
             let m = &r.measurement;
@@ -187,8 +194,44 @@ impl Telemetry {
         Ok(())
     }
 
+    /// Log what the trust gates and the fault injector did to this step's camera frame: the
+    /// rejected corners with the reason (cleared on a frame without one) and an event each.
+    fn log_frame_verdict(&self, r: &StepRecord) -> Result<(), TelemetryError> {
+        if r.frame.is_none() {
+            return Ok(());
+        }
+        let rec = &self.rec;
+        let path = "world/camera/image/features/rejected";
+        match &r.rejection {
+            Some((reason, corners)) => {
+                let mut strip = points2d(corners.iter().copied());
+                strip.push(strip[0]);
+                rec.log(
+                    path,
+                    &rerun::LineStrips2D::new([strip])
+                        .with_labels([reason.to_string()])
+                        .with_colors([[255, 60, 60]]),
+                )?;
+                rec.log(
+                    "events/vision",
+                    &rerun::TextLog::new(format!("t = {:.3} s: detection rejected: {reason}", r.t))
+                        .with_level("WARN"),
+                )?;
+            }
+            None => rec.log(path, &rerun::LineStrips2D::clear_fields())?,
+        }
+        if let Some(fault) = &r.fault {
+            rec.log(
+                "events/faults",
+                &rerun::TextLog::new(format!("t = {:.3} s: injected {fault:?}", r.t))
+                    .with_level("DEBUG"),
+            )?;
+        }
+        Ok(())
+    }
+
     /// Log a rendered frame (at `vision.image_log_hz`), and what the detector saw in it: the
-    /// detected corners, the projected ones, and the rejected candidates.
+    /// detected corners, the projected ones, and the candidates ArUco turned down.
     fn log_camera_frame(
         &mut self,
         sim: &Simulation,
@@ -238,8 +281,8 @@ impl Telemetry {
             })
             .collect();
         rec.log(
-            "world/camera/image/features/rejected",
-            &rerun::LineStrips2D::new(rejected).with_colors([[255, 60, 60]]),
+            "world/camera/image/features/candidates",
+            &rerun::LineStrips2D::new(rejected).with_colors([[255, 160, 60]]),
         )?;
         Ok(())
     }

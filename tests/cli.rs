@@ -177,3 +177,67 @@ fn an_interrupted_run_leaves_a_complete_recording() {
     assert!(!manifests.is_empty(), "the recording has no footer");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_run_that_ends_far_from_the_goal_says_it_did_not_converge_and_fails() {
+    // Experiment 1 with a short duration: the DMP is still on its way.
+    let output = binary()
+        .args(["run", "scenes/exp1.toml", "--duration", "5"])
+        .output()
+        .expect("run");
+    assert!(
+        !output.status.success(),
+        "a run that did not converge exits non-zero"
+    );
+    let message = stderr(&output);
+    assert!(
+        message.contains("did not converge") && message.contains("limits.converged_pose_error"),
+        "{message}"
+    );
+    let printed = String::from_utf8_lossy(&output.stdout);
+    assert!(printed.contains("did not converge"), "{printed}");
+}
+
+#[test]
+fn a_bad_fault_probability_and_waypoints_out_of_order_are_named_with_their_lines() {
+    let dir = scratch("faults");
+    let scene = edited_scene(&dir, |t| {
+        format!("{t}\n[faults]\ndropout_probability = 1.5\n")
+    });
+    let output = binary().arg("run").arg(&scene).output().expect("run");
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    let lines = std::fs::read_to_string(&scene).expect("scene");
+    let line = lines
+        .lines()
+        .position(|l| l.starts_with("dropout_probability"))
+        .map_or(0, |i| i + 1);
+    assert!(
+        message.contains(&format!(
+            "{}:{line}: key `faults.dropout_probability`",
+            scene.display()
+        )),
+        "{message}"
+    );
+    let scene = edited_scene(&dir, |t| {
+        t.replace(
+            "rpy = [0.0, 0.0, -2.356194490192345]\n",
+            "rpy = [0.0, 0.0, -2.356194490192345]\nmotion = { waypoints = [[1.0, 0, 0, 0], [0.5, 0, 0, 0]] }\n",
+        )
+    });
+    let output = binary().arg("run").arg(&scene).output().expect("run");
+    let message = stderr(&output);
+    let line = std::fs::read_to_string(&scene)
+        .expect("scene")
+        .lines()
+        .position(|l| l.starts_with("motion ="))
+        .map_or(0, |i| i + 1);
+    assert!(
+        message.contains(&format!(
+            "{}:{line}: key `marker.motion.waypoints[1]`",
+            scene.display()
+        )) && message.contains("times must increase"),
+        "{message}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}

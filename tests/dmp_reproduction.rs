@@ -1,5 +1,5 @@
 //! The fitted DMP (eq:Optimization) reproduces the shipped demonstration from its start, and
-//! the shipped demonstration is what the project's own generator makes from scenes/exp1.toml.
+//! the shipped demonstrations are what the project's own generator makes from their scenes.
 
 use dmp_ibvs::closed_loop::demonstration_for;
 use dmp_ibvs::demonstration::Demonstration;
@@ -45,17 +45,19 @@ fn dmp_reproduces_its_demonstration_within_1mm_and_half_a_degree() {
 }
 
 #[test]
-fn shipped_demonstration_is_the_generators_output() {
-    let scene = scene::load(Path::new("scenes/exp1.toml")).expect("scene");
-    let shipped = Demonstration::read(&scene.dmp.demonstration).expect("shipped demonstration");
-    let regenerated = demonstration_for(&scene, None, scene.dmp.tau, 50.0).expect("generate");
-    assert_eq!(shipped.len(), regenerated.len());
-    // The CSV keeps 10 significant digits.
-    for (a, b) in shipped.samples.iter().zip(&regenerated.samples) {
-        assert!((a.t - b.t).abs() < 1e-6);
-        assert!((a.e_p - b.e_p).norm() < 1e-8, "t = {}", a.t);
-        assert!((a.xi - b.xi).norm() < 1e-8, "t = {}", a.t);
-        assert!((a.xi_dot - b.xi_dot).norm() < 1e-8, "t = {}", a.t);
+fn shipped_demonstrations_are_the_generators_output() {
+    for file in ["scenes/exp1.toml", "scenes/exp3_walls.toml"] {
+        let scene = scene::load(Path::new(file)).expect("scene");
+        let shipped = Demonstration::read(&scene.dmp.demonstration).expect("shipped demonstration");
+        let regenerated = demonstration_for(&scene, None, scene.dmp.tau, 50.0).expect("generate");
+        assert_eq!(shipped.len(), regenerated.len(), "{file}");
+        // The CSV keeps 10 significant digits.
+        for (a, b) in shipped.samples.iter().zip(&regenerated.samples) {
+            assert!((a.t - b.t).abs() < 1e-6);
+            assert!((a.e_p - b.e_p).norm() < 1e-8, "{file}: t = {}", a.t);
+            assert!((a.xi - b.xi).norm() < 1e-8, "{file}: t = {}", a.t);
+            assert!((a.xi_dot - b.xi_dot).norm() < 1e-8, "{file}: t = {}", a.t);
+        }
     }
 }
 

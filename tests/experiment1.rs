@@ -1,5 +1,7 @@
 //! Experiment 1 headless: the real physics, the real supervisor, the real Rerun SDK.
 
+mod common;
+
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene::{self, FeatureSource};
 use dmp_ibvs::summary::Summary;
@@ -19,7 +21,18 @@ fn run_exp1_with(sinks: &Sinks, features: FeatureSource) -> Summary {
     let duration = scene.duration;
     let mut sim = Simulation::new(scene).expect("simulation");
     let mut telemetry = Telemetry::open("exp1 test", sinks).expect("telemetry");
-    dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false)).expect("run")
+    let mut worst: f64 = 0.0;
+    let summary = dmp_ibvs::run::run_observed(
+        &mut sim,
+        duration,
+        &mut telemetry,
+        &AtomicBool::new(false),
+        &mut |r| worst = worst.max(common::accepted_detection_error(r).unwrap_or(0.0)),
+    )
+    .expect("run");
+    // No bad frame reaches the supervisor or IBVS (issue 7).
+    assert!(worst <= 1.0, "an accepted detection lies {worst:.2} px off");
+    summary
 }
 
 #[test]
@@ -127,6 +140,8 @@ fn a_saved_recording_reads_back_with_the_documented_entities() {
         "world/camera/image/features/detected",
         "world/camera/image/features/projected",
         "world/camera/image/features/rejected",
+        "world/camera/image/features/candidates",
+        "world/marker",
         "world/goal_camera",
         "world/marker/corners",
         "signals/q",

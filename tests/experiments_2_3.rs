@@ -1,24 +1,11 @@
 //! Experiments 2 and 3 and the baselines, headless, with the claims the paper makes of them.
 
-use dmp_ibvs::closed_loop::{Controller, Simulation};
-use dmp_ibvs::scene::{self, Scene};
+mod common;
+
+use common::{load, run_trusting as run};
+use dmp_ibvs::closed_loop::Controller;
 use dmp_ibvs::summary::Summary;
 use dmp_ibvs::supervisor::Mode;
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
-use std::path::Path;
-use std::sync::atomic::AtomicBool;
-
-fn load(name: &str) -> Scene {
-    scene::load(Path::new(&format!("scenes/{name}.toml"))).expect("scene")
-}
-
-fn run(scene: Scene, controller: Controller) -> Summary {
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
-    sim.controller = controller;
-    let mut telemetry = Telemetry::open("test", &Sinks::default()).expect("telemetry");
-    dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false)).expect("run")
-}
 
 /// Switches in [0, t).
 fn switches_before(summary: &Summary, t: f64) -> usize {

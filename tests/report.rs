@@ -46,5 +46,30 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
     }
     assert!(row("exp3_dmp").summary.final_norms.e_p > 0.02);
     assert!(row("exp1_ibvs").summary.stopped.is_some());
+    // Behind the walls: the trust gates or the hand-over bound each rescue the switched system;
+    // without both it spins out, and the table says so.
+    for id in [
+        "exp3_walls",
+        "exp3_walls_as_printed",
+        "exp3_walls_untrusted",
+    ] {
+        assert!(
+            row(id).summary.converged,
+            "{id}: {}",
+            row(id).summary.verdict()
+        );
+    }
+    assert!(!row("exp3_walls_untrusted_as_printed").summary.converged);
+    assert!(
+        markdown.contains("| exp3_walls_untrusted_as_printed |")
+            && markdown.contains("did not converge")
+    );
+    // How much detector noise reaches the command, beside the projected runs.
+    for experiment in ["| exp1 | ", "| exp2 | "] {
+        assert!(
+            markdown.matches(experiment).count() == 2,
+            "{experiment} in the run table and the noise table:\n{markdown}"
+        );
+    }
     std::fs::remove_dir_all(&out).ok();
 }

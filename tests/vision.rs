@@ -1,10 +1,13 @@
 //! Rendered frames through OpenCV's real ArUco detector, against the analytic projection.
 
 use dmp_ibvs::camera::{Marker, Pinhole};
-use dmp_ibvs::features::project;
+use dmp_ibvs::features::{CornerStatus, Measurement, POINTS, project};
+use dmp_ibvs::scene::{CornerRefinement, TrustSpec};
+use dmp_ibvs::vision::Detector;
 use dmp_ibvs::vision::render::{Degradation, Renderer};
-use dmp_ibvs::vision::{Detector, Surface};
-use nalgebra::{Isometry3, Point2, Point3, Rotation3, UnitQuaternion, Vector3};
+use dmp_ibvs::vision::trust::{Rejection, TrustGates};
+use dmp_ibvs::world::Surface;
+use nalgebra::{Isometry3, Point2, Point3, Rotation3, UnitQuaternion, Vector2, Vector3};
 
 /// The paper's camera (the scene defaults).
 fn pinhole() -> Pinhole {
@@ -14,6 +17,7 @@ fn pinhole() -> Pinhole {
 fn marker(id: u32) -> Marker {
     Marker {
         world_from_marker: Isometry3::identity(),
+        motion: None,
         side: 0.1,
         dictionary: "DICT_4X4_50".into(),
         id,
@@ -63,38 +67,110 @@ fn distance_for(fraction: f64) -> f64 {
     p.fx * 0.1 / side_px
 }
 
-/// RMS pixel distance between detected and projected corners, or None when not detected.
-fn detection_error(
+/// A rendered frame, what the detector found in it, and the projection of the corners.
+struct Seen {
+    frame: opencv::core::Mat,
+    detector: Detector,
+    gates: TrustGates,
+    corners: Option<[Point2<f64>; POINTS]>,
+    reference: Measurement,
+}
+
+fn see(
     world_from_camera: &Isometry3<f64>,
     degradation: Degradation,
     occluders: &[Surface],
     id: u32,
-) -> Option<f64> {
+    refinement: CornerRefinement,
+) -> Seen {
     let pinhole = pinhole();
     let scene_marker = marker(7);
     let drawn = marker(id);
     let distortion = degradation.distortion;
-    let detector = Detector::new(&pinhole, &scene_marker, distortion).expect("detector");
-    let draw_detector = Detector::new(&pinhole, &drawn, None).expect("detector");
+    let detector =
+        Detector::new(&pinhole, &scene_marker, distortion, refinement).expect("detector");
+    let draw_detector =
+        Detector::new(&pinhole, &drawn, None, CornerRefinement::Subpix).expect("detector");
     let mut renderer =
         Renderer::new(&pinhole, &drawn, draw_detector.dictionary(), degradation).expect("renderer");
     let frame = renderer
-        .render(world_from_camera, &table(), occluders)
+        .render(
+            world_from_camera,
+            &drawn.world_from_marker,
+            &table(),
+            occluders,
+        )
         .expect("render");
     let reference = project(
         &pinhole,
         &world_from_camera.inverse(),
         &scene_marker.corners_in_world(),
     );
-    let detection = detector.detect(&frame).expect("detect");
-    detection.corners?;
-    let measurement = detector
-        .measurement(&detection, &reference)
-        .expect("measurement");
-    let squared: f64 = (0..4)
-        .map(|j| (measurement.pixels[j] - reference.pixels[j]).norm_squared())
-        .sum();
-    Some((squared / 4.0).sqrt())
+    let corners = detector.detect(&frame).expect("detect").corners;
+    let gates = TrustGates::new(
+        &TrustSpec::default(),
+        &pinhole,
+        &scene_marker,
+        detector.dictionary(),
+        distortion,
+        detector.subpix_window(),
+    )
+    .expect("gates");
+    Seen {
+        frame,
+        detector,
+        gates,
+        corners,
+        reference,
+    }
+}
+
+impl Seen {
+    /// The trust gates' verdict on `recorded` corners in this frame.
+    fn verdict(&self, recorded: &[Point2<f64>; POINTS]) -> Result<(), Rejection> {
+        let ideal = self.detector.ideal_pixels(recorded).expect("undistort");
+        self.gates
+            .check(&self.frame, recorded, &ideal)
+            .expect("trust gates")
+    }
+
+    /// RMS pixel distance between the detected (undistorted) and projected corners, when the
+    /// marker was detected and the detection is trusted.
+    fn trusted_error(&self) -> Option<f64> {
+        let corners = self.corners?;
+        if let Err(rejection) = self.verdict(&corners) {
+            panic!(
+                "a clean detection was rejected: {rejection}; corners {corners:?}, projected {:?}",
+                self.reference.pixels
+            );
+        }
+        let measurement = self
+            .detector
+            .measurement(Some(&corners), &self.reference, CornerStatus::Hidden)
+            .expect("measurement");
+        let squared: f64 = (0..4)
+            .map(|j| (measurement.pixels[j] - self.reference.pixels[j]).norm_squared())
+            .sum();
+        Some((squared / 4.0).sqrt())
+    }
+}
+
+/// RMS pixel distance between detected and projected corners, or None when not detected; a
+/// detection the trust gates reject fails the test.
+fn detection_error(
+    world_from_camera: &Isometry3<f64>,
+    degradation: Degradation,
+    occluders: &[Surface],
+    id: u32,
+) -> Option<f64> {
+    see(
+        world_from_camera,
+        degradation,
+        occluders,
+        id,
+        CornerRefinement::Subpix,
+    )
+    .trusted_error()
 }
 
 /// Poses with the whole black square at least 5 px inside the frame, filling 2 % to 55 % of it (60 % does not fit a 420 px high frame with a margin)
@@ -225,4 +301,117 @@ fn projected_corners_are_where_the_pinhole_puts_them() {
         .iter()
         .fold(Point2::origin(), |acc: Point2<f64>, p| acc + p.coords / 4.0);
     assert!((centre - Point2::new(pinhole.cx, pinhole.cy)).norm() < 1e-9);
+}
+
+/// OpenCV's three corner refinements over the pose set: every pose detected and trusted, and
+/// the RMS error of each (printed with `--nocapture`). `subpix` is the default because it is the
+/// most accurate here.
+#[test]
+fn the_three_corner_refinements_compared() {
+    let mut means = Vec::new();
+    for refinement in [
+        CornerRefinement::Subpix,
+        CornerRefinement::Contour,
+        CornerRefinement::Apriltag,
+    ] {
+        let errors: Vec<f64> = poses()
+            .iter()
+            .map(|(name, pose)| {
+                see(pose, Degradation::default(), &[], 7, refinement)
+                    .trusted_error()
+                    .unwrap_or_else(|| panic!("{refinement:?}: {name}: not detected"))
+            })
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let worst = errors.iter().copied().fold(0.0, f64::max);
+        eprintln!("{refinement:?}: RMS corner error mean {mean:.3} px, worst {worst:.3} px");
+        means.push(mean);
+    }
+    assert!(means[0] <= means[1] && means[0] <= means[2], "{means:?}");
+}
+
+/// A pose whose detection the gates pass, for the rejection tests.
+fn clean_view() -> Seen {
+    let seen = see(
+        &camera(distance_for(0.1), 0.3, 1.0, 0.2),
+        Degradation::default(),
+        &[],
+        7,
+        CornerRefinement::Subpix,
+    );
+    assert!(seen.trusted_error().is_some());
+    seen
+}
+
+#[test]
+fn corners_that_are_not_where_the_refinement_converges_are_rejected() {
+    let seen = clean_view();
+    let corners = seen.corners.expect("detected");
+    // Every corner 2.5 px off, as an unrefined whole-pixel detection can be.
+    let off = corners.map(|c| c + Vector2::new(2.5, -1.5));
+    assert!(
+        matches!(seen.verdict(&off), Err(Rejection::NotConverged { .. })),
+        "{:?}",
+        seen.verdict(&off)
+    );
+}
+
+#[test]
+fn a_spiked_corner_is_rejected() {
+    let seen = clean_view();
+    let mut spiked = seen.corners.expect("detected");
+    spiked[2] += Vector2::new(9.0, 12.0);
+    assert!(seen.verdict(&spiked).is_err());
+}
+
+#[test]
+fn a_corner_at_the_image_border_is_rejected() {
+    let seen = clean_view();
+    let mut corners = seen.corners.expect("detected");
+    corners[1] = Point2::new(f64::from(pinhole().width) - 1.5, corners[1].y);
+    assert!(
+        matches!(
+            seen.verdict(&corners),
+            Err(Rejection::NearBorder { corner: 1, .. })
+        ),
+        "{:?}",
+        seen.verdict(&corners)
+    );
+}
+
+/// A sheet 1 cm above the marker covering its top-left corner: the detector still finds a
+/// marker, with that corner where the sheet's edge crosses the marker's, 11 px off. At the pose
+/// those corners imply, the quiet zone and the cells are out of place: rejected, however light
+/// the sheet.
+#[test]
+fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() {
+    for shade in [160, 250] {
+        let sheet = Surface {
+            corners: vec![
+                Point3::new(-0.3, 0.04, 0.01),
+                Point3::new(-0.04, 0.04, 0.01),
+                Point3::new(-0.04, 0.3, 0.01),
+                Point3::new(-0.3, 0.3, 0.01),
+            ],
+            shade,
+        };
+        let seen = see(
+            &camera(distance_for(0.1), 0.3, 1.0, 0.2),
+            Degradation::default(),
+            &[sheet],
+            7,
+            CornerRefinement::Subpix,
+        );
+        let corners = seen.corners.expect("the detector finds the covered marker");
+        let ideal = seen.detector.ideal_pixels(&corners).expect("ideal");
+        let off = (0..POINTS)
+            .map(|j| (ideal[j] - seen.reference.pixels[j]).norm())
+            .fold(0.0, f64::max);
+        assert!(off > 5.0, "the covered corner is {off} px off");
+        assert!(
+            matches!(seen.verdict(&corners), Err(Rejection::Covered { .. })),
+            "shade {shade}: {:?}",
+            seen.verdict(&corners)
+        );
+    }
 }

@@ -1,12 +1,14 @@
 //! What a control step hands to telemetry, the summary and the report.
 
-use crate::features::{FeatureVector, Measurement};
+use crate::faults::Fault;
+use crate::features::{FeatureVector, Measurement, POINTS};
 use crate::state::CommonState;
 use crate::supervisor::{Decision, Supervisor};
 use crate::vision::Detection;
+use crate::vision::trust::Rejection;
 use crate::world::ArmState;
 use crate::world::arm::JointVector;
-use nalgebra::{Isometry3, Vector6};
+use nalgebra::{Isometry3, Point2, Vector6};
 
 /// Which controller runs: the paper's switched system, or one of its halves as a baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
@@ -34,6 +36,22 @@ pub struct CameraFrame {
     pub detection: Detection,
     /// The analytic projection of the corners (ideal pixels), for comparison.
     pub projected: Measurement,
+}
+
+/// A trust-gate rejection and the (ideal) pixels of the corners it rejected.
+pub type RejectedCorners = (Rejection, [Point2<f64>; POINTS]);
+
+/// What the camera stage produced this step.
+#[derive(Debug, Clone, Default)]
+pub struct Sensed {
+    /// The features of the camera frame taken at this step, if one was due.
+    pub frame: Option<Measurement>,
+    /// The rendered frame (`features = "detected"`).
+    pub camera_frame: Option<CameraFrame>,
+    /// A fault injected into this frame.
+    pub fault: Option<Fault>,
+    /// A detection the trust gates rejected.
+    pub rejection: Option<RejectedCorners>,
 }
 
 /// Wall-clock time spent in each block, accumulated over a run.
@@ -100,4 +118,10 @@ pub struct StepRecord {
     pub halted: bool,
     /// The rendered frame of this step's camera frame (`features = "detected"`).
     pub camera_frame: Option<CameraFrame>,
+    /// A fault injected into this step's camera frame.
+    pub fault: Option<Fault>,
+    /// A detection of this step's camera frame that the trust gates rejected.
+    pub rejection: Option<RejectedCorners>,
+    /// The marker as it is at this step.
+    pub world_from_marker: Isometry3<f64>,
 }

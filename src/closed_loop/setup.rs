@@ -6,7 +6,9 @@ use super::{Phase, Simulation, Vision};
 use crate::camera::{Marker, Pinhole};
 use crate::demonstration::{Demonstration, DemonstrationError};
 use crate::dmp::{self, FitError, Weights};
+use crate::faults::Faults;
 use crate::features;
+use crate::handover::Handover;
 use crate::ibvs::{FeatureRateEstimator, Ibvs};
 use crate::pose::rotation_from_rpy;
 use crate::scene::{FeatureSource, Scene};
@@ -14,6 +16,7 @@ use crate::state;
 use crate::supervisor::Supervisor;
 use crate::twist::TwistIntegrator;
 use crate::vision::render::Degradation;
+use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
@@ -55,13 +58,17 @@ pub enum SetupError {
     },
 }
 
-/// T_{c*}^w: the scene's goal camera frame, given relative to the marker.
+/// T_{c*}^{marker}: the scene's goal camera frame in the marker frame.
+pub fn marker_from_goal(scene: &Scene) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(scene.goal.position)),
+        rotation_from_rpy(scene.goal.rpy),
+    )
+}
+
+/// T_{c*}^w: the scene's goal camera frame, relative to the marker at its initial pose.
 pub fn world_from_goal(scene: &Scene, marker: &Marker) -> Isometry3<f64> {
-    marker.world_from_marker
-        * Isometry3::from_parts(
-            Translation3::from(Vector3::from(scene.goal.position)),
-            rotation_from_rpy(scene.goal.rpy),
-        )
+    marker.world_from_marker * marker_from_goal(scene)
 }
 
 /// The DMP's goal frame: the goal relative to the marker pose the demonstration was recorded
@@ -139,6 +146,7 @@ impl Simulation {
         let pinhole = Pinhole::from(&scene.camera);
         let marker = Marker::from(&scene.marker);
         let world_from_goal = world_from_goal(&scene, &marker);
+        let goal_in_marker = marker_from_goal(&scene);
         let world_from_dmp_goal = world_from_dmp_goal(&scene, &marker);
         let at_goal = features::project(
             &pinhole,
@@ -152,7 +160,15 @@ impl Simulation {
             FeatureSource::Projected => None,
             FeatureSource::Detected => {
                 let v = &scene.vision;
-                let detector = Detector::new(&pinhole, &marker, v.distortion)?;
+                let detector = Detector::new(&pinhole, &marker, v.distortion, v.corner_refinement)?;
+                let gates = TrustGates::new(
+                    &v.trust,
+                    &pinhole,
+                    &marker,
+                    detector.dictionary(),
+                    v.distortion,
+                    detector.subpix_window(),
+                )?;
                 let degradation = Degradation {
                     noise_sigma: v.noise_sigma,
                     blur_sigma: v.blur_sigma,
@@ -162,20 +178,27 @@ impl Simulation {
                 };
                 let renderer =
                     Renderer::new(&pinhole, &marker, detector.dictionary(), degradation)?;
-                Some(Vision { renderer, detector })
+                Some(Vision {
+                    renderer,
+                    detector,
+                    gates,
+                })
             }
         };
         Ok(Self {
             timings: Timings::default(),
             vision,
             p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
-            rate_estimator: FeatureRateEstimator::new(&scene.ibvs),
+            rate_estimator: FeatureRateEstimator::new(&scene.ibvs, pinhole.fx),
+            faults: Faults::new(&scene.faults),
+            handover: Handover::new(&scene.handover),
             supervisor: Supervisor::new(&scene.supervisor),
             integrator: TwistIntegrator::default(),
             phase: Phase { z_p: 1.0, z_o: 1.0 },
             measurement,
             step: 0,
             frames_taken: 0,
+            frames_missing: 0,
             previous_mode: None,
             controller: Controller::Switched,
             scene,
@@ -183,6 +206,7 @@ impl Simulation {
             pinhole,
             marker,
             world_from_goal,
+            marker_from_goal: goal_in_marker,
             world_from_dmp_goal,
             ibvs,
             weights,

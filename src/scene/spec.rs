@@ -49,9 +49,26 @@ pub struct Scene {
     /// Damped least-squares resolved-rate mapping.
     #[serde(default)]
     pub resolved_rate: ResolvedRateSpec,
-    /// When a run counts as diverged.
+    /// When a run counts as diverged, and when as converged.
     #[serde(default)]
     pub limits: RunLimits,
+    /// Faults injected on purpose (none by default).
+    #[serde(default)]
+    pub faults: FaultSpec,
+    /// Hand-over options beyond the paper (off by default).
+    #[serde(default)]
+    pub handover: HandoverSpec,
+}
+
+/// Hand-over options beyond the paper (see `handover.rs`); the defaults are Algorithm 1 as
+/// printed.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandoverSpec {
+    /// Features must stay usable this long before the supervisor sees them usable, seconds.
+    pub usable_dwell: f64,
+    /// Bound on the twist the DMP inherits from IBVS, [linear m/s, angular rad/s].
+    pub max_twist: Option<[f64; 2]>,
 }
 
 /// The feature source.
@@ -84,6 +101,59 @@ pub struct VisionSpec {
     pub seed: u64,
     /// Rate at which camera frames are logged to Rerun (JPEG), Hz; 0 logs none.
     pub image_log_hz: f64,
+    /// OpenCV's corner refinement of the ArUco detector.
+    pub corner_refinement: CornerRefinement,
+    /// Up to this many camera frames in a row without the marker (not found, rejected or
+    /// dropped) keep the last complete features instead of losing them (0: as the paper).
+    pub hold_frames: usize,
+    /// When a detection is trusted.
+    pub trust: TrustSpec,
+}
+
+/// OpenCV's ArUco corner refinement (`cornerRefinementMethod`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CornerRefinement {
+    /// `CORNER_REFINE_SUBPIX`: `cornerSubPix` on each corner.
+    Subpix,
+    /// `CORNER_REFINE_CONTOUR`: lines fitted to the contour's sides, intersected.
+    Contour,
+    /// `CORNER_REFINE_APRILTAG`: AprilTag's edge refinement on a decimated image.
+    Apriltag,
+}
+
+/// The trust gates a detection must pass before its corners reach the supervisor and IBVS.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrustSpec {
+    /// Whether the gates run (off: every detection is handed on, as before issue 7).
+    pub enabled: bool,
+    /// A corner closer than this to the image border rejects the detection, px.
+    pub border_margin_px: f64,
+    /// Refinements restarted 0.7 px from a corner must return within this distance, px
+    /// (`subpix` refinement only).
+    pub refinement_tolerance_px: f64,
+    /// Largest ratio of the longest to the shortest side of the quadrilateral.
+    pub max_side_ratio: f64,
+    /// Largest corner residual of the marker square's best-fitting pose, px.
+    pub max_reprojection_px: f64,
+    /// At the fitted pose, a quiet-zone or black-border sample further than this fraction of
+    /// the contrast from its band's median rejects the detection (something covers part of the
+    /// marker).
+    pub contrast_tolerance: f64,
+}
+
+impl Default for TrustSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            border_margin_px: 6.0,
+            refinement_tolerance_px: 0.1,
+            max_side_ratio: 4.0,
+            max_reprojection_px: 1.0,
+            contrast_tolerance: 0.25,
+        }
+    }
 }
 
 impl Default for VisionSpec {
@@ -95,6 +165,9 @@ impl Default for VisionSpec {
             distortion: None,
             seed: 1,
             image_log_hz: 5.0,
+            corner_refinement: CornerRefinement::Subpix,
+            hold_frames: 0,
+            trust: TrustSpec::default(),
         }
     }
 }
@@ -198,6 +271,26 @@ pub struct Marker {
     /// Roll, pitch, yaw of the marker frame in world (z out of the marker face), radians.
     #[serde(default)]
     pub rpy: [f64; 3],
+    /// How the marker moves (the paper's future work); it stands still without this table.
+    #[serde(default)]
+    pub motion: Option<MotionSpec>,
+}
+
+/// The marker's motion: a translation of its centre from `marker.position`, in world, either at
+/// a constant velocity or through waypoints (exactly one of the two).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// Constant velocity, m/s, from `start` to `end`.
+    pub velocity: Option<[f64; 3]>,
+    /// When the constant-velocity motion starts, seconds.
+    #[serde(default)]
+    pub start: f64,
+    /// When it ends, seconds (default: never).
+    pub end: Option<f64>,
+    /// `[t, dx, dy, dz]` rows: the offset (m) at time t (s), linear in between, held before the
+    /// first and after the last; times increasing.
+    pub waypoints: Option<Vec<[f64; 4]>>,
 }
 
 /// The goal camera frame c*, given in the marker frame.
@@ -340,6 +433,8 @@ pub enum FeatureRate {
     FiniteDifference,
     /// `L̂_i ξ_c` from the interaction matrix and the commanded camera twist.
     Model,
+    /// A Kalman filter on `e_i` predicting with `L̂_i ξ_c` plus an estimated bias.
+    Kalman,
 }
 
 /// IBVS parameters (paper: k_p = 5, k_v = 10).
@@ -356,6 +451,13 @@ pub struct IbvsSpec {
     pub rate_filter: f64,
     /// ε_1 of Q in (eq:IBVS_Lyapunov).
     pub epsilon_1: f64,
+    /// Use the Kalman estimator's filtered `ê_i` in (eq:IBVS_control) instead of the measured
+    /// `e_i` (beyond the paper).
+    pub filtered_error: bool,
+    /// σ of the corner measurements the Kalman estimator assumes, pixels.
+    pub kalman_measurement_px: f64,
+    /// σ of the Kalman estimator's bias random walk, (1/s)/√s in normalised coordinates.
+    pub kalman_rate_noise: f64,
 }
 
 impl Default for IbvsSpec {
@@ -363,9 +465,12 @@ impl Default for IbvsSpec {
         Self {
             k_p: 5.0,
             k_v: 10.0,
-            feature_rate: FeatureRate::FiniteDifference,
+            feature_rate: FeatureRate::Kalman,
             rate_filter: 0.05,
             epsilon_1: 1.0,
+            filtered_error: false,
+            kalman_measurement_px: 1.0,
+            kalman_rate_noise: 0.001,
         }
     }
 }
@@ -441,18 +546,49 @@ impl Default for ResolvedRateSpec {
     }
 }
 
-/// When a run is declared diverged.
+/// When a run is declared diverged, and when converged.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunLimits {
     /// Largest ‖e_p‖ allowed at any time before the run is stopped as diverged.
     pub max_pose_error: f64,
+    /// Largest final ‖e_p‖ (mean of the last camera-frame samples) of a converged run.
+    pub converged_pose_error: f64,
 }
 
 impl Default for RunLimits {
     fn default() -> Self {
         Self {
             max_pose_error: 5.0,
+            converged_pose_error: 0.02,
+        }
+    }
+}
+
+/// Faults injected on purpose, from a seeded generator.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultSpec {
+    /// Seed of the fault generator.
+    pub seed: u64,
+    /// Probability per camera frame that a detection is dropped.
+    pub dropout_probability: f64,
+    /// Probability per camera frame that one corner of a detection is moved by `spike_px`.
+    pub spike_probability: f64,
+    /// Size of a false-detection spike, px.
+    pub spike_px: f64,
+    /// Features reach the supervisor this many camera frames late.
+    pub latency_frames: usize,
+}
+
+impl Default for FaultSpec {
+    fn default() -> Self {
+        Self {
+            seed: 7,
+            dropout_probability: 0.0,
+            spike_probability: 0.0,
+            spike_px: 20.0,
+            latency_frames: 0,
         }
     }
 }

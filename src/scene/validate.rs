@@ -1,6 +1,6 @@
 //! Range checks that the schema alone cannot express.
 
-use super::spec::Scene;
+use super::spec::{MotionSpec, Scene};
 
 /// A range violation: the key and what is wrong.
 #[derive(Debug)]
@@ -79,6 +79,43 @@ fn dictionary_size(name: &str) -> u32 {
     }
 }
 
+fn validate_motion(m: &MotionSpec) -> Result<(), Invalid> {
+    check(
+        m.velocity.is_some() != m.waypoints.is_some(),
+        "marker.motion",
+        "give exactly one of `velocity` and `waypoints`",
+    )?;
+    if let Some(velocity) = &m.velocity {
+        finite(velocity, "marker.motion.velocity")?;
+        finite(&[m.start], "marker.motion.start")?;
+        if let Some(end) = m.end {
+            check(
+                end.is_finite() && end > m.start,
+                "marker.motion.end",
+                "must be a finite time after `start`",
+            )?;
+        }
+    }
+    if let Some(waypoints) = &m.waypoints {
+        check(
+            !waypoints.is_empty(),
+            "marker.motion.waypoints",
+            "needs at least one [t, dx, dy, dz] row",
+        )?;
+        for (k, row) in waypoints.iter().enumerate() {
+            finite(row, &format!("marker.motion.waypoints[{k}]"))?;
+            if k > 0 {
+                check(
+                    row[0] > waypoints[k - 1][0],
+                    format!("marker.motion.waypoints[{k}]"),
+                    "times must increase",
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Scene {
     /// Range checks that the schema alone cannot express.
     pub fn validate(&self) -> Result<(), Invalid> {
@@ -125,6 +162,33 @@ impl Scene {
             v.image_log_hz.is_finite() && v.image_log_hz >= 0.0 && v.image_log_hz <= r.camera_hz,
             "vision.image_log_hz",
             "must lie in [0, rates.camera_hz]",
+        )?;
+        if let Some(motion) = &self.marker.motion {
+            validate_motion(motion)?;
+        }
+        let trust = &v.trust;
+        for (value, key) in [
+            (trust.border_margin_px, "vision.trust.border_margin_px"),
+            (
+                trust.refinement_tolerance_px,
+                "vision.trust.refinement_tolerance_px",
+            ),
+            (
+                trust.max_reprojection_px,
+                "vision.trust.max_reprojection_px",
+            ),
+        ] {
+            check(value.is_finite() && value >= 0.0, key, "must be ≥ 0")?;
+        }
+        check(
+            (0.0..=1.0).contains(&trust.contrast_tolerance),
+            "vision.trust.contrast_tolerance",
+            "must lie in [0, 1]",
+        )?;
+        check(
+            trust.max_side_ratio.is_finite() && trust.max_side_ratio >= 1.0,
+            "vision.trust.max_side_ratio",
+            "must be at least 1",
         )?;
         positive(self.robot.base_height, "robot.base_height")?;
         finite(&self.robot.initial_q, "robot.initial_q")?;
@@ -220,6 +284,8 @@ impl Scene {
         positive(i.k_p, "ibvs.k_p")?;
         positive(i.k_v, "ibvs.k_v")?;
         positive(i.rate_filter, "ibvs.rate_filter")?;
+        positive(i.kalman_measurement_px, "ibvs.kalman_measurement_px")?;
+        positive(i.kalman_rate_noise, "ibvs.kalman_rate_noise")?;
         positive(i.epsilon_1, "ibvs.epsilon_1")?;
         let s = &self.supervisor;
         positive(s.iota_upper[0], "supervisor.iota_upper")?;
@@ -253,6 +319,36 @@ impl Scene {
             "resolved_rate.singular_threshold",
         )?;
         positive(self.limits.max_pose_error, "limits.max_pose_error")?;
+        positive(
+            self.limits.converged_pose_error,
+            "limits.converged_pose_error",
+        )?;
+        let h = &self.handover;
+        check(
+            h.usable_dwell.is_finite() && h.usable_dwell >= 0.0,
+            "handover.usable_dwell",
+            "must be ≥ 0 seconds",
+        )?;
+        if let Some([v, w]) = h.max_twist {
+            positive(v, "handover.max_twist")?;
+            positive(w, "handover.max_twist")?;
+        }
+        let f = &self.faults;
+        for (value, key) in [
+            (f.dropout_probability, "faults.dropout_probability"),
+            (f.spike_probability, "faults.spike_probability"),
+        ] {
+            check(
+                (0.0..=1.0).contains(&value),
+                key,
+                format!("a probability must lie in [0, 1], got {value}"),
+            )?;
+        }
+        check(
+            f.spike_px.is_finite() && f.spike_px >= 0.0,
+            "faults.spike_px",
+            "must be ≥ 0",
+        )?;
         Ok(())
     }
 }

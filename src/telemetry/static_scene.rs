@@ -34,18 +34,21 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     }
     let marker = &sim.marker;
     let h = (marker.side / 2.0) as f32;
+    // The marker's geometry lives in its own frame; `world/marker` moves when the marker does.
+    if marker.motion.is_none() {
+        rec.log_static("world/marker", &transform(&marker.world_from_marker))?;
+    }
     rec.log_static(
         "world/marker/face",
         &rerun::Boxes3D::from_centers_and_half_sizes(
-            [center(&marker.world_from_marker)],
+            [[0.0, 0.0, 0.0]],
             [[h * 1.25, h * 1.25, 0.0005]],
         )
-        .with_quaternions([quaternion(&marker.world_from_marker.rotation)])
         .with_colors([[250, 250, 250]])
         .with_fill_mode(rerun::FillMode::Solid),
     )?;
     let corners: Vec<[f32; 3]> = marker
-        .corners_in_world()
+        .corners_in_marker()
         .iter()
         .map(|p| [p.x as f32, p.y as f32, p.z as f32])
         .collect();
@@ -66,7 +69,9 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
         "world/camera/image",
         &pinhole.clone().with_image_plane_distance(0.12),
     )?;
-    rec.log_static("world/goal_camera", &transform(&sim.world_from_goal))?;
+    if marker.motion.is_none() {
+        rec.log_static("world/goal_camera", &transform(&sim.world_from_goal))?;
+    }
     if sim.world_from_dmp_goal != sim.world_from_goal {
         // Experiment 3: the goal the DMP was trained for, where the marker used to be.
         rec.log_static(

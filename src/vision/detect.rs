@@ -4,7 +4,8 @@
 use super::VisionError;
 use super::render::camera_matrix;
 use crate::camera::{Marker, Pinhole};
-use crate::features::{CornerStatus, FeatureVector, Measurement, POINTS};
+use crate::features::{CornerStatus, Measurement, POINTS};
+use crate::scene::CornerRefinement;
 use nalgebra::Point2;
 use opencv::core::{self, Mat, Point2f, Ptr, Vector};
 use opencv::prelude::*;
@@ -26,6 +27,7 @@ pub struct Detector {
     dictionary: Ptr<aruco::Dictionary>,
     parameters: Ptr<aruco::DetectorParameters>,
     id: i32,
+    refinement: CornerRefinement,
     pinhole: Pinhole,
     camera_matrix: Mat,
     distortion: Option<Mat>,
@@ -75,9 +77,14 @@ impl Detector {
         pinhole: &Pinhole,
         marker: &Marker,
         distortion: Option<[f64; 5]>,
+        refinement: CornerRefinement,
     ) -> Result<Self, VisionError> {
         let mut parameters = aruco::DetectorParameters::create()?;
-        parameters.set_corner_refinement_method(aruco::CORNER_REFINE_SUBPIX);
+        parameters.set_corner_refinement_method(match refinement {
+            CornerRefinement::Subpix => aruco::CORNER_REFINE_SUBPIX,
+            CornerRefinement::Contour => aruco::CORNER_REFINE_CONTOUR,
+            CornerRefinement::Apriltag => aruco::CORNER_REFINE_APRILTAG,
+        });
         // OpenCV stops refining at 0.1 px by default; the features deserve better.
         parameters.set_corner_refinement_min_accuracy(0.001);
         parameters.set_corner_refinement_max_iterations(100);
@@ -88,12 +95,19 @@ impl Detector {
             dictionary: dictionary(&marker.dictionary)?,
             parameters,
             id: marker.id as i32,
+            refinement,
             pinhole: *pinhole,
             camera_matrix: camera_matrix(pinhole)?,
             distortion: distortion
                 .map(|d| Mat::from_slice(&d).map(|m| m.clone_pointee()))
                 .transpose()?,
         })
+    }
+
+    /// The half-size of the `cornerSubPix` window when the detector refines that way, px.
+    pub fn subpix_window(&self) -> Option<i32> {
+        (self.refinement == CornerRefinement::Subpix)
+            .then(|| self.parameters.corner_refinement_win_size())
     }
 
     /// The dictionary (the renderer draws its marker from it).
@@ -162,35 +176,33 @@ impl Detector {
         }
     }
 
-    /// The [`Measurement`] of a detection: all four corners when the scene's marker was found,
-    /// none otherwise. `reference` is the analytic projection, kept for the depths.
+    /// Ideal (undistorted) pixels of recorded pixels.
+    pub fn ideal_pixels(
+        &self,
+        pixels: &[Point2<f64>; POINTS],
+    ) -> Result<[Point2<f64>; POINTS], VisionError> {
+        Ok(self
+            .normalized(pixels)?
+            .map(|n| self.pinhole.pixel_from_normalized(&n)))
+    }
+
+    /// The [`Measurement`] of the scene's marker corners (recorded pixels) when they were found
+    /// and trusted; otherwise the corners the projection has in view get `absent`.
+    /// `reference` is the analytic projection, kept for the depths.
     pub fn measurement(
         &self,
-        detection: &Detection,
+        corners: Option<&[Point2<f64>; POINTS]>,
         reference: &Measurement,
+        absent: CornerStatus,
     ) -> Result<Measurement, VisionError> {
-        let Some(pixels) = detection.corners else {
-            let status = reference.status.map(|s| match s {
-                CornerStatus::Visible => CornerStatus::Hidden,
-                other => other,
-            });
-            return Ok(Measurement {
-                status,
-                ..reference.clone()
-            });
+        let Some(pixels) = corners else {
+            return Ok(reference.with_visible_marked(absent));
         };
-        let normalized = self.normalized(&pixels)?;
-        let mut s = FeatureVector::zeros();
-        for (j, n) in normalized.iter().enumerate() {
-            s[2 * j] = n.x;
-            s[2 * j + 1] = n.y;
-        }
-        let ideal_pixels = normalized.map(|n| self.pinhole.pixel_from_normalized(&n));
-        Ok(Measurement {
-            status: [CornerStatus::Visible; POINTS],
-            pixels: ideal_pixels,
-            depths: reference.depths,
-            s,
-        })
+        let normalized = self.normalized(pixels)?;
+        Ok(Measurement::found(
+            &self.pinhole,
+            &normalized,
+            reference.depths,
+        ))
     }
 }

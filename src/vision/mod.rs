@@ -4,10 +4,10 @@
 
 pub mod detect;
 pub mod render;
-mod rng;
+pub mod trust;
 
 pub use detect::{Detection, Detector};
-pub use render::{Renderer, Surface};
+pub use render::Renderer;
 
 /// OpenCV failed (a bug or a broken installation, never bad user data).
 #[derive(Debug, thiserror::Error)]

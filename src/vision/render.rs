@@ -7,21 +7,13 @@
 //! table and marker, and among themselves by decreasing depth of their face centres.
 
 use super::VisionError;
-use super::rng::Rng;
 use crate::camera::{Marker, Pinhole};
+use crate::rng::Rng;
+use crate::world::Surface;
 use nalgebra::{Isometry3, Point2, Point3};
 use opencv::core::{self, Mat, Point, Point2f, Scalar, Size, Vector};
 use opencv::prelude::*;
 use opencv::{aruco, calib3d, imgproc};
-
-/// A planar convex polygon in world with its gray level.
-#[derive(Debug, Clone)]
-pub struct Surface {
-    /// Corners in world, in order around the polygon.
-    pub corners: Vec<Point3<f64>>,
-    /// Gray level 0–255.
-    pub shade: u8,
-}
 
 /// Image degradations, from the scene's `[vision]` table.
 #[derive(Debug, Clone, Default)]
@@ -55,22 +47,10 @@ pub struct Renderer {
     pinhole: Pinhole,
     /// The marker and its quiet zone, finest level first.
     textures: Vec<Mat>,
-    quiet_corners_in_world: [Point3<f64>; 4],
+    quiet_corners_in_marker: [Point3<f64>; 4],
     degradation: Degradation,
     distort_maps: Option<(Mat, Mat)>,
     rng: Rng,
-}
-
-/// Cells across a predefined dictionary's marker, black border included.
-fn marker_cells(dictionary: &str) -> i32 {
-    match dictionary {
-        d if d.starts_with("DICT_4X4") => 6,
-        d if d.starts_with("DICT_5X5") | (d == "DICT_ARUCO_ORIGINAL") => 7,
-        d if d.starts_with("DICT_6X6") | d.starts_with("DICT_APRILTAG_36") => 8,
-        d if d.starts_with("DICT_APRILTAG_16") => 6,
-        d if d.starts_with("DICT_APRILTAG_25") => 7,
-        _ => 9,
-    }
 }
 
 /// The camera matrix K.
@@ -90,7 +70,7 @@ impl Renderer {
         dictionary: &core::Ptr<aruco::Dictionary>,
         degradation: Degradation,
     ) -> Result<Self, VisionError> {
-        let cells = marker_cells(&marker.dictionary);
+        let cells = marker.cells();
         let mut textures = Vec::new();
         for level in 0..LEVELS {
             let cell = CELL_PX >> level;
@@ -111,13 +91,12 @@ impl Renderer {
             textures.push(texture);
         }
         let half = marker.side / 2.0 * f64::from(cells + 2 * QUIET_CELLS) / f64::from(cells);
-        let quiet_corners_in_world = [
+        let quiet_corners_in_marker = [
             Point3::new(-half, half, 0.0),
             Point3::new(half, half, 0.0),
             Point3::new(half, -half, 0.0),
             Point3::new(-half, -half, 0.0),
-        ]
-        .map(|c| marker.world_from_marker * c);
+        ];
         let distort_maps = match degradation.distortion {
             Some(d) => Some(distortion_maps(pinhole, &d)?),
             None => None,
@@ -125,7 +104,7 @@ impl Renderer {
         Ok(Self {
             pinhole: *pinhole,
             textures,
-            quiet_corners_in_world,
+            quiet_corners_in_marker,
             rng: Rng::new(degradation.seed),
             degradation,
             distort_maps,
@@ -168,11 +147,12 @@ impl Renderer {
         Ok(())
     }
 
-    /// Render the frame seen from `world_from_camera`: `table` first, the marker on it, then
-    /// `objects` back to front.
+    /// Render the frame seen from `world_from_camera`: `table` first, the marker (at
+    /// `world_from_marker`) on it, then `objects` back to front.
     pub fn render(
         &mut self,
         world_from_camera: &Isometry3<f64>,
+        world_from_marker: &Isometry3<f64>,
         table: &Surface,
         objects: &[Surface],
     ) -> Result<Mat, VisionError> {
@@ -188,7 +168,8 @@ impl Renderer {
                 .collect::<Vec<_>>()
         };
         self.fill(&mut frame, &to_camera(table), table.shade)?;
-        let quiet_in_camera = self.quiet_corners_in_world.map(|c| camera_from_world * c);
+        let camera_from_marker = camera_from_world * world_from_marker;
+        let quiet_in_camera = self.quiet_corners_in_marker.map(|c| camera_from_marker * c);
         if quiet_in_camera.iter().all(|c| c.z > 0.01) {
             let image_corners: Vector<Point2f> = quiet_in_camera
                 .iter()

@@ -7,6 +7,8 @@ pub mod arm;
 pub mod convert;
 mod surfaces;
 
+pub use surfaces::Surface;
+
 use crate::pose::rotation_from_rpy;
 use crate::scene::Scene;
 use arm::{Arm, ArmError, JointVector};

@@ -3,9 +3,17 @@
 
 use super::convert::isometry_from_pose;
 use super::{Role, World};
-use crate::vision::Surface;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::*;
+
+/// A planar convex polygon in world with its gray level.
+#[derive(Debug, Clone)]
+pub struct Surface {
+    /// Corners in world, in order around the polygon.
+    pub corners: Vec<Point3<f64>>,
+    /// Gray level 0–255.
+    pub shade: u8,
+}
 
 /// Sides of the prism drawn for a cylinder.
 const CYLINDER_SIDES: usize = 12;

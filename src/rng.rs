@@ -1,4 +1,4 @@
-//! A small seeded generator for pixel noise, so runs stay deterministic.
+//! A small seeded generator for pixel noise and injected faults, so runs stay deterministic.
 
 /// SplitMix64 with Box–Muller normal samples.
 #[derive(Debug, Clone)]
@@ -18,7 +18,8 @@ impl Rng {
         z ^ (z >> 31)
     }
 
-    fn uniform(&mut self) -> f64 {
+    /// A uniform sample in (0, 1).
+    pub fn uniform(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
 

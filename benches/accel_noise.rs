@@ -1,0 +1,51 @@
+//! How much detector noise reaches the command: the RMS of the commanded acceleration ξ̇_{c*}
+//! over the last IBVS interval of Experiments 1 and 2 with detected features, against the same
+//! runs with projected features, for each ė̂_i estimator (`ibvs.feature_rate`). The goal (issue 7)
+//! is a ratio of at most 4 for the default estimator. Run: `cargo bench --bench accel_noise`.
+
+use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::scene::{FeatureRate, FeatureSource, Scene};
+use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn rms(scene: &Scene, features: FeatureSource, rate: FeatureRate) -> anyhow::Result<[f64; 2]> {
+    let mut scene = scene.clone();
+    scene.features = features;
+    scene.ibvs.feature_rate = rate;
+    let duration = scene.duration;
+    let mut sim = Simulation::new(scene)?;
+    let mut telemetry = Telemetry::open("bench", &Sinks::default())?;
+    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))?;
+    summary
+        .last_ibvs_accel_rms
+        .ok_or_else(|| anyhow::anyhow!("{}: IBVS never ran", summary.scene))
+}
+
+fn main() -> anyhow::Result<()> {
+    println!(
+        "| scene | ė̂_i | RMS ξ̇ linear detected / projected | ratio | RMS ξ̇ angular detected / projected | ratio |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for name in ["exp1", "exp2"] {
+        let scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
+        for rate in [
+            FeatureRate::Kalman,
+            FeatureRate::FiniteDifference,
+            FeatureRate::Model,
+        ] {
+            let detected = rms(&scene, FeatureSource::Detected, rate)?;
+            let projected = rms(&scene, FeatureSource::Projected, rate)?;
+            println!(
+                "| {name} | {rate:?} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |",
+                detected[0],
+                projected[0],
+                detected[0] / projected[0],
+                detected[1],
+                projected[1],
+                detected[1] / projected[1]
+            );
+        }
+    }
+    Ok(())
+}

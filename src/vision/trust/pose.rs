@@ -1,0 +1,223 @@
+//! The pose-based gates: the best pose of the marker's square for the corners, and what the
+//! marker must look like at that pose (its white quiet zone, its black border and bits).
+
+use super::{Rejection, TrustGates};
+use crate::camera::{Marker, Pinhole};
+use crate::features::POINTS;
+use crate::vision::VisionError;
+use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
+use opencv::core::{Mat, Point2f, Ptr, Vector};
+use opencv::prelude::*;
+use opencv::{aruco, calib3d, core};
+
+/// Quiet-zone samples per side of the square, besides the four outside its corners.
+const SAMPLES_PER_SIDE: usize = 6;
+
+/// Points in the marker frame on a square ring at `offset_cells` cells outside the black
+/// square's edge (negative: inside it): along each side and at the ring's corners.
+fn ring(marker: &Marker, offset_cells: f64) -> Vec<Point3<f64>> {
+    let half = marker.side / 2.0;
+    let at = half + offset_cells * marker.side / f64::from(marker.cells());
+    let mut points = Vec::new();
+    for k in 0..SAMPLES_PER_SIDE {
+        let u = -half + marker.side * (k as f64 + 0.5) / SAMPLES_PER_SIDE as f64;
+        points.extend([
+            Point3::new(u, at, 0.0),
+            Point3::new(u, -at, 0.0),
+            Point3::new(at, u, 0.0),
+            Point3::new(-at, u, 0.0),
+        ]);
+    }
+    points.extend(
+        [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)]
+            .map(|(sx, sy)| Point3::new(sx * at, sy * at, 0.0)),
+    );
+    points
+}
+
+/// What the marker must look like, as sample points in the marker frame with the gray each
+/// must show: the white quiet zone half a cell outside the black square, and four points a
+/// quarter cell from the centre of every cell of the square (border and bits), black or white
+/// as the dictionary draws the marker.
+pub(super) fn template(
+    marker: &Marker,
+    dictionary: &Ptr<aruco::Dictionary>,
+) -> Result<Template, VisionError> {
+    let cells = marker.cells();
+    let mut bits = Mat::default();
+    aruco::draw_marker(dictionary, marker.id as i32, cells, &mut bits, 1)?;
+    let mut points: Vec<(Point3<f64>, bool)> =
+        ring(marker, 0.5).into_iter().map(|p| (p, true)).collect();
+    let (half, cell) = (marker.side / 2.0, marker.side / f64::from(cells));
+    for row in 0..cells {
+        for col in 0..cells {
+            let white = *bits.at_2d::<u8>(row, col)? > 127;
+            let x = -half + (f64::from(col) + 0.5) * cell;
+            let y = half - (f64::from(row) + 0.5) * cell;
+            for (dx, dy) in [(0.25, 0.25), (-0.25, 0.25), (0.25, -0.25), (-0.25, -0.25)] {
+                points.push((Point3::new(x + dx * cell, y + dy * cell, 0.0), white));
+            }
+        }
+    }
+    Ok(Template { points })
+}
+
+/// Sample points of the marker's appearance, in the marker frame, each with whether it is
+/// white.
+pub(super) struct Template {
+    points: Vec<(Point3<f64>, bool)>,
+}
+
+/// Normalised coordinates as a plumb-bob lens `[k1, k2, p1, p2, k3]` records them.
+fn distort(n: &Point2<f64>, d: &[f64; 5]) -> Point2<f64> {
+    let [k1, k2, p1, p2, k3] = *d;
+    let (x, y) = (n.x, n.y);
+    let r2 = x * x + y * y;
+    let radial = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
+    Point2::new(
+        x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+        y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+    )
+}
+
+impl TrustGates {
+    /// The marker square's best pose for the `ideal` corners (IPPE_SQUARE, refined by
+    /// Levenberg–Marquardt) and its largest corner residual, px; `None` when there is none in
+    /// front of the camera.
+    pub(super) fn fit_pose(
+        &self,
+        ideal: &[Point2<f64>; POINTS],
+    ) -> Result<Option<(Isometry3<f64>, f64)>, VisionError> {
+        let image: Vector<Point2f> = ideal
+            .iter()
+            .map(|p| Point2f::new(p.x as f32, p.y as f32))
+            .collect();
+        let (mut rvec, mut tvec) = (Mat::default(), Mat::default());
+        let solved = calib3d::solve_pnp(
+            &self.square,
+            &image,
+            &self.camera_matrix,
+            &core::no_array(),
+            &mut rvec,
+            &mut tvec,
+            false,
+            calib3d::SOLVEPNP_IPPE_SQUARE,
+        )?;
+        if !solved {
+            return Ok(None);
+        }
+        // IPPE solves from the homography; refine to the least-squares reprojection optimum.
+        calib3d::solve_pnp_refine_lm_def(
+            &self.square,
+            &image,
+            &self.camera_matrix,
+            &core::no_array(),
+            &mut rvec,
+            &mut tvec,
+        )?;
+        let vector = |m: &Mat| -> Result<Vector3<f64>, VisionError> {
+            Ok(Vector3::new(
+                *m.at::<f64>(0)?,
+                *m.at::<f64>(1)?,
+                *m.at::<f64>(2)?,
+            ))
+        };
+        let camera_from_marker = Isometry3::from_parts(
+            Translation3::from(vector(&tvec)?),
+            UnitQuaternion::from_scaled_axis(vector(&rvec)?),
+        );
+        let mut worst: f64 = 0.0;
+        for (corner, observed) in self.square.iter().zip(ideal) {
+            let in_marker = Point3::new(f64::from(corner.x), f64::from(corner.y), 0.0);
+            let in_camera = camera_from_marker * in_marker;
+            if in_camera.z <= 0.0 {
+                return Ok(None);
+            }
+            let pixel = self
+                .pinhole
+                .pixel_from_normalized(&Pinhole::normalized(&in_camera));
+            worst = worst.max((pixel - observed).norm());
+        }
+        Ok(Some((camera_from_marker, worst)))
+    }
+
+    /// Gray level of the recorded `frame` at `point` (marker frame) seen at
+    /// `camera_from_marker`, or `None` outside the image.
+    fn sample(
+        &self,
+        frame: &Mat,
+        camera_from_marker: &Isometry3<f64>,
+        point: &Point3<f64>,
+    ) -> Result<Option<f64>, VisionError> {
+        let in_camera = camera_from_marker * point;
+        if in_camera.z <= 0.0 {
+            return Ok(None);
+        }
+        let normalized = Pinhole::normalized(&in_camera);
+        let recorded = match &self.distortion {
+            Some(d) => distort(&normalized, d),
+            None => normalized,
+        };
+        let pixel = self.pinhole.pixel_from_normalized(&recorded);
+        let (x, y) = (pixel.x.round() as i32, pixel.y.round() as i32);
+        if (0..frame.cols()).contains(&x) && (0..frame.rows()).contains(&y) {
+            return Ok(Some(f64::from(*frame.at_2d::<u8>(y, x)?)));
+        }
+        Ok(None)
+    }
+
+    /// At `camera_from_marker` the recorded `frame` must show the marker's template: with `hi`
+    /// and `lo` the median gray of the samples that must be white and black, every sample must
+    /// lie within `contrast_tolerance · (hi − lo)` of its own level. A quad that is not the
+    /// marker's square (part of it covered, a corner taken at an occluder's edge) puts the
+    /// quiet zone or the cell grid out of place.
+    pub(super) fn contrast(
+        &self,
+        frame: &Mat,
+        camera_from_marker: &Isometry3<f64>,
+    ) -> Result<Result<(), Rejection>, VisionError> {
+        let (mut white, mut black) = (Vec::new(), Vec::new());
+        for (point, is_white) in &self.template.points {
+            if let Some(gray) = self.sample(frame, camera_from_marker, point)? {
+                if *is_white {
+                    white.push(gray)
+                } else {
+                    black.push(gray)
+                }
+            }
+        }
+        let (Some(hi), Some(lo)) = (median(&white), median(&black)) else {
+            return Ok(Ok(()));
+        };
+        let range = (hi - lo).max(1.0);
+        let worst = white
+            .iter()
+            .map(|v| (hi - v) / range)
+            .chain(black.iter().map(|v| (v - lo) / range))
+            .fold(0.0, f64::max);
+        if worst > self.spec.contrast_tolerance {
+            return Ok(Err(Rejection::Covered { worst }));
+        }
+        Ok(Ok(()))
+    }
+}
+
+fn median(values: &[f64]) -> Option<f64> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.get(sorted.len() / 2).copied()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distortion_matches_opencvs_plumb_bob_model_at_a_point() {
+        // Only k1: x' = x (1 + k1 r²).
+        let n = Point2::new(0.3, -0.2);
+        let d = distort(&n, &[0.1, 0.0, 0.0, 0.0, 0.0]);
+        let r2 = 0.13;
+        assert!((d - Point2::new(0.3 * (1.0 + 0.1 * r2), -0.2 * (1.0 + 0.1 * r2))).norm() < 1e-12);
+    }
+}

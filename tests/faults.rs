@@ -1,0 +1,96 @@
+//! Faults on purpose (`[faults]`, the lens, the camera rate) in Experiment 1 with detected
+//! features: each run converges or stops cleanly with its reason; never a NaN, never a silent
+//! divergence.
+
+mod common;
+
+use dmp_ibvs::scene::Scene;
+use dmp_ibvs::summary::Summary;
+
+fn exp1_with(change: impl FnOnce(&mut Scene)) -> Summary {
+    let mut scene = common::load("exp1");
+    change(&mut scene);
+    common::run(scene)
+}
+
+fn assert_converged(summary: &Summary) {
+    assert!(!summary.nan, "NaN: {summary}");
+    assert!(!summary.diverged, "diverged: {summary}");
+    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.final_norms.e_p <= 0.02, "{summary}");
+}
+
+/// Frames a camera with faults may miss in a row before the marker counts as lost.
+const HOLD_FRAMES: usize = 3;
+
+#[test]
+fn detection_dropouts_of_one_frame_in_five_converge_when_short_gaps_are_held() {
+    let summary = exp1_with(|s| {
+        s.faults.dropout_probability = 0.2;
+        s.vision.hold_frames = HOLD_FRAMES;
+    });
+    assert!(summary.faulted_frames > 100, "{summary}");
+    assert_converged(&summary);
+}
+
+/// As the paper: every frame without the marker loses it. Dropouts then switch σ so often that
+/// Algorithm 1 enforces the average dwell time and holds the DMP; the run ends where it is and
+/// says why, without a NaN or a divergence.
+#[test]
+fn without_a_hold_dropouts_make_algorithm_1_hold_the_dmp_and_the_run_says_so() {
+    let summary = exp1_with(|s| s.faults.dropout_probability = 0.2);
+    assert!(!summary.nan && !summary.diverged, "{summary}");
+    assert!(summary.switches.len() > 5, "{summary}");
+    assert!(
+        summary
+            .switches
+            .iter()
+            .any(|s| s.reason.contains("compensation t_c")),
+        "{summary}"
+    );
+    if !summary.converged {
+        assert!(summary.verdict().contains("limits.converged_pose_error"));
+    }
+}
+
+#[test]
+fn false_detections_are_caught_by_the_trust_gates_and_the_run_converges() {
+    let summary = exp1_with(|s| {
+        s.faults.spike_probability = 0.1;
+        s.faults.spike_px = 15.0;
+        s.vision.hold_frames = HOLD_FRAMES;
+    });
+    assert!(summary.faulted_frames > 30, "{summary}");
+    // A corner 15 px off is no longer a corner: every spiked detection is rejected.
+    assert!(
+        summary.rejected_frames >= summary.faulted_frames,
+        "{} rejected of {} spiked",
+        summary.rejected_frames,
+        summary.faulted_frames
+    );
+    assert_converged(&summary);
+}
+
+#[test]
+fn features_three_frames_late_still_converge() {
+    let summary = exp1_with(|s| s.faults.latency_frames = 3);
+    assert_converged(&summary);
+}
+
+#[test]
+fn a_camera_at_10_fps_still_converges() {
+    let summary = exp1_with(|s| {
+        s.rates.camera_hz = 10.0;
+        s.vision.image_log_hz = 5.0;
+    });
+    assert_converged(&summary);
+}
+
+#[test]
+fn the_published_lens_distortion_in_the_loop_still_converges() {
+    let summary = exp1_with(|s| {
+        s.vision.distortion = Some([0.01534, -0.04326, -0.00119, -0.00148, 0.00896]);
+    });
+    assert_eq!(summary.switches.len(), 1, "{summary}");
+    assert_converged(&summary);
+}
