@@ -1,7 +1,8 @@
 //! How much detector noise reaches the command: the RMS of the commanded acceleration ξ̇_{c*}
 //! over the last IBVS interval of Experiments 1 and 2 with detected features, against the same
-//! runs with projected features, for each ė̂_i estimator (`ibvs.feature_rate`). The goal (issue 7)
-//! is a ratio of at most 4 for the default estimator. Run: `cargo bench --bench accel_noise`.
+//! runs with projected features, for each ė̂_i estimator (`ibvs.feature_rate`) and with the
+//! measured or the filtered e_i in the law (`ibvs.filtered_error`). The goal (issue 7) is a ratio
+//! of at most 4 for the defaults. Run: `cargo bench --bench accel_noise`.
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene::{FeatureRate, FeatureSource, Scene};
@@ -9,10 +10,15 @@ use dmp_ibvs::telemetry::{Sinks, Telemetry};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-fn rms(scene: &Scene, features: FeatureSource, rate: FeatureRate) -> anyhow::Result<[f64; 2]> {
+fn rms(
+    scene: &Scene,
+    features: FeatureSource,
+    (rate, filtered_error): (FeatureRate, bool),
+) -> anyhow::Result<[f64; 2]> {
     let mut scene = scene.clone();
     scene.features = features;
     scene.ibvs.feature_rate = rate;
+    scene.ibvs.filtered_error = filtered_error;
     let duration = scene.duration;
     let mut sim = Simulation::new(scene)?;
     let mut telemetry = Telemetry::open("bench", &Sinks::default())?;
@@ -24,20 +30,27 @@ fn rms(scene: &Scene, features: FeatureSource, rate: FeatureRate) -> anyhow::Res
 
 fn main() -> anyhow::Result<()> {
     println!(
-        "| scene | ė̂_i | RMS ξ̇ linear detected / projected | ratio | RMS ξ̇ angular detected / projected | ratio |"
+        "| scene | ė̂_i | e_i in the law | RMS ξ̇ linear detected / projected | ratio | RMS ξ̇ angular detected / projected | ratio |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     for name in ["exp1", "exp2"] {
         let scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
-        for rate in [
-            FeatureRate::Kalman,
-            FeatureRate::FiniteDifference,
-            FeatureRate::Model,
+        for estimator in [
+            (FeatureRate::Kalman, true),
+            (FeatureRate::Kalman, false),
+            (FeatureRate::FiniteDifference, false),
+            (FeatureRate::Model, false),
         ] {
-            let detected = rms(&scene, FeatureSource::Detected, rate)?;
-            let projected = rms(&scene, FeatureSource::Projected, rate)?;
+            let detected = rms(&scene, FeatureSource::Detected, estimator)?;
+            let projected = rms(&scene, FeatureSource::Projected, estimator)?;
+            let (rate, filtered) = estimator;
+            let law = if filtered {
+                "filtered ê_i"
+            } else {
+                "measured"
+            };
             println!(
-                "| {name} | {rate:?} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |",
+                "| {name} | {rate:?} | {law} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |",
                 detected[0],
                 projected[0],
                 detected[0] / projected[0],

@@ -148,7 +148,7 @@ impl SummaryBuilder {
             });
         }
         let v = r.v_d.or(r.v_v).unwrap_or(f64::NAN);
-        if r.decision.mode == Mode::Ibvs {
+        if r.decision.mode == Mode::Ibvs && !r.halted {
             let starts = self.intervals.last().is_none_or(|i| i.mode != Mode::Ibvs);
             let sums = self.ibvs_accel.get_or_insert((0.0, 0.0, 0));
             if starts {

@@ -26,7 +26,7 @@ fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
         "IBVS tracks throughout the slide"
     );
     assert!(
-        worst_tracking_error < 0.05,
+        worst_tracking_error < 0.02,
         "‖e_i‖ while tracking at 1 cm/s: {worst_tracking_error}"
     );
     let lost = summary

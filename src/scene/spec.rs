@@ -451,8 +451,8 @@ pub struct IbvsSpec {
     pub rate_filter: f64,
     /// ε_1 of Q in (eq:IBVS_Lyapunov).
     pub epsilon_1: f64,
-    /// Use the Kalman estimator's filtered `ê_i` in (eq:IBVS_control) instead of the measured
-    /// `e_i` (beyond the paper).
+    /// Feed the Kalman estimator's filtered `ê_i` to (eq:IBVS_control) instead of the measured
+    /// `e_i` (the features measured through the filter; `false` is the paper's law literally).
     pub filtered_error: bool,
     /// σ of the corner measurements the Kalman estimator assumes, pixels.
     pub kalman_measurement_px: f64,
@@ -468,9 +468,9 @@ impl Default for IbvsSpec {
             feature_rate: FeatureRate::Kalman,
             rate_filter: 0.05,
             epsilon_1: 1.0,
-            filtered_error: false,
-            kalman_measurement_px: 1.0,
-            kalman_rate_noise: 0.001,
+            filtered_error: true,
+            kalman_measurement_px: 3.0,
+            kalman_rate_noise: 0.0003,
         }
     }
 }
