@@ -50,13 +50,8 @@ fn main() -> anyhow::Result<()> {
                 "measured"
             };
             println!(
-                "| {name} | {rate:?} | {law} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |",
-                detected[0],
-                projected[0],
-                detected[0] / projected[0],
-                detected[1],
-                projected[1],
-                detected[1] / projected[1]
+                "| {name} | {rate:?} | {law} | {} |",
+                dmp_ibvs::report::noise_cells(detected, projected)
             );
         }
     }

@@ -409,6 +409,20 @@ fn accel_rms(summary: &Summary) -> String {
     )
 }
 
+/// The cells `linear d / p | ratio | angular d / p | ratio` of RMS ξ̇ with detected (`d`) and
+/// projected (`p`) features.
+pub fn noise_cells(d: [f64; 2], p: [f64; 2]) -> String {
+    format!(
+        "{:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}×",
+        d[0],
+        p[0],
+        d[0] / p[0],
+        d[1],
+        p[1],
+        d[1] / p[1]
+    )
+}
+
 /// How much detector noise reaches the command: each experiment's RMS ξ̇ over its last IBVS
 /// interval with detected features over the same with projected ones.
 pub fn noise_markdown(rows: &[Row]) -> String {
@@ -428,15 +442,7 @@ pub fn noise_markdown(rows: &[Row]) -> String {
         else {
             continue;
         };
-        out.push_str(&format!(
-            "| {detected} | {:.4} / {:.4} | {:.1}× | {:.4} / {:.4} | {:.1}× |\n",
-            d[0],
-            p[0],
-            d[0] / p[0],
-            d[1],
-            p[1],
-            d[1] / p[1]
-        ));
+        out.push_str(&format!("| {detected} | {} |\n", noise_cells(d, p)));
     }
     out
 }
