@@ -28,6 +28,7 @@ pub mod scene;
 pub mod state;
 pub mod summary;
 pub mod supervisor;
+pub mod sweep;
 pub mod telemetry;
 pub mod twist;
 pub mod vision;

@@ -71,6 +71,33 @@ enum Command {
         #[arg(long)]
         without_recordings: bool,
     },
+    /// Monte-Carlo sweep: many runs of a scene with varied starts, marker shifts, occlusions,
+    /// noise and gains, each with every controller named in the sweep file.
+    Sweep {
+        /// Sweep file (sweeps/*.toml).
+        sweep: PathBuf,
+        /// Output folder.
+        #[arg(short, long, default_value = "out/sweep")]
+        output: PathBuf,
+        /// Number of runs (default: the sweep file's).
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only the I-th of N slices (0 ≤ I < N), e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+    },
+    /// Merge the output folders of a sweep's shards into the outputs of the whole sweep.
+    SweepMerge {
+        /// The shards' output folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(short, long, default_value = "out/sweep")]
+        output: PathBuf,
+    },
     /// Generate the minimum-jerk demonstration from a scene's start pose to its goal.
     Demo {
         /// Scene file whose initial configuration and goal define the demonstration.
@@ -133,7 +160,50 @@ fn main() -> Result<()> {
             duration,
             rate,
         } => demo(scene, output, via, duration, rate),
+        Command::Sweep {
+            sweep,
+            output,
+            runs,
+            jobs,
+            shard,
+        } => {
+            use std::io::IsTerminal as _;
+            let options = dmp_ibvs::sweep::Options {
+                out: output.clone(),
+                runs,
+                jobs,
+                shard,
+                progress_bar: std::io::stdout().is_terminal(),
+            };
+            let rows = dmp_ibvs::sweep::run(&sweep, &options)?;
+            print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+        Command::SweepMerge { shards, output } => {
+            let rows = dmp_ibvs::sweep::merge(&shards, &output)?;
+            print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));
+            println!("wrote {}", output.display());
+            Ok(())
+        }
     }
+}
+
+/// `I/N` with 0 ≤ I < N.
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let (i, n) = text
+        .split_once('/')
+        .ok_or_else(|| format!("`{text}`: expected I/N, e.g. 0/4"))?;
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("`{text}`: `{s}` is not a whole number"))
+    };
+    let (i, n) = (parse(i)?, parse(n)?);
+    if n == 0 || i >= n {
+        return Err(format!("`{text}`: needs 0 ≤ I < N"));
+    }
+    Ok((i, n))
 }
 
 fn run(

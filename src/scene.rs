@@ -4,7 +4,7 @@
 //! [`SceneError`] that names the file, the key and the line. The format is documented in the
 //! README ("Scene files").
 
-mod keys;
+pub(crate) mod keys;
 mod spec;
 mod validate;
 

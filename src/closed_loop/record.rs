@@ -11,7 +11,18 @@ use crate::world::arm::JointVector;
 use nalgebra::{Isometry3, Point2, Vector6};
 
 /// Which controller runs: the paper's switched system, or one of its halves as a baseline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum Controller {
     /// Algorithm 1 switches between the DMP and IBVS.
     #[default]

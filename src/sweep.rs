@@ -1,0 +1,251 @@
+//! `dmp-ibvs sweep`: Monte-Carlo sweeps over start poses, marker shifts, occlusions, vision
+//! noise and gains, every run with every controller compared, in parallel and deterministic
+//! (run k depends only on the seed and k, whatever `--jobs` and `--shard`).
+
+mod outputs;
+pub mod spec;
+
+pub use outputs::{Row, finish, merge, read_rows, summary_markdown, wilson, write_rows};
+pub use spec::{Sample, SweepError, SweepSpec};
+
+use crate::closed_loop::{Controller, SetupError, Simulation, demonstration_for};
+use crate::dmp::{self, Weights};
+use crate::scene::Scene;
+use crate::telemetry::{Sinks, Telemetry};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// How a sweep is run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Number of runs, overriding the sweep file's.
+    pub runs: Option<usize>,
+    /// Worker threads (default: every core).
+    pub jobs: Option<usize>,
+    /// `(i, n)`: run only the runs `k` with `k mod n = i`.
+    pub shard: Option<(usize, usize)>,
+    /// Show a progress bar (else plain progress lines).
+    pub progress_bar: bool,
+}
+
+/// A sweep that could not be run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The sweep file or its scene is invalid.
+    #[error(transparent)]
+    Spec(#[from] SweepError),
+    /// The base scene cannot be simulated.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// An output could not be written or read.
+    #[error(transparent)]
+    Output(#[from] outputs::OutputError),
+    /// The thread pool could not be built.
+    #[error("cannot start {jobs} worker threads: {message}")]
+    Threads {
+        /// Requested threads.
+        jobs: usize,
+        /// Why.
+        message: String,
+    },
+}
+
+/// Camera positions kept per run for the sweep's recording: one every this many control steps.
+const PATH_STRIDE: u64 = 12;
+
+/// One run with one controller: its row and the camera's path in world.
+fn run_one(
+    scene: &Scene,
+    sample: &Sample,
+    controller: Controller,
+    weights: &Weights,
+    columns: &[String],
+) -> (Row, Vec<[f32; 3]>) {
+    let mut row = Row::new(sample, controller, columns);
+    let mut sim = match Simulation::with_weights(scene.clone(), weights.clone()) {
+        Ok(sim) => sim,
+        Err(error) => {
+            row.reason = format!("set-up: {error}");
+            return (row, Vec::new());
+        }
+    };
+    sim.controller = controller;
+    let tolerance = scene.limits.converged_pose_error;
+    let mut path = Vec::new();
+    let mut last_outside: Option<f64> = None;
+    let mut last_t = 0.0;
+    let observed = Telemetry::open("sweep", &Sinks::default()).map_err(|e| e.to_string());
+    let summary = observed.and_then(|mut telemetry| {
+        crate::run::run_observed(
+            &mut sim,
+            scene.duration,
+            &mut telemetry,
+            &AtomicBool::new(false),
+            &mut |r| {
+                last_t = r.t;
+                if r.e_p.norm() >= tolerance {
+                    last_outside = Some(r.t);
+                }
+                if r.step.is_multiple_of(PATH_STRIDE) {
+                    let p = r.arm.world_from_camera.translation.vector;
+                    path.push([p.x as f32, p.y as f32, p.z as f32]);
+                }
+            },
+        )
+        .map_err(|e| e.to_string())
+    });
+    match summary {
+        Ok(summary) => row.fill(&summary, last_outside, last_t),
+        Err(message) => row.reason = message,
+    }
+    (row, path)
+}
+
+/// The fitted DMP of a run: the scene's demonstration (fitted once per sweep) or, with
+/// `demonstration_per_start`, one generated from the run's start.
+fn weights_for(spec: &SweepSpec, scene: &Scene, shared: &Weights) -> Result<Weights, SetupError> {
+    if !spec.demonstration_per_start {
+        return Ok(shared.clone());
+    }
+    let demonstration = demonstration_for(scene, None, scene.dmp.tau, 50.0)?;
+    dmp::fit(
+        &demonstration,
+        (&scene.dmp).into(),
+        scene.dmp.basis_p,
+        scene.dmp.basis_o,
+    )
+    .map_err(|source| SetupError::Fit {
+        file: "the demonstration generated for the run's start".into(),
+        source,
+    })
+}
+
+fn progress(total: usize, bar: bool) -> ProgressBar {
+    if !bar {
+        return ProgressBar::hidden();
+    }
+    let style =
+        ProgressStyle::with_template("{bar:30} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    ProgressBar::new(total as u64).with_style(style)
+}
+
+/// Run the sweep file at `path` with `options`; writes `runs.csv` and `paths.csv` into the
+/// output folder, the recordings of the first failures under `failures/`, then the summary,
+/// figures and the sweep's recording ([`finish`]). Returns the rows, in run order.
+pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
+    let (mut spec, base) = spec::load(path)?;
+    if let Some(runs) = options.runs {
+        spec.runs = runs;
+    }
+    let shared = Simulation::new(base.clone())?.weights;
+    let columns = spec.columns();
+    let (shard, shards) = options.shard.unwrap_or((0, 1));
+    let indices: Vec<usize> = (0..spec.runs).filter(|k| k % shards == shard).collect();
+    let jobs = options.jobs.unwrap_or_else(rayon::current_num_threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| RunError::Threads {
+            jobs,
+            message: e.to_string(),
+        })?;
+    let bar = progress(indices.len(), options.progress_bar);
+    let (done, converged) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let started = std::time::Instant::now();
+    let results: Vec<Vec<(Row, Vec<[f32; 3]>)>> = pool.install(|| {
+        indices
+            .par_iter()
+            .map(|&k| {
+                let (scene, sample) = spec.sample(&base, k);
+                let out: Vec<_> = match weights_for(&spec, &scene, &shared) {
+                    Ok(weights) => spec
+                        .controllers
+                        .iter()
+                        .map(|&c| run_one(&scene, &sample, c, &weights, &columns))
+                        .collect(),
+                    Err(error) => spec
+                        .controllers
+                        .iter()
+                        .map(|&c| {
+                            let mut row = Row::new(&sample, c, &columns);
+                            row.reason = format!("set-up: {error}");
+                            (row, Vec::new())
+                        })
+                        .collect(),
+                };
+                let ok = out.iter().filter(|(r, _)| r.converged).count();
+                let ok = converged.fetch_add(ok, Ordering::Relaxed) + ok;
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                bar.set_message(format!("{ok} converged"));
+                bar.inc(1);
+                if !options.progress_bar && (n % 10 == 0 || n == indices.len()) {
+                    let rate = n as f64 / started.elapsed().as_secs_f64().max(1e-9);
+                    println!(
+                        "{n}/{} runs, {ok} runs × controllers converged, {rate:.2} runs/s",
+                        indices.len()
+                    );
+                }
+                out
+            })
+            .collect()
+    });
+    bar.finish();
+    let (rows, paths): (Vec<Row>, Vec<Vec<[f32; 3]>>) = results.into_iter().flatten().unzip();
+    std::fs::create_dir_all(&options.out).map_err(outputs::io(&options.out))?;
+    write_rows(&options.out, &columns, &rows, &paths)?;
+    outputs::write_base_scene(&options.out, &spec.scene)?;
+    record_failures(&spec, &base, &shared, &rows, &options.out)?;
+    finish(&options.out, &base)?;
+    Ok(rows)
+}
+
+/// Re-run the first `failure_recordings` failed runs with a recording, to open in the viewer:
+/// the switched system's failures first, then the baselines'.
+fn record_failures(
+    spec: &SweepSpec,
+    base: &Scene,
+    shared: &Weights,
+    rows: &[Row],
+    out: &Path,
+) -> Result<(), RunError> {
+    let folder = out.join("failures");
+    for row in rows
+        .iter()
+        .filter(|r| !r.converged)
+        .take(spec.failure_recordings)
+    {
+        std::fs::create_dir_all(&folder).map_err(outputs::io(&folder))?;
+        let (scene, _) = spec.sample(base, row.run);
+        let Ok(weights) = weights_for(spec, &scene, shared) else {
+            continue;
+        };
+        let Ok(mut sim) = Simulation::with_weights(scene.clone(), weights) else {
+            continue;
+        };
+        sim.controller = row.controller;
+        let file = folder.join(format!("run{}_{}.rrd", row.run, row.controller_name()));
+        let name = format!("sweep run {} ({})", row.run, row.controller_name());
+        let sinks = Sinks {
+            save: Some(file.clone()),
+            ..Sinks::default()
+        };
+        let mut telemetry = Telemetry::open(&name, &sinks).map_err(outputs::telemetry(&file))?;
+        // The run's own outcome is already in the row; only the recording matters here.
+        crate::run::run(
+            &mut sim,
+            scene.duration,
+            &mut telemetry,
+            &AtomicBool::new(false),
+        )
+        .map_err(|e| outputs::OutputError::Recording {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+    }
+    Ok(())
+}

@@ -1,0 +1,317 @@
+//! Sweep files (`sweeps/*.toml`): a base scene, the controllers to compare, a seed, and what
+//! varies and how. Errors name the file, the key and the line, as scene files do.
+
+use crate::closed_loop::Controller;
+use crate::rng::Rng;
+use crate::scene::{self, FeatureSource, Occluder, Scene, SceneError, keys};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A validated sweep.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The base scene (relative to the sweep file).
+    pub scene: PathBuf,
+    /// The controllers each run is repeated with.
+    pub controllers: Vec<Controller>,
+    /// Seed of the sampler: run k's scene depends only on it and k.
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+    /// Number of runs (each with every controller).
+    pub runs: usize,
+    /// Feature source for every run (default: the scene's).
+    pub features: Option<FeatureSource>,
+    /// Simulated duration of every run, s (default: the scene's).
+    pub duration: Option<f64>,
+    /// Generate the demonstration from each run's start (the scene's recipe) instead of the
+    /// scene's demonstration file.
+    #[serde(default)]
+    pub demonstration_per_start: bool,
+    /// Failed runs re-run with a recording, at most this many.
+    #[serde(default = "d_failure_recordings")]
+    pub failure_recordings: usize,
+    /// What varies.
+    #[serde(default)]
+    pub vary: Vary,
+}
+
+fn d_seed() -> u64 {
+    1
+}
+fn d_failure_recordings() -> usize {
+    3
+}
+
+/// What varies from run to run, each uniformly over its range.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vary {
+    /// Half-width of each joint's range around the scene's `robot.initial_q`, rad.
+    pub initial_q: Option<[f64; 7]>,
+    /// Half-width of the marker's shift along world x and y, m; the DMP is not told (it keeps
+    /// the scene's marker pose as its trained one).
+    pub marker_shift: Option<[f64; 2]>,
+    /// Occlusions by a sheet over the marker.
+    pub occlusions: Option<Occlusions>,
+    /// Range of `vision.noise_sigma`, gray levels.
+    pub noise_sigma: Option<[f64; 2]>,
+    /// Range of `vision.blur_sigma`, px.
+    pub blur_sigma: Option<[f64; 2]>,
+    /// Range of `ibvs.k_p`.
+    pub k_p: Option<[f64; 2]>,
+    /// Range of `ibvs.k_v`.
+    pub k_v: Option<[f64; 2]>,
+}
+
+/// Occlusion windows: a sheet 5 cm above the marker (as in Experiment 2).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Occlusions {
+    /// Range of the number of windows (whole numbers, inclusive).
+    pub count: [u32; 2],
+    /// Range of each window's start, s.
+    pub start: [f64; 2],
+    /// Range of each window's length, s.
+    pub length: [f64; 2],
+}
+
+/// A sweep file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The sweep file could not be read.
+    #[error("{file}: cannot read the sweep file: {source}")]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Malformed TOML, an unknown or missing key, a value of the wrong type.
+    #[error("{file}:{line}: {message}")]
+    Syntax {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The parser's explanation.
+        message: String,
+    },
+    /// A value out of its range.
+    #[error("{file}:{line}: key `{key}`: {message}")]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// Dotted key.
+        key: String,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The base scene is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+}
+
+/// Read and validate a sweep file and its base scene.
+pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let mut spec: SweepSpec = toml::from_str(&text).map_err(|error| SweepError::Syntax {
+        file: path.to_path_buf(),
+        line: error
+            .span()
+            .map_or(0, |span| keys::line_of_offset(&text, span.start)),
+        message: error.message().trim().to_owned(),
+    })?;
+    if let Err((key, message)) = spec.validate() {
+        return Err(SweepError::Invalid {
+            file: path.to_path_buf(),
+            line: keys::line_of_key(&text, key),
+            key: key.to_owned(),
+            message,
+        });
+    }
+    let folder = path.parent().unwrap_or(Path::new("."));
+    if spec.scene.is_relative() {
+        spec.scene = folder.join(&spec.scene);
+    }
+    let scene = scene::load(&spec.scene)?;
+    Ok((spec, scene))
+}
+
+fn range(r: &Option<[f64; 2]>, key: &'static str) -> Result<(), (&'static str, String)> {
+    match r {
+        Some([a, b]) if !(a.is_finite() && b.is_finite() && a <= b) => Err((
+            key,
+            format!("must be a finite [low, high] range, got [{a}, {b}]"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+impl SweepSpec {
+    fn validate(&self) -> Result<(), (&'static str, String)> {
+        if self.controllers.is_empty() {
+            return Err(("controllers", "name at least one controller".into()));
+        }
+        if self.runs == 0 {
+            return Err(("runs", "must be at least 1".into()));
+        }
+        if let Some(d) = self.duration
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(("duration", format!("must be a positive number, got {d}")));
+        }
+        let v = &self.vary;
+        if let Some(q) = &v.initial_q
+            && !q.iter().all(|h| h.is_finite() && *h >= 0.0)
+        {
+            return Err(("vary.initial_q", "half-widths must be ≥ 0".into()));
+        }
+        if let Some(m) = &v.marker_shift
+            && !m.iter().all(|h| h.is_finite() && *h >= 0.0)
+        {
+            return Err(("vary.marker_shift", "half-widths must be ≥ 0".into()));
+        }
+        range(&v.noise_sigma, "vary.noise_sigma")?;
+        range(&v.blur_sigma, "vary.blur_sigma")?;
+        range(&v.k_p, "vary.k_p")?;
+        range(&v.k_v, "vary.k_v")?;
+        for (r, key) in [
+            (&v.noise_sigma, "vary.noise_sigma"),
+            (&v.blur_sigma, "vary.blur_sigma"),
+        ] {
+            if r.is_some_and(|[a, _]| a < 0.0) {
+                return Err((key, "must not go below 0".into()));
+            }
+        }
+        for (r, key) in [(&v.k_p, "vary.k_p"), (&v.k_v, "vary.k_v")] {
+            if r.is_some_and(|[a, _]| a <= 0.0) {
+                return Err((key, "gains must stay positive".into()));
+            }
+        }
+        if let Some(o) = &v.occlusions {
+            if o.count[0] > o.count[1] {
+                return Err(("vary.occlusions.count", "low must not exceed high".into()));
+            }
+            range(&Some(o.start), "vary.occlusions.start")?;
+            range(&Some(o.length), "vary.occlusions.length")?;
+            if o.length[0] <= 0.0 {
+                return Err(("vary.occlusions.length", "lengths must be positive".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The names of the varied values, in the order of [`Sample::values`].
+    pub fn columns(&self) -> Vec<String> {
+        let v = &self.vary;
+        let mut out = Vec::new();
+        if v.initial_q.is_some() {
+            out.extend((0..7).map(|j| format!("dq{j}")));
+        }
+        if v.marker_shift.is_some() {
+            out.extend(["marker_dx".to_owned(), "marker_dy".to_owned()]);
+        }
+        if v.occlusions.is_some() {
+            out.extend(["occlusions".to_owned(), "occluded_s".to_owned()]);
+        }
+        for (present, name) in [
+            (v.noise_sigma.is_some(), "noise_sigma"),
+            (v.blur_sigma.is_some(), "blur_sigma"),
+            (v.k_p.is_some(), "k_p"),
+            (v.k_v.is_some(), "k_v"),
+        ] {
+            if present {
+                out.push(name.to_owned());
+            }
+        }
+        out
+    }
+
+    /// Run `k`'s scene and the values varied in it. Depends only on the seed and `k`.
+    pub fn sample(&self, base: &Scene, k: usize) -> (Scene, Sample) {
+        let mut rng = Rng::new(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut uniform = |[a, b]: [f64; 2]| a + (b - a) * rng.uniform();
+        let mut scene = base.clone();
+        if let Some(f) = self.features {
+            scene.features = f;
+        }
+        if let Some(d) = self.duration {
+            scene.duration = d;
+        }
+        let mut values = Vec::new();
+        let v = &self.vary;
+        if let Some(half) = v.initial_q {
+            for (q, h) in scene.robot.initial_q.iter_mut().zip(half) {
+                let dq = uniform([-h, h]);
+                *q += dq;
+                values.push(dq);
+            }
+        }
+        if let Some([hx, hy]) = v.marker_shift {
+            let (dx, dy) = (uniform([-hx, hx]), uniform([-hy, hy]));
+            scene.dmp.trained_marker_position = Some(
+                scene
+                    .dmp
+                    .trained_marker_position
+                    .unwrap_or(scene.marker.position),
+            );
+            scene.marker.position[0] += dx;
+            scene.marker.position[1] += dy;
+            values.extend([dx, dy]);
+        }
+        if let Some(o) = &v.occlusions {
+            let count = uniform([f64::from(o.count[0]), f64::from(o.count[1]) + 1.0])
+                .floor()
+                .min(f64::from(o.count[1])) as u32;
+            let mut windows = Vec::new();
+            for _ in 0..count {
+                let start = uniform(o.start);
+                windows.push([start, start + uniform(o.length)]);
+            }
+            let covered: f64 = windows.iter().map(|[a, b]| b - a).sum();
+            if !windows.is_empty() {
+                let m = scene.marker.position;
+                scene.occluders.push(Occluder {
+                    name: "sweep_sheet".into(),
+                    center: [m[0], m[1], m[2] + 0.05],
+                    size: [0.2, 0.2, 0.002],
+                    rpy: [0.0; 3],
+                    windows,
+                });
+            }
+            values.extend([f64::from(count), covered]);
+        }
+        if let Some(r) = v.noise_sigma {
+            scene.vision.noise_sigma = uniform(r);
+            values.push(scene.vision.noise_sigma);
+        }
+        if let Some(r) = v.blur_sigma {
+            scene.vision.blur_sigma = uniform(r);
+            values.push(scene.vision.blur_sigma);
+        }
+        if let Some(r) = v.k_p {
+            scene.ibvs.k_p = uniform(r);
+            values.push(scene.ibvs.k_p);
+        }
+        if let Some(r) = v.k_v {
+            scene.ibvs.k_v = uniform(r);
+            values.push(scene.ibvs.k_v);
+        }
+        (scene, Sample { run: k, values })
+    }
+}
+
+/// One run's varied values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Run index.
+    pub run: usize,
+    /// The varied values, in the order of [`SweepSpec::columns`].
+    pub values: Vec<f64>,
+}

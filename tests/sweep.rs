@@ -1,0 +1,145 @@
+//! `dmp-ibvs sweep`: deterministic for any number of jobs and any sharding, honest about the
+//! baselines, and clear about bad sweep files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn binary() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-sweep-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+/// A small sweep of Experiment 1's starts (projected features, 25 s) written into `dir`.
+fn sweep_file(dir: &Path, controllers: &str, vary: &str) -> PathBuf {
+    let scene = std::fs::canonicalize("scenes/exp1.toml").expect("exp1");
+    let text = format!(
+        "scene = \"{}\"\ncontrollers = [{controllers}]\nseed = 5\nruns = 4\nfeatures = \"projected\"\nduration = 25.0\nfailure_recordings = 1\n\n[vary]\n{vary}\n",
+        scene.display()
+    );
+    let file = dir.join("sweep.toml");
+    std::fs::write(&file, text).expect("sweep file");
+    file
+}
+
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
+    let output = binary()
+        .arg("sweep")
+        .arg(file)
+        .arg("-o")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("sweep");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    std::fs::read_to_string(out.join("runs.csv")).expect("runs.csv")
+}
+
+#[test]
+fn a_sweep_gives_the_same_runs_with_one_or_two_jobs_and_its_shards_merge_to_it() {
+    let dir = scratch("determinism");
+    let file = sweep_file(
+        &dir,
+        "\"switched\"",
+        "initial_q = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2]",
+    );
+    let one = sweep(&file, &dir.join("one"), &["--jobs", "1"]);
+    let two = sweep(&file, &dir.join("two"), &["--jobs", "2"]);
+    assert_eq!(one, two);
+    assert_eq!(one.lines().count(), 5, "header + 4 runs:\n{one}");
+    sweep(&file, &dir.join("shard0"), &["--shard", "0/2"]);
+    sweep(&file, &dir.join("shard1"), &["--shard", "1/2"]);
+    let output = binary()
+        .arg("sweep-merge")
+        .arg(dir.join("shard0"))
+        .arg(dir.join("shard1"))
+        .arg("-o")
+        .arg(dir.join("merged"))
+        .output()
+        .expect("merge");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let merged = std::fs::read_to_string(dir.join("merged/runs.csv")).expect("merged");
+    assert_eq!(merged, one);
+    for name in [
+        "summary.md",
+        "success_switched.svg",
+        "sweep.rrd",
+        "paths.csv",
+    ] {
+        assert!(dir.join("merged").join(name).is_file(), "{name} missing");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
+    let dir = scratch("ibvs");
+    let file = sweep_file(
+        &dir,
+        "\"ibvs\"",
+        "initial_q = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]",
+    );
+    let csv = sweep(&file, &dir.join("out"), &[]);
+    let summary = std::fs::read_to_string(dir.join("out/summary.md")).expect("summary");
+    assert!(summary.contains("| ibvs | 4 | 0 | 0.0 %"), "{summary}");
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.contains("features are not usable")),
+        "{csv}"
+    );
+    assert!(dir.join("out/failures/run0_ibvs.rrd").is_file());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_bad_sweep_file_names_its_file_key_and_line() {
+    let dir = scratch("bad");
+    let file = sweep_file(&dir, "\"switched\"", "k_p = [8.0, 3.0]");
+    let output = binary()
+        .arg("sweep")
+        .arg(&file)
+        .arg("-o")
+        .arg(dir.join("out"))
+        .output()
+        .expect("sweep");
+    assert!(!output.status.success());
+    let message = String::from_utf8_lossy(&output.stderr);
+    let line = std::fs::read_to_string(&file)
+        .expect("sweep file")
+        .lines()
+        .position(|l| l.starts_with("k_p"))
+        .map_or(0, |i| i + 1);
+    assert!(
+        message.contains(&format!("{}:{line}: key `vary.k_p`", file.display())),
+        "{message}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn the_wilson_interval_brackets_the_rate() {
+    let (low, high) = dmp_ibvs::sweep::wilson(23, 24);
+    assert!(
+        low < 23.0 / 24.0 && high > 23.0 / 24.0 && high <= 1.0,
+        "[{low}, {high}]"
+    );
+    // Known value: 0 of 4 gives [0, 0.490].
+    let (low, high) = dmp_ibvs::sweep::wilson(0, 4);
+    assert!(
+        low == 0.0 && (high - 0.4899).abs() < 1e-3,
+        "[{low}, {high}]"
+    );
+}
