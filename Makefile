@@ -39,11 +39,12 @@ demo: build viewer
 test: deps viewer
 	cargo test --release --locked
 
-## Speed of Experiment 1 headless with --save (see README "Speed"), and how much detector noise
-## reaches the commanded acceleration (README "Vision").
+## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise
+## reaches the commanded acceleration (README "Vision"), a sweep's throughput (README "Sweeps").
 bench: build
 	taskset -c 0 cargo bench --locked --bench realtime
 	cargo bench --locked --bench accel_noise
+	cargo bench --locked --bench sweep
 
 ## Regenerate the shipped demonstrations from their scenes (Experiment 1, behind the walls).
 assets: build
