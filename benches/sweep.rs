@@ -1,6 +1,6 @@
 //! A sweep's throughput: simulated seconds per wall-clock second per core, the switched system
 //! on Experiment 1's starts (each joint ±0.35 rad), projected features, no recording, with 1 and
-//! with 2 worker threads. Run: `cargo bench --bench sweep`.
+//! with 2 worker threads, on the arm and on the free camera. Run: `cargo bench --bench sweep`.
 
 use dmp_ibvs::sweep::{self, Options};
 use std::time::Instant;
@@ -8,9 +8,16 @@ use std::time::Instant;
 const RUNS: usize = 16;
 
 fn main() -> anyhow::Result<()> {
+    for plant in ["exp1", "exp1_free_camera"] {
+        bench(plant)?;
+    }
+    Ok(())
+}
+
+fn bench(plant: &str) -> anyhow::Result<()> {
     let dir = std::env::temp_dir().join(format!("dmp-ibvs-bench-sweep-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let scene = std::fs::canonicalize("scenes/exp1.toml")?;
+    let scene = std::fs::canonicalize(format!("scenes/{plant}.toml"))?;
     let file = dir.join("sweep.toml");
     std::fs::write(
         &file,
@@ -33,7 +40,7 @@ fn main() -> anyhow::Result<()> {
         let wall = started.elapsed().as_secs_f64();
         let simulated = rows.len() as f64 * duration;
         println!(
-            "{RUNS} runs of {duration} s on {jobs} thread(s): {wall:.1} s wall, {:.0}× real time in all, {:.0}× per core; 1000 runs would take {:.1} min",
+            "{plant}: {RUNS} runs of {duration} s on {jobs} thread(s): {wall:.1} s wall, {:.0}× real time in all, {:.0}× per core; 1000 runs would take {:.1} min",
             simulated / wall,
             simulated / wall / jobs as f64,
             1000.0 * wall / rows.len() as f64 / 60.0

@@ -17,6 +17,7 @@ use crate::twist::{self, TwistIntegrator};
 use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, VisionError};
 use crate::world::arm::JointVector;
+use crate::world::free_camera::FreeCamera;
 use crate::world::{ArmState, World};
 use nalgebra::{Isometry3, SMatrix, Vector6};
 
@@ -39,6 +40,19 @@ struct Vision {
     renderer: Renderer,
     detector: Detector,
     gates: TrustGates,
+}
+
+/// What carries the camera (`robot.kind`).
+enum Plant {
+    /// The arm of the world's multibody.
+    Arm,
+    /// A free-flying camera; the arm stays at rest out of the scene.
+    FreeCamera {
+        /// The camera.
+        camera: FreeCamera,
+        /// The arm as it was at the start (its joints are reported as they stand).
+        at_rest: ArmState,
+    },
 }
 
 /// Stage 1's output: where the camera is relative to the goal.
@@ -77,6 +91,7 @@ pub struct Simulation {
     pub scene: Scene,
     /// The physics world.
     pub world: World,
+    plant: Plant,
     /// The camera model.
     pub pinhole: Pinhole,
     /// The marker.
@@ -142,7 +157,7 @@ impl Simulation {
         let t = self.world.time;
         // 1. The arm, read from the multibody, and the goal where the marker is now.
         self.world_from_goal = self.marker.world_from_marker_at(t) * self.marker_from_goal;
-        let arm = self.world.arm_state();
+        let arm = self.read_plant();
         let pose = self.pose(&arm);
         // 2. Camera & features, at the camera rate.
         let sensed = self.sense(t, &arm.world_from_camera, &pose.xi_c)?;
@@ -303,8 +318,21 @@ impl Simulation {
         }
     }
 
-    /// Stages 5–7: integrate ξ̇_{c*}, map the twist to joint rates (DLS, limits), step the
-    /// physics. `halted` (IBVS alone without usable features) stops the arm.
+    /// Stage 1's plant read-out: the arm from the multibody, or the free camera (whose "arm"
+    /// is the one at rest at `robot.initial_q`, out of the scene).
+    fn read_plant(&mut self) -> ArmState {
+        match &self.plant {
+            Plant::Arm => self.world.arm_state(),
+            Plant::FreeCamera { camera, at_rest } => ArmState {
+                world_from_camera: camera.world_from_camera,
+                ..at_rest.clone()
+            },
+        }
+    }
+
+    /// Stages 5–7: integrate ξ̇_{c*}, then move the plant: for the arm, map the twist to joint
+    /// rates (DLS, limits) and step the physics; the free camera moves by the twist itself.
+    /// `halted` (IBVS alone without usable features) stops the camera.
     fn actuate(&mut self, arm: &ArmState, accel: &Vector6<f64>, halted: bool) -> Actuation {
         let dt = self.control_dt();
         if halted {
@@ -313,24 +341,37 @@ impl Simulation {
         self.integrator.integrate(accel, dt);
         let twist_in_world =
             twist::rotate_twist(&self.world_from_goal.rotation, &self.integrator.xi_goal);
-        let solution =
-            resolved_rate::solve(&arm.jacobian, &twist_in_world, &self.scene.resolved_rate);
-        let qdot_command = resolved_rate::clamp(&arm.q, &solution.qdot, &self.world.arm.joints, dt);
-        // Anti-windup: keep in the integrator the twist the joints will actually produce, so a
-        // direction the DLS damps (near a singularity) or a limit clamps does not accumulate.
-        let achieved_in_world = &arm.jacobian * qdot_command;
-        self.integrator.xi_goal = twist::rotate_twist(
-            &self.world_from_goal.rotation.inverse(),
-            &Vector6::from_column_slice(achieved_in_world.as_slice()),
-        );
         let physics_started = std::time::Instant::now();
-        self.world
-            .step(&qdot_command, self.scene.physics_steps_per_control());
+        let steps = self.scene.physics_steps_per_control();
+        let (qdot_command, sigma_min) = match &mut self.plant {
+            Plant::Arm => {
+                let solution =
+                    resolved_rate::solve(&arm.jacobian, &twist_in_world, &self.scene.resolved_rate);
+                let qdot_command =
+                    resolved_rate::clamp(&arm.q, &solution.qdot, &self.world.arm.joints, dt);
+                // Anti-windup: keep in the integrator the twist the joints will actually
+                // produce, so a direction the DLS damps (near a singularity) or a limit clamps
+                // does not accumulate.
+                let achieved_in_world = &arm.jacobian * qdot_command;
+                self.integrator.xi_goal = twist::rotate_twist(
+                    &self.world_from_goal.rotation.inverse(),
+                    &Vector6::from_column_slice(achieved_in_world.as_slice()),
+                );
+                self.world.step(&qdot_command, steps);
+                (qdot_command, solution.sigma_min)
+            }
+            Plant::FreeCamera { camera, .. } => {
+                camera.step(&twist_in_world, dt);
+                self.world.advance_time(steps);
+                // No joints and no singular direction.
+                (JointVector::zeros(), 1.0)
+            }
+        };
         let physics_time = physics_started.elapsed();
         self.timings.physics += physics_time;
         Actuation {
             qdot_command,
-            sigma_min: solution.sigma_min,
+            sigma_min,
             physics_time,
         }
     }

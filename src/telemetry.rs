@@ -89,7 +89,14 @@ impl Telemetry {
         let (t, step) = (r.t, r.step as i64);
         let c = &mut self.columns;
         // The root link is fixed: its pose went out once, as static.
-        for link in sim.world.arm.links.iter().skip(1) {
+        for link in sim
+            .world
+            .arm
+            .links
+            .iter()
+            .skip(1)
+            .filter(|_| sim.world.arm_present)
+        {
             if let Some(pose) = sim.world.body_pose(link.body) {
                 let (translation, rotation) = translation_rotation(&pose);
                 c.transform(

@@ -2,7 +2,7 @@
 //! feature source; and the shipped demonstration's recipe.
 
 use super::record::{Controller, Timings};
-use super::{Phase, Simulation, Vision};
+use super::{Phase, Plant, Simulation, Vision};
 use crate::camera::{Marker, Pinhole};
 use crate::demonstration::{Demonstration, DemonstrationError};
 use crate::dmp::{self, FitError, Weights};
@@ -11,7 +11,7 @@ use crate::features;
 use crate::handover::Handover;
 use crate::ibvs::{FeatureRateEstimator, Ibvs};
 use crate::pose::rotation_from_rpy;
-use crate::scene::{FeatureSource, Scene};
+use crate::scene::{FeatureSource, PlantKind, Scene};
 use crate::state;
 use crate::supervisor::Supervisor;
 use crate::twist::TwistIntegrator;
@@ -20,6 +20,7 @@ use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
+use crate::world::free_camera::FreeCamera;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 /// A scene that cannot be simulated.
@@ -155,6 +156,18 @@ impl Simulation {
         );
         let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
         let arm = world.arm_state();
+        let plant = match scene.robot.kind {
+            PlantKind::Arm => Plant::Arm,
+            PlantKind::FreeCamera => {
+                world.arm_present = false;
+                Plant::FreeCamera {
+                    camera: FreeCamera {
+                        world_from_camera: arm.world_from_camera,
+                    },
+                    at_rest: arm.clone(),
+                }
+            }
+        };
         let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
         let vision = match scene.features {
             FeatureSource::Projected => None,
@@ -203,6 +216,7 @@ impl Simulation {
             controller: Controller::Switched,
             scene,
             world,
+            plant,
             pinhole,
             marker,
             world_from_goal,

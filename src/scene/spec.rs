@@ -198,10 +198,25 @@ impl Default for Rates {
     }
 }
 
+/// What carries the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The simulated Baxter arm (rapier multibody), the camera on its hand.
+    #[default]
+    Arm,
+    /// A free-flying camera whose twist is integrated directly, starting where the arm's camera
+    /// is at `initial_q`.
+    FreeCamera,
+}
+
 /// The simulated arm.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Robot {
+    /// The plant: the arm (default) or a free-flying camera.
+    #[serde(default)]
+    pub kind: PlantKind,
     /// URDF of the arm (relative to the scene file).
     pub urdf: PathBuf,
     /// Height of the robot `base` frame above the floor (world z), metres.

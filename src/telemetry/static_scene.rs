@@ -29,7 +29,7 @@ fn named_series(rec: &RecordingStream, path: &str, names: &[&str]) -> Result<(),
 pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError> {
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     rec.log_static("world/robot/base", &transform(&sim.world.world_from_base))?;
-    for link in &sim.world.arm.links {
+    for link in sim.world.arm.links.iter().filter(|_| sim.world.arm_present) {
         log_link_shapes(rec, sim, &link.name, &link.colliders)?;
     }
     let marker = &sim.marker;

@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod convert;
+pub mod free_camera;
 mod surfaces;
 
 pub use surfaces::Surface;
@@ -64,6 +65,9 @@ pub struct World {
     physics: PhysicsWorld,
     /// The arm.
     pub arm: Arm,
+    /// Whether the arm is in the scene (the free camera plant has none: its colliders neither
+    /// hide nor appear in frames, and it is not drawn).
+    pub arm_present: bool,
     /// Table, obstacles and occluders.
     pub fixtures: Vec<Fixture>,
     /// Simulated time, seconds (`physics_steps / physics_hz`, free of accumulated rounding).
@@ -136,6 +140,7 @@ impl World {
         let mut world = Self {
             physics,
             arm,
+            arm_present: true,
             fixtures,
             time: 0.0,
             physics_steps: 0,
@@ -170,6 +175,13 @@ impl World {
             self.physics.step();
             self.physics_steps += 1;
         }
+        self.time = self.physics_steps as f64 / self.physics_hz;
+    }
+
+    /// Advance time by `steps` physics steps without stepping the physics (the free camera
+    /// moves by itself; the fixtures only come and go).
+    pub fn advance_time(&mut self, steps: usize) {
+        self.physics_steps += steps as u64;
         self.time = self.physics_steps as f64 / self.physics_hz;
     }
 
@@ -226,6 +238,9 @@ impl World {
             .colliders
             .iter()
             .filter(|(handle, c)| c.parent() != Some(skip_body) && !absent.contains(handle))
+            .filter(|(handle, _)| {
+                self.arm_present || self.fixtures.iter().any(|f| f.collider == *handle)
+            })
             .filter_map(|(_, c)| c.shape().cast_ray(c.position(), &ray, length as f32, true))
             .map(f64::from)
             .reduce(f64::min)

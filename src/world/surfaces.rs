@@ -161,7 +161,7 @@ impl World {
                 Role::Occluder { .. } => {}
             }
         }
-        for link in &self.arm.links {
+        for link in self.arm.links.iter().filter(|_| self.arm_present) {
             for handle in &link.colliders {
                 if let Some(collider) = self.physics.colliders.get(*handle) {
                     add(collider, 90.0, &mut objects);
