@@ -45,6 +45,7 @@ bench: build
 	taskset -c 0 cargo bench --locked --bench realtime
 	cargo bench --locked --bench accel_noise
 	cargo bench --locked --bench sweep
+	cargo bench --locked --bench controllers
 
 ## Regenerate the shipped demonstrations from their scenes (Experiment 1, behind the walls).
 assets: build
