@@ -76,8 +76,7 @@ fn run_one(
     sim.controller = controller;
     let tolerance = scene.limits.converged_pose_error;
     let mut path = Vec::new();
-    let mut last_outside: Option<f64> = None;
-    let mut last_t = 0.0;
+    let mut inside_since: Option<f64> = None;
     let observed = Telemetry::open("sweep", &Sinks::default()).map_err(|e| e.to_string());
     let summary = observed.and_then(|mut telemetry| {
         crate::run::run_observed(
@@ -86,9 +85,10 @@ fn run_one(
             &mut telemetry,
             &AtomicBool::new(false),
             &mut |r| {
-                last_t = r.t;
-                if r.e_p.norm() >= tolerance {
-                    last_outside = Some(r.t);
+                if r.e_p.norm() > tolerance {
+                    inside_since = None;
+                } else if inside_since.is_none() {
+                    inside_since = Some(r.t);
                 }
                 if r.step.is_multiple_of(PATH_STRIDE) {
                     let p = r.arm.world_from_camera.translation.vector;
@@ -99,7 +99,7 @@ fn run_one(
         .map_err(|e| e.to_string())
     });
     match summary {
-        Ok(summary) => row.fill(&summary, last_outside, last_t),
+        Ok(summary) => row.fill(&summary, inside_since),
         Err(message) => row.reason = message,
     }
     (row, path)

@@ -4,6 +4,8 @@
 
 mod common;
 
+use dmp_ibvs::closed_loop::Controller;
+use dmp_ibvs::faults::Fault;
 use dmp_ibvs::scene::Scene;
 use dmp_ibvs::summary::Summary;
 
@@ -55,18 +57,22 @@ fn without_a_hold_dropouts_make_algorithm_1_hold_the_dmp_and_the_run_says_so() {
 
 #[test]
 fn false_detections_are_caught_by_the_trust_gates_and_the_run_converges() {
-    let summary = exp1_with(|s| {
-        s.faults.spike_probability = 0.1;
-        s.faults.spike_px = 15.0;
-        s.vision.hold_frames = HOLD_FRAMES;
+    let mut scene = common::load("exp1");
+    scene.faults.spike_probability = 0.1;
+    scene.faults.spike_px = 15.0;
+    scene.vision.hold_frames = HOLD_FRAMES;
+    let (mut spiked, mut caught) = (0, 0);
+    let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
+        if matches!(r.fault, Some(Fault::Spike { .. })) {
+            spiked += 1;
+            caught += u32::from(r.rejection.is_some());
+        }
     });
-    assert!(summary.faulted_frames > 30, "{summary}");
+    assert!(spiked > 30, "{summary}");
     // A corner 15 px off is no longer a corner: every spiked detection is rejected.
-    assert!(
-        summary.rejected_frames >= summary.faulted_frames,
-        "{} rejected of {} spiked",
-        summary.rejected_frames,
-        summary.faulted_frames
+    assert_eq!(
+        caught, spiked,
+        "{caught} of {spiked} spiked detections rejected"
     );
     assert_converged(&summary);
 }

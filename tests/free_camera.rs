@@ -22,16 +22,13 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
     let mut free = Simulation::new(common::load("exp1_free_camera")).expect("free camera");
     assert!(arm.world.arm_present && !free.world.arm_present);
     let record = free.step().expect("step");
-    let start = arm.world_from_goal.inverse() * record.arm.world_from_camera;
-    assert!((dmp_ibvs::state::pose_error(&start) - record.e_p).norm() < 1e-12);
     let mut arm = arm;
     let arm_record = arm.step().expect("step");
-    assert!(
-        (arm_record.arm.world_from_camera.translation.vector
-            - record.arm.world_from_camera.translation.vector)
-            .norm()
-            < 1e-9
-    );
+    // The same start pose, translation and rotation, and so the same pose error.
+    let difference = arm_record.arm.world_from_camera.inverse() * record.arm.world_from_camera;
+    assert!(difference.translation.vector.norm() < 1e-9, "{difference}");
+    assert!(difference.rotation.angle() < 1e-9, "{difference}");
+    assert!((arm_record.e_p - record.e_p).norm() < 1e-9);
     // Without the arm, nothing of it is drawn.
     let eye = nalgebra::Point3::from(record.arm.world_from_camera.translation.vector);
     let (_, with_arm) = arm.world.surfaces(&eye);

@@ -143,3 +143,27 @@ fn the_wilson_interval_brackets_the_rate() {
         "[{low}, {high}]"
     );
 }
+
+/// Runs are independent draws: no run's varied values are another run's shifted by a few draws
+/// (a sampler seeded with `seed ^ k·γ` had exactly that defect).
+#[test]
+fn runs_draw_unrelated_values() {
+    let (spec, base) =
+        dmp_ibvs::sweep::spec::load(Path::new("sweeps/exp1_starts.toml")).expect("sweep");
+    let values: Vec<Vec<f64>> = (0..12).map(|k| spec.sample(&base, k).1.values).collect();
+    for (a, first) in values.iter().enumerate() {
+        for (b, second) in values.iter().enumerate().filter(|(b, _)| *b != a) {
+            for shift in 1..4 {
+                let shared = first[shift..]
+                    .iter()
+                    .zip(second)
+                    .filter(|(x, y)| (*x - *y).abs() < 1e-12)
+                    .count();
+                assert!(
+                    shared == 0,
+                    "run {b} repeats run {a}'s draws shifted by {shift}"
+                );
+            }
+        }
+    }
+}

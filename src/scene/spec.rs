@@ -130,7 +130,7 @@ pub struct TrustSpec {
     pub enabled: bool,
     /// A corner closer than this to the image border rejects the detection, px.
     pub border_margin_px: f64,
-    /// Refinements restarted 0.7 px from a corner must return within this distance, px
+    /// Refinements restarted at (±0.7, ±0.7) px from a corner must return within this distance, px
     /// (`subpix` refinement only).
     pub refinement_tolerance_px: f64,
     /// Largest ratio of the longest to the shortest side of the quadrilateral.

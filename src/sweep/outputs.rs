@@ -47,16 +47,14 @@ impl Row {
         }
     }
 
-    /// Take a finished run's summary; `last_outside` is the last time ‖e_p‖ was outside the
-    /// bound, `last_t` the last step's time.
-    pub fn fill(&mut self, summary: &Summary, last_outside: Option<f64>, last_t: f64) {
+    /// Take a finished run's summary; `inside_since` is the first step's time from which
+    /// ‖e_p‖ stayed within the bound to the end, if it did.
+    pub fn fill(&mut self, summary: &Summary, inside_since: Option<f64>) {
         let n = &summary.final_norms;
         self.converged = summary.converged;
         self.norms = [Some(n.x), n.rho, n.e_i, Some(n.e_p)];
         self.switches = summary.switches.len();
-        self.time_to_converge = summary
-            .converged
-            .then(|| last_outside.map_or(0.0, |t| t.min(last_t)));
+        self.time_to_converge = inside_since.filter(|_| summary.converged);
         self.reason = if summary.converged {
             "converged".to_owned()
         } else {
@@ -161,7 +159,7 @@ pub fn write_rows(
             row.converged,
             row.switches,
             cell(row.time_to_converge),
-            row.reason.replace('"', "'")
+            row.reason.replace('"', "'").replace(['\r', '\n'], " ")
         ));
         let points: Vec<String> = path
             .iter()
@@ -256,28 +254,58 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<String>, Vec<Row>, Vec<Vec<[f32; 3]>
             reason: rest[7].clone(),
         });
     }
+    let paths = read_paths(dir, &rows)?;
+    Ok((columns, rows, paths))
+}
+
+/// `paths.csv`: one line per row of `runs.csv`, in the same order.
+fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputError> {
     let file = dir.join("paths.csv");
     let text = std::fs::read_to_string(&file).map_err(io(&file))?;
-    let paths = text
-        .lines()
-        .skip(1)
-        .map(|line| {
-            let points = fields(line).pop().unwrap_or_default();
-            points
-                .split(';')
-                .filter(|p| !p.is_empty())
-                .map(|p| {
-                    let mut xyz = p.split(' ').map(|v| v.parse::<f32>().unwrap_or(f32::NAN));
-                    [
-                        xyz.next().unwrap_or(f32::NAN),
-                        xyz.next().unwrap_or(f32::NAN),
-                        xyz.next().unwrap_or(f32::NAN),
-                    ]
-                })
-                .collect()
-        })
-        .collect();
-    Ok((columns, rows, paths))
+    let bad = |line: usize, message: String| OutputError::Format {
+        file: file.clone(),
+        line,
+        message,
+    };
+    let lines: Vec<&str> = text.lines().skip(1).collect();
+    if lines.len() != rows.len() {
+        return Err(bad(
+            1,
+            format!(
+                "{} paths for the {} rows of runs.csv",
+                lines.len(),
+                rows.len()
+            ),
+        ));
+    }
+    let mut paths = Vec::with_capacity(rows.len());
+    for (i, (line, row)) in lines.iter().zip(rows).enumerate() {
+        let n = i + 2;
+        let f = fields(line);
+        let [run, controller, points] = f.as_slice() else {
+            return Err(bad(n, "expected run,controller,points".into()));
+        };
+        if *run != row.run.to_string() || controller != row.controller_name() {
+            return Err(bad(
+                n,
+                format!("run {run} {controller} does not match runs.csv's row"),
+            ));
+        }
+        let mut path = Vec::new();
+        for point in points.split(';').filter(|p| !p.is_empty()) {
+            let xyz: Vec<f32> = point
+                .split(' ')
+                .map(|v| v.parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad(n, format!("`{point}` is not a point")))?;
+            let [x, y, z] = xyz[..] else {
+                return Err(bad(n, format!("`{point}` is not x y z")));
+            };
+            path.push([x, y, z]);
+        }
+        paths.push(path);
+    }
+    Ok(paths)
 }
 
 /// 95 % Wilson score interval of `k` successes in `n`.

@@ -235,9 +235,14 @@ impl SweepSpec {
 
     /// Run `k`'s scene and the values varied in it. Depends only on the seed and `k`.
     pub fn sample(&self, base: &Scene, k: usize) -> (Scene, Sample) {
-        let mut rng = Rng::new(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let mut uniform = |[a, b]: [f64; 2]| a + (b - a) * rng.uniform();
+        // Mixed twice, so that neighbouring seeds and runs give unrelated streams (a plain
+        // `seed ^ k·γ` start would make run k + 1's stream run k's shifted by one draw).
+        let mut rng = Rng::new(Rng::mix(Rng::mix(self.seed) ^ k as u64));
         let mut scene = base.clone();
+        // Every run gets its own pixel noise and faults.
+        scene.vision.seed = rng.next_u64();
+        scene.faults.seed = rng.next_u64();
+        let mut uniform = |[a, b]: [f64; 2]| a + (b - a) * rng.uniform();
         if let Some(f) = self.features {
             scene.features = f;
         }
@@ -274,7 +279,7 @@ impl SweepSpec {
                 let start = uniform(o.start);
                 windows.push([start, start + uniform(o.length)]);
             }
-            let covered: f64 = windows.iter().map(|[a, b]| b - a).sum();
+            let covered = union_length(&windows);
             if !windows.is_empty() {
                 let m = scene.marker.position;
                 scene.occluders.push(Occluder {
@@ -304,6 +309,32 @@ impl SweepSpec {
             values.push(scene.ibvs.k_v);
         }
         (scene, Sample { run: k, values })
+    }
+}
+
+/// Total length of the union of `[start, end)` windows (overlaps counted once).
+fn union_length(windows: &[[f64; 2]]) -> f64 {
+    let mut sorted = windows.to_vec();
+    sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let (mut total, mut reach) = (0.0, f64::NEG_INFINITY);
+    for [start, end] in sorted {
+        let from = start.max(reach);
+        if end > from {
+            total += end - from;
+        }
+        reach = reach.max(end);
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::union_length;
+
+    #[test]
+    fn overlapping_windows_are_counted_once() {
+        assert!((union_length(&[[1.0, 3.0], [2.0, 4.0], [6.0, 7.0]]) - 4.0).abs() < 1e-12);
+        assert_eq!(union_length(&[]), 0.0);
     }
 }
 

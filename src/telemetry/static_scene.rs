@@ -34,18 +34,18 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     }
     let marker = &sim.marker;
     let h = (marker.side / 2.0) as f32;
+    // The quiet zone is one cell wide around the black square.
+    let cells = marker.cells() as f32;
+    let quiet = h * (cells + 2.0) / cells;
     // The marker's geometry lives in its own frame; `world/marker` moves when the marker does.
     if marker.motion.is_none() {
         rec.log_static("world/marker", &transform(&marker.world_from_marker))?;
     }
     rec.log_static(
         "world/marker/face",
-        &rerun::Boxes3D::from_centers_and_half_sizes(
-            [[0.0, 0.0, 0.0]],
-            [[h * 1.25, h * 1.25, 0.0005]],
-        )
-        .with_colors([[250, 250, 250]])
-        .with_fill_mode(rerun::FillMode::Solid),
+        &rerun::Boxes3D::from_centers_and_half_sizes([[0.0, 0.0, 0.0]], [[quiet, quiet, 0.0005]])
+            .with_colors([[250, 250, 250]])
+            .with_fill_mode(rerun::FillMode::Solid),
     )?;
     let corners: Vec<[f32; 3]> = marker
         .corners_in_marker()

@@ -88,7 +88,8 @@ impl fmt::Display for Rejection {
     }
 }
 
-/// Offsets from which each corner is refined again to test convergence, px.
+/// Offsets from which each corner is refined again to test convergence, px (1 px away,
+/// diagonally).
 const RESTARTS: [(f32, f32); 4] = [(0.7, 0.7), (-0.7, 0.7), (0.7, -0.7), (-0.7, -0.7)];
 
 /// The gates for one camera and marker.

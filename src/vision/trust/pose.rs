@@ -212,12 +212,32 @@ fn median(values: &[f64]) -> Option<f64> {
 mod tests {
     use super::*;
 
+    /// The published coefficients (radial and tangential) against OpenCV's own projection.
     #[test]
-    fn distortion_matches_opencvs_plumb_bob_model_at_a_point() {
-        // Only k1: x' = x (1 + k1 r²).
-        let n = Point2::new(0.3, -0.2);
-        let d = distort(&n, &[0.1, 0.0, 0.0, 0.0, 0.0]);
-        let r2 = 0.13;
-        assert!((d - Point2::new(0.3 * (1.0 + 0.1 * r2), -0.2 * (1.0 + 0.1 * r2))).norm() < 1e-12);
+    fn distortion_matches_opencvs_plumb_bob_model() -> Result<(), opencv::Error> {
+        let d = [0.01534, -0.04326, -0.00119, -0.00148, 0.00896];
+        let objects: Vector<opencv::core::Point3f> = [(0.3, -0.2), (-0.4, 0.25), (0.05, 0.6)]
+            .into_iter()
+            .map(|(x, y)| opencv::core::Point3f::new(x, y, 1.0))
+            .collect();
+        let identity = Mat::from_slice_2d(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])?;
+        let zero = Mat::from_slice(&[0.0f64, 0.0, 0.0])?.try_clone()?;
+        let coefficients = Mat::from_slice(&d)?.try_clone()?;
+        let mut projected: Vector<Point2f> = Vector::new();
+        calib3d::project_points_def(
+            &objects,
+            &zero,
+            &zero,
+            &identity,
+            &coefficients,
+            &mut projected,
+        )?;
+        for (object, expected) in objects.iter().zip(projected.iter()) {
+            let n = Point2::new(f64::from(object.x), f64::from(object.y));
+            let ours = distort(&n, &d);
+            let theirs = Point2::new(f64::from(expected.x), f64::from(expected.y));
+            assert!((ours - theirs).norm() < 1e-6, "{ours} vs OpenCV {theirs}");
+        }
+        Ok(())
     }
 }
