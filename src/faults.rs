@@ -6,6 +6,7 @@
 use crate::features::{CornerStatus, Measurement, POINTS};
 use crate::rng::Rng;
 use crate::scene::FaultSpec;
+use crate::vision::trust::Rejection;
 use nalgebra::{Point2, Vector2};
 use std::collections::VecDeque;
 
@@ -23,12 +24,25 @@ pub enum Fault {
     },
 }
 
+/// What the camera stage hands on from one frame: the measurement, with the fault injected into
+/// it and the trust gates' rejection of it, if any, which travel with it through the latency.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// The features.
+    pub measurement: Measurement,
+    /// The fault injected into this frame.
+    pub fault: Option<Fault>,
+    /// The trust gates' rejection of this frame's detection: the reason and the (ideal)
+    /// pixels of the rejected corners.
+    pub rejection: Option<(Rejection, [Point2<f64>; POINTS])>,
+}
+
 /// The fault injector of one run.
 #[derive(Debug, Clone)]
 pub struct Faults {
     spec: FaultSpec,
     rng: Rng,
-    delayed: VecDeque<Measurement>,
+    delayed: VecDeque<Frame>,
 }
 
 impl Faults {
@@ -62,11 +76,15 @@ impl Faults {
         None
     }
 
-    /// Latency: the measurement of `latency_frames` frames before this one. Until that many
-    /// frames have been taken nothing has come through yet: the corners count as dropped.
-    pub fn delay(&mut self, measurement: Measurement) -> Measurement {
-        let nothing_yet = measurement.with_visible_marked(CornerStatus::Dropped);
-        self.delayed.push_back(measurement);
+    /// Latency: the frame of `latency_frames` frames before this one. Until that many frames
+    /// have been taken nothing has come through yet: the corners count as dropped.
+    pub fn delay(&mut self, frame: Frame) -> Frame {
+        let nothing_yet = Frame {
+            measurement: frame.measurement.with_visible_marked(CornerStatus::Dropped),
+            fault: None,
+            rejection: None,
+        };
+        self.delayed.push_back(frame);
         if self.delayed.len() > self.spec.latency_frames {
             return self.delayed.pop_front().unwrap_or(nothing_yet);
         }

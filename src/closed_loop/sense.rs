@@ -5,6 +5,7 @@
 
 use super::Simulation;
 use super::record::{CameraFrame, Sensed};
+use crate::faults::Frame;
 use crate::features::{self, CornerStatus, Measurement};
 use crate::ibvs;
 use crate::vision::VisionError;
@@ -26,12 +27,23 @@ impl Simulation {
         self.timings.frames += 1;
         let marker = self.marker.at(t);
         let projected = features::measure(&self.world, &self.pinhole, &marker, world_from_camera);
-        let (measurement, mut sensed) = if self.vision.is_some() {
+        let (measurement, sensed) = if self.vision.is_some() {
             self.detect(world_from_camera, &marker.world_from_marker, &projected)?
         } else {
             self.corrupt_projection(&projected)
         };
-        let measurement = self.faults.delay(measurement);
+        // The fault and the rejection travel with their frame through the latency.
+        let frame = self.faults.delay(Frame {
+            measurement,
+            fault: sensed.fault,
+            rejection: sensed.rejection,
+        });
+        let mut sensed = Sensed {
+            fault: frame.fault,
+            rejection: frame.rejection,
+            ..sensed
+        };
+        let measurement = frame.measurement;
         let Some(measurement) = self.hold(measurement) else {
             // A missing frame within `vision.hold_frames`: the features of the last complete
             // frame stay, as between camera frames.
