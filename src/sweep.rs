@@ -214,11 +214,13 @@ fn record_failures(
     out: &Path,
 ) -> Result<(), RunError> {
     let folder = out.join("failures");
-    for row in rows
-        .iter()
-        .filter(|r| !r.converged)
-        .take(spec.failure_recordings)
-    {
+    // A folder reused from an earlier sweep must not keep that sweep's recordings.
+    if folder.is_dir() {
+        std::fs::remove_dir_all(&folder).map_err(outputs::io(&folder))?;
+    }
+    let mut failed: Vec<&Row> = rows.iter().filter(|r| !r.converged).collect();
+    failed.sort_by_key(|r| (r.controller != Controller::Switched, r.run));
+    for row in failed.into_iter().take(spec.failure_recordings) {
         std::fs::create_dir_all(&folder).map_err(outputs::io(&folder))?;
         let (scene, _) = spec.sample(base, row.run);
         let Ok(weights) = weights_for(spec, &scene, shared) else {

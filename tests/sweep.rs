@@ -101,6 +101,22 @@ fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
         "{csv}"
     );
     assert!(dir.join("out/failures/run0_ibvs.rrd").is_file());
+    // A second sweep into the same folder keeps only its own recordings.
+    let file = sweep_file(
+        &dir,
+        "\"switched\", \"ibvs\"",
+        "initial_q = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]",
+    );
+    sweep(&file, &dir.join("out"), &["--runs", "1"]);
+    let kept: Vec<String> = std::fs::read_dir(dir.join("out/failures"))
+        .expect("failures")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        kept,
+        ["run0_ibvs.rrd"],
+        "the switched run converges; only IBVS fails"
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
