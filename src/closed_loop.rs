@@ -9,21 +9,21 @@ use crate::faults::Faults;
 use crate::features::{FeatureVector, Measurement};
 use crate::handover::Handover;
 use crate::ibvs::{FeatureRateEstimator, Ibvs};
-use crate::resolved_rate;
 use crate::scene::{DmpPhase, Scene};
 use crate::state;
 use crate::supervisor::{Decision, Mode, Supervisor};
 use crate::twist::{self, TwistIntegrator};
 use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, VisionError};
-use crate::world::arm::JointVector;
-use crate::world::free_camera::FreeCamera;
 use crate::world::{ArmState, World};
 use nalgebra::{Isometry3, SMatrix, Vector6};
 
+mod actuate;
 mod record;
 mod sense;
 mod setup;
+
+use actuate::Plant;
 
 pub use record::{CameraFrame, Controller, RejectedCorners, Sensed, StepRecord, Timings};
 pub use setup::{SetupError, demonstration_for, world_from_dmp_goal, world_from_goal};
@@ -40,19 +40,6 @@ struct Vision {
     renderer: Renderer,
     detector: Detector,
     gates: TrustGates,
-}
-
-/// What carries the camera (`robot.kind`).
-enum Plant {
-    /// The arm of the world's multibody.
-    Arm,
-    /// A free-flying camera; the arm stays at rest out of the scene.
-    FreeCamera {
-        /// The camera.
-        camera: FreeCamera,
-        /// The arm as it was at the start (its joints are reported as they stand).
-        at_rest: ArmState,
-    },
 }
 
 /// Stage 1's output: where the camera is relative to the goal.
@@ -76,13 +63,6 @@ struct Command {
     accel: Vector6<f64>,
     v_d: Option<f64>,
     v_v: Option<f64>,
-}
-
-/// Stages 5–7's output.
-struct Actuation {
-    qdot_command: JointVector,
-    sigma_min: f64,
-    physics_time: std::time::Duration,
 }
 
 /// The closed-loop simulation of one scene.
@@ -315,64 +295,6 @@ impl Simulation {
                     v_v: Some(v_v),
                 }
             }
-        }
-    }
-
-    /// Stage 1's plant read-out: the arm from the multibody, or the free camera (whose "arm"
-    /// is the one at rest at `robot.initial_q`, out of the scene).
-    fn read_plant(&mut self) -> ArmState {
-        match &self.plant {
-            Plant::Arm => self.world.arm_state(),
-            Plant::FreeCamera { camera, at_rest } => ArmState {
-                world_from_camera: camera.world_from_camera,
-                ..at_rest.clone()
-            },
-        }
-    }
-
-    /// Stages 5–7: integrate ξ̇_{c*}, then move the plant: for the arm, map the twist to joint
-    /// rates (DLS, limits) and step the physics; the free camera moves by the twist itself.
-    /// `halted` (IBVS alone without usable features) stops the camera.
-    fn actuate(&mut self, arm: &ArmState, accel: &Vector6<f64>, halted: bool) -> Actuation {
-        let dt = self.control_dt();
-        if halted {
-            self.integrator.xi_goal = Vector6::zeros();
-        }
-        self.integrator.integrate(accel, dt);
-        let twist_in_world =
-            twist::rotate_twist(&self.world_from_goal.rotation, &self.integrator.xi_goal);
-        let physics_started = std::time::Instant::now();
-        let steps = self.scene.physics_steps_per_control();
-        let (qdot_command, sigma_min) = match &mut self.plant {
-            Plant::Arm => {
-                let solution =
-                    resolved_rate::solve(&arm.jacobian, &twist_in_world, &self.scene.resolved_rate);
-                let qdot_command =
-                    resolved_rate::clamp(&arm.q, &solution.qdot, &self.world.arm.joints, dt);
-                // Anti-windup: keep in the integrator the twist the joints will actually
-                // produce, so a direction the DLS damps (near a singularity) or a limit clamps
-                // does not accumulate.
-                let achieved_in_world = &arm.jacobian * qdot_command;
-                self.integrator.xi_goal = twist::rotate_twist(
-                    &self.world_from_goal.rotation.inverse(),
-                    &Vector6::from_column_slice(achieved_in_world.as_slice()),
-                );
-                self.world.step(&qdot_command, steps);
-                (qdot_command, solution.sigma_min)
-            }
-            Plant::FreeCamera { camera, .. } => {
-                camera.step(&twist_in_world, dt);
-                self.world.advance_time(steps);
-                // No joints and no singular direction.
-                (JointVector::zeros(), 1.0)
-            }
-        };
-        let physics_time = physics_started.elapsed();
-        self.timings.physics += physics_time;
-        Actuation {
-            qdot_command,
-            sigma_min,
-            physics_time,
         }
     }
 

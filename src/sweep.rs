@@ -2,10 +2,12 @@
 //! noise and gains, every run with every controller compared, in parallel and deterministic
 //! (run k depends only on the seed and k, whatever `--jobs` and `--shard`).
 
+mod findings;
 mod outputs;
 pub mod spec;
 
-pub use outputs::{Row, finish, merge, read_rows, summary_markdown, wilson, write_rows};
+pub use findings::{summary_markdown, wilson};
+pub use outputs::{Row, finish, merge, read_rows, write_rows};
 pub use spec::{Sample, SweepError, SweepSpec};
 
 use crate::closed_loop::{Controller, SetupError, Simulation, demonstration_for};

@@ -164,7 +164,7 @@ impl Simulation {
                     camera: FreeCamera {
                         world_from_camera: arm.world_from_camera,
                     },
-                    at_rest: arm.clone(),
+                    at_rest: Box::new(arm.clone()),
                 }
             }
         };

@@ -1,0 +1,231 @@
+//! What a sweep found, from its rows: `summary.md` (success rates with 95 % Wilson intervals,
+//! times to converge, switch counts, stop reasons), one success figure per controller and
+//! `sweep.rrd`, the camera paths coloured by outcome beside the marker.
+
+use super::outputs::{OutputError, Row, controller_name};
+use crate::closed_loop::Controller;
+use crate::scene::Scene;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// 95 % Wilson score interval of `k` successes in `n`.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (k, n, z) = (k as f64, n as f64, 1.96);
+    let p = k / n;
+    let denominator = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denominator;
+    let half = z / denominator * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let index = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted.get(index).copied()
+}
+
+/// The kind of a stop reason, for counting: the text before any parenthesis, without its
+/// numbers (`final ‖e_p‖ > limits.converged_pose_error`).
+fn reason_kind(reason: &str) -> String {
+    let text = reason.split('(').next().unwrap_or(reason);
+    let words: Vec<&str> = text
+        .split_whitespace()
+        .filter(|w| w.trim_end_matches([',', ';', 's']).parse::<f64>().is_err())
+        .collect();
+    words.join(" ").replace(" = ", " ").replace(" =", "")
+}
+
+/// `summary.md`: per controller, the success rate with its 95 % Wilson interval, the median and
+/// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons.
+pub fn summary_markdown(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "| controller | runs | converged | success rate (95 % Wilson) | time to converge median / p90 [s] | switches min / median / p90 / max |\n|---|---|---|---|---|---|\n",
+    );
+    let mut reasons = String::new();
+    for controller in [Controller::Switched, Controller::Dmp, Controller::Ibvs] {
+        let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let n = mine.len();
+        let k = mine.iter().filter(|r| r.converged).count();
+        let (low, high) = wilson(k, n);
+        let mut times: Vec<f64> = mine.iter().filter_map(|r| r.time_to_converge).collect();
+        times.sort_by(f64::total_cmp);
+        let mut switches: Vec<f64> = mine.iter().map(|r| r.switches as f64).collect();
+        switches.sort_by(f64::total_cmp);
+        let show = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.2}"));
+        let count = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.0}"));
+        out.push_str(&format!(
+            "| {} | {n} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
+            controller_name(controller),
+            100.0 * k as f64 / n as f64,
+            100.0 * low,
+            100.0 * high,
+            show(quantile(&times, 0.5)),
+            show(quantile(&times, 0.9)),
+            count(quantile(&switches, 0.0)),
+            count(quantile(&switches, 0.5)),
+            count(quantile(&switches, 0.9)),
+            count(quantile(&switches, 1.0)),
+        ));
+        let mut kinds: Vec<(String, usize)> = Vec::new();
+        for r in mine.iter().filter(|r| !r.converged) {
+            let kind = reason_kind(&r.reason);
+            match kinds.iter_mut().find(|(k, _)| *k == kind) {
+                Some((_, c)) => *c += 1,
+                None => kinds.push((kind, 1)),
+            }
+        }
+        for (kind, c) in kinds {
+            reasons.push_str(&format!(
+                "- {}: {c} × {kind}\n",
+                controller_name(controller)
+            ));
+        }
+    }
+    if !reasons.is_empty() {
+        out.push_str("\nRuns that did not converge, by reason:\n\n");
+        out.push_str(&reasons);
+    }
+    out
+}
+
+/// The two columns that vary most (largest spread relative to their mean magnitude), if any.
+fn most_varied(columns: &[String], rows: &[Row]) -> Vec<usize> {
+    let mut spread: Vec<(usize, f64)> = (0..columns.len())
+        .map(|c| {
+            let v: Vec<f64> = rows.iter().map(|r| r.values[c]).collect();
+            let n = v.len().max(1) as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+            let scale = v.iter().map(|x| x.abs()).sum::<f64>() / n;
+            (c, std / scale.max(1e-12))
+        })
+        .collect();
+    spread.sort_by(|a, b| b.1.total_cmp(&a.1));
+    spread.into_iter().take(2).map(|(c, _)| c).collect()
+}
+
+/// One SVG per controller: each run a dot over the two most varied dimensions (the run index
+/// when only one varies), green when it converged, red when not.
+pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<(), OutputError> {
+    let dims = most_varied(columns, rows);
+    let axis = |r: &Row, k: usize| dims.get(k).map_or(r.run as f64, |&c| r.values[c]);
+    let name = |k: usize| dims.get(k).map_or("run", |&c| columns[c].as_str());
+    for controller in [Controller::Switched, Controller::Dmp, Controller::Ibvs] {
+        let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
+        if mine.is_empty() || dims.is_empty() {
+            continue;
+        }
+        let file = out.join(format!("success_{}.svg", controller_name(controller)));
+        let bounds = |k: usize| {
+            let v: Vec<f64> = mine.iter().map(|r| axis(r, k)).collect();
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(*x), b.max(*x))
+                });
+            let pad = ((hi - lo) * 0.05).max(1e-6);
+            (lo - pad)..(hi + pad)
+        };
+        let draw = || -> Result<(), Box<dyn std::error::Error>> {
+            let root = SVGBackend::new(&file, (640, 480)).into_drawing_area();
+            root.fill(&WHITE)?;
+            let k = mine.iter().filter(|r| r.converged).count();
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    format!(
+                        "{}: {k} of {} converged (green)",
+                        controller_name(controller),
+                        mine.len()
+                    ),
+                    ("sans-serif", 18),
+                )
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(56)
+                .build_cartesian_2d(bounds(0), bounds(1))?;
+            chart
+                .configure_mesh()
+                .x_desc(name(0))
+                .y_desc(name(1))
+                .draw()?;
+            chart.draw_series(mine.iter().map(|r| {
+                let colour = if r.converged {
+                    RGBColor(30, 160, 60)
+                } else {
+                    RGBColor(220, 40, 40)
+                };
+                Circle::new((axis(r, 0), axis(r, 1)), 4, colour.filled())
+            }))?;
+            root.present()?;
+            Ok(())
+        };
+        draw().map_err(|e| OutputError::Recording {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+    }
+    Ok(())
+}
+
+/// `sweep.rrd`: every run's camera path as a 3D line, green when it converged, red when not,
+/// beside the marker and the goal camera: the region of attraction, to look at.
+pub(super) fn recording(
+    out: &Path,
+    base: &Scene,
+    rows: &[Row],
+    paths: &[Vec<[f32; 3]>],
+) -> Result<(), OutputError> {
+    let file = out.join("sweep.rrd");
+    let fail = |e: rerun::RecordingStreamError| OutputError::Recording {
+        file: file.clone(),
+        message: e.to_string(),
+    };
+    let rec = rerun::RecordingStreamBuilder::new("dmp-ibvs sweep")
+        .save(&file)
+        .map_err(fail)?;
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+        .map_err(fail)?;
+    let marker = crate::camera::Marker::from(&base.marker);
+    let corners: Vec<[f32; 3]> = marker
+        .corners_in_world()
+        .iter()
+        .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+        .collect();
+    let mut outline = corners.clone();
+    outline.push(corners[0]);
+    rec.log_static("world/marker", &rerun::LineStrips3D::new([outline]))
+        .map_err(fail)?;
+    for (row, path) in rows.iter().zip(paths) {
+        let colour = if row.converged {
+            [30, 160, 60]
+        } else {
+            [220, 40, 40]
+        };
+        let entity = format!("world/runs/{}/run{}", row.controller_name(), row.run);
+        rec.log_static(
+            entity,
+            &rerun::LineStrips3D::new([path.clone()])
+                .with_colors([colour])
+                .with_labels([format!("run {}: {}", row.run, row.reason)]),
+        )
+        .map_err(fail)?;
+    }
+    rec.log_static(
+        "summary",
+        &rerun::TextDocument::from_markdown(summary_markdown(rows)),
+    )
+    .map_err(fail)?;
+    rec.flush_blocking().map_err(|e| OutputError::Recording {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    Ok(())
+}
