@@ -4,7 +4,7 @@
 //! [`SceneError`] that names the file, the key and the line. The format is documented in the
 //! README ("Scene files").
 
-pub(crate) mod keys;
+mod keys;
 mod spec;
 mod validate;
 
@@ -13,11 +13,12 @@ pub use validate::{ARUCO_DICTIONARIES, Invalid};
 
 use std::path::{Path, PathBuf};
 
-/// A scene file that cannot be used, with where the problem is.
+/// A scene file (or a sweep file, read the same way) that cannot be used, with where the
+/// problem is.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read at all.
-    #[error("{file}: cannot read the scene file: {source}")]
+    #[error("{file}: cannot read the file: {source}")]
     Read {
         /// The scene file.
         file: PathBuf,
@@ -52,33 +53,50 @@ pub enum SceneError {
 /// Read, parse and validate a scene file. Relative paths inside it (URDF, demonstration) are
 /// resolved against the scene file's folder.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    parse(&text, path)
+    let mut scene: Scene = load_toml(path, Scene::validate)?;
+    scene.resolve_paths(path.parent().unwrap_or(Path::new(".")));
+    Ok(scene)
 }
 
 /// Parse and validate scene text; `path` names the file in errors and anchors relative paths.
 pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
-    let mut scene: Scene = toml::from_str(text).map_err(|error| SceneError::Syntax {
+    let mut scene: Scene = parse_toml(text, path, Scene::validate)?;
+    scene.resolve_paths(path.parent().unwrap_or(Path::new(".")));
+    Ok(scene)
+}
+
+/// Read a TOML file into `T` and check it with `validate`; errors name the file, the key and
+/// the line (scene and sweep files).
+pub(crate) fn load_toml<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    validate: impl Fn(&T) -> Result<(), Invalid>,
+) -> Result<T, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse_toml(&text, path, validate)
+}
+
+fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    validate: impl Fn(&T) -> Result<(), Invalid>,
+) -> Result<T, SceneError> {
+    let value: T = toml::from_str(text).map_err(|error| SceneError::Syntax {
         file: path.to_path_buf(),
         line: error
             .span()
             .map_or(0, |span| keys::line_of_offset(text, span.start)),
         message: error.message().trim().to_owned(),
     })?;
-    if let Err(invalid) = scene.validate() {
-        return Err(SceneError::Invalid {
-            file: path.to_path_buf(),
-            line: keys::line_of_key(text, &invalid.key),
-            key: invalid.key,
-            message: invalid.message,
-        });
-    }
-    let folder = path.parent().unwrap_or(Path::new("."));
-    scene.resolve_paths(folder);
-    Ok(scene)
+    validate(&value).map_err(|invalid| SceneError::Invalid {
+        file: path.to_path_buf(),
+        line: keys::line_of_key(text, &invalid.key),
+        key: invalid.key,
+        message: invalid.message,
+    })?;
+    Ok(value)
 }
 
 #[cfg(test)]

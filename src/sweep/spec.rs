@@ -3,7 +3,7 @@
 
 use crate::closed_loop::Controller;
 use crate::rng::Rng;
-use crate::scene::{self, FeatureSource, Occluder, Scene, SceneError, keys};
+use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -79,73 +79,36 @@ pub struct Occlusions {
 /// A sweep file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    /// The sweep file could not be read.
-    #[error("{file}: cannot read the sweep file: {source}")]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// Malformed TOML, an unknown or missing key, a value of the wrong type.
-    #[error("{file}:{line}: {message}")]
-    Syntax {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The parser's explanation.
-        message: String,
-    },
-    /// A value out of its range.
-    #[error("{file}:{line}: key `{key}`: {message}")]
-    Invalid {
-        /// The file.
-        file: PathBuf,
-        /// Dotted key.
-        key: String,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
+    /// The sweep file itself (unreadable, malformed, a key unknown, missing or out of range).
+    #[error(transparent)]
+    File(SceneError),
     /// The base scene is invalid.
     #[error(transparent)]
-    Scene(#[from] SceneError),
+    Scene(SceneError),
 }
 
 /// Read and validate a sweep file and its base scene.
 pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    let mut spec: SweepSpec = toml::from_str(&text).map_err(|error| SweepError::Syntax {
-        file: path.to_path_buf(),
-        line: error
-            .span()
-            .map_or(0, |span| keys::line_of_offset(&text, span.start)),
-        message: error.message().trim().to_owned(),
-    })?;
-    if let Err((key, message)) = spec.validate() {
-        return Err(SweepError::Invalid {
-            file: path.to_path_buf(),
-            line: keys::line_of_key(&text, key),
-            key: key.to_owned(),
-            message,
-        });
-    }
+    let mut spec: SweepSpec =
+        scene::load_toml(path, SweepSpec::validate).map_err(SweepError::File)?;
     let folder = path.parent().unwrap_or(Path::new("."));
     if spec.scene.is_relative() {
         spec.scene = folder.join(&spec.scene);
     }
-    let scene = scene::load(&spec.scene)?;
+    let scene = scene::load(&spec.scene).map_err(SweepError::Scene)?;
     Ok((spec, scene))
 }
 
-fn range(r: &Option<[f64; 2]>, key: &'static str) -> Result<(), (&'static str, String)> {
+fn invalid(key: &str, message: impl Into<String>) -> Invalid {
+    Invalid {
+        key: key.to_owned(),
+        message: message.into(),
+    }
+}
+
+fn range(r: &Option<[f64; 2]>, key: &str) -> Result<(), Invalid> {
     match r {
-        Some([a, b]) if !(a.is_finite() && b.is_finite() && a <= b) => Err((
+        Some([a, b]) if !(a.is_finite() && b.is_finite() && a <= b) => Err(invalid(
             key,
             format!("must be a finite [low, high] range, got [{a}, {b}]"),
         )),
@@ -154,28 +117,31 @@ fn range(r: &Option<[f64; 2]>, key: &'static str) -> Result<(), (&'static str, S
 }
 
 impl SweepSpec {
-    fn validate(&self) -> Result<(), (&'static str, String)> {
+    fn validate(&self) -> Result<(), Invalid> {
         if self.controllers.is_empty() {
-            return Err(("controllers", "name at least one controller".into()));
+            return Err(invalid("controllers", "name at least one controller"));
         }
         if self.runs == 0 {
-            return Err(("runs", "must be at least 1".into()));
+            return Err(invalid("runs", "must be at least 1"));
         }
         if let Some(d) = self.duration
             && !(d.is_finite() && d > 0.0)
         {
-            return Err(("duration", format!("must be a positive number, got {d}")));
+            return Err(invalid(
+                "duration",
+                format!("must be a positive number, got {d}"),
+            ));
         }
         let v = &self.vary;
         if let Some(q) = &v.initial_q
             && !q.iter().all(|h| h.is_finite() && *h >= 0.0)
         {
-            return Err(("vary.initial_q", "half-widths must be ≥ 0".into()));
+            return Err(invalid("vary.initial_q", "half-widths must be ≥ 0"));
         }
         if let Some(m) = &v.marker_shift
             && !m.iter().all(|h| h.is_finite() && *h >= 0.0)
         {
-            return Err(("vary.marker_shift", "half-widths must be ≥ 0".into()));
+            return Err(invalid("vary.marker_shift", "half-widths must be ≥ 0"));
         }
         range(&v.noise_sigma, "vary.noise_sigma")?;
         range(&v.blur_sigma, "vary.blur_sigma")?;
@@ -186,22 +152,25 @@ impl SweepSpec {
             (&v.blur_sigma, "vary.blur_sigma"),
         ] {
             if r.is_some_and(|[a, _]| a < 0.0) {
-                return Err((key, "must not go below 0".into()));
+                return Err(invalid(key, "must not go below 0"));
             }
         }
         for (r, key) in [(&v.k_p, "vary.k_p"), (&v.k_v, "vary.k_v")] {
             if r.is_some_and(|[a, _]| a <= 0.0) {
-                return Err((key, "gains must stay positive".into()));
+                return Err(invalid(key, "gains must stay positive"));
             }
         }
         if let Some(o) = &v.occlusions {
             if o.count[0] > o.count[1] {
-                return Err(("vary.occlusions.count", "low must not exceed high".into()));
+                return Err(invalid("vary.occlusions.count", "low must not exceed high"));
             }
             range(&Some(o.start), "vary.occlusions.start")?;
             range(&Some(o.length), "vary.occlusions.length")?;
             if o.length[0] <= 0.0 {
-                return Err(("vary.occlusions.length", "lengths must be positive".into()));
+                return Err(invalid(
+                    "vary.occlusions.length",
+                    "lengths must be positive",
+                ));
             }
         }
         Ok(())
