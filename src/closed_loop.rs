@@ -135,7 +135,8 @@ impl Simulation {
         let started = std::time::Instant::now();
         let vision_before = self.timings.render + self.timings.detect;
         let t = self.world.time;
-        // 1. The arm, read from the multibody, and the goal where the marker is now.
+        // 1. The plant (the arm from its multibody, or the free camera), and the goal where the
+        //    marker is now.
         self.world_from_goal = self.marker.world_from_marker_at(t) * self.marker_from_goal;
         let arm = self.read_plant();
         let pose = self.pose(&arm);
@@ -150,7 +151,7 @@ impl Simulation {
         let halted = self.controller == Controller::Ibvs && !image.usable;
         // 4. Controller.
         let command = self.control(decision.mode, &arm, &pose, &image);
-        // 5. Integrate the acceleration; 6. resolved rate; 7. advance the world.
+        // 5. Integrate the acceleration; 6. resolved rate (arm); 7. advance the world.
         let accel = if halted {
             Vector6::zeros()
         } else {

@@ -1,7 +1,7 @@
 //! Stage 2 of a control step, the camera: when a frame is due, the marker corners from the
 //! feature source (projection, or a rendered frame through the ArUco detector), then the faults
-//! injected on purpose, the trust gates, the latency; then `e_i` and ė̂_i for the supervisor
-//! and IBVS.
+//! injected on purpose, the trust gates, the latency, the hold over short gaps; then `e_i` and
+//! ė̂_i for the supervisor and IBVS.
 
 use super::Simulation;
 use super::record::{CameraFrame, Sensed};
