@@ -137,7 +137,8 @@ impl Simulation {
         let t = self.world.time;
         // 1. The plant (the arm from its multibody, or the free camera), and the goal where the
         //    marker is now.
-        self.world_from_goal = self.marker.world_from_marker_at(t) * self.marker_from_goal;
+        let world_from_marker = self.marker.world_from_marker_at(t);
+        self.world_from_goal = world_from_marker * self.marker_from_goal;
         let arm = self.read_plant();
         let pose = self.pose(&arm);
         // 2. Camera & features, at the camera rate.
@@ -185,7 +186,7 @@ impl Simulation {
             camera_frame: sensed.camera_frame,
             fault: sensed.fault,
             rejection: sensed.rejection,
-            world_from_marker: self.marker.world_from_marker_at(t),
+            world_from_marker,
         };
         self.step += 1;
         let vision_after = self.timings.render + self.timings.detect;

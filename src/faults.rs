@@ -6,7 +6,7 @@
 use crate::features::{CornerStatus, Measurement, POINTS};
 use crate::rng::Rng;
 use crate::scene::FaultSpec;
-use crate::vision::trust::Rejection;
+use crate::vision::trust::RejectedCorners;
 use nalgebra::{Point2, Vector2};
 use std::collections::VecDeque;
 
@@ -34,7 +34,7 @@ pub struct Frame {
     pub fault: Option<Fault>,
     /// The trust gates' rejection of this frame's detection: the reason and the (ideal)
     /// pixels of the rejected corners.
-    pub rejection: Option<(Rejection, [Point2<f64>; POINTS])>,
+    pub rejection: Option<RejectedCorners>,
 }
 
 /// The fault injector of one run.

@@ -1,14 +1,14 @@
 //! What a control step hands to telemetry, the summary and the report.
 
 use crate::faults::Fault;
-use crate::features::{FeatureVector, Measurement, POINTS};
+use crate::features::{FeatureVector, Measurement};
 use crate::state::CommonState;
 use crate::supervisor::{Decision, Supervisor};
 use crate::vision::Detection;
-use crate::vision::trust::Rejection;
+pub use crate::vision::trust::RejectedCorners;
 use crate::world::ArmState;
 use crate::world::arm::JointVector;
-use nalgebra::{Isometry3, Point2, Vector6};
+use nalgebra::{Isometry3, Vector6};
 
 /// Which controller runs: the paper's switched system, or one of its halves as a baseline.
 #[derive(
@@ -48,9 +48,6 @@ pub struct CameraFrame {
     /// The analytic projection of the corners (ideal pixels), for comparison.
     pub projected: Measurement,
 }
-
-/// A trust-gate rejection and the (ideal) pixels of the corners it rejected.
-pub type RejectedCorners = (Rejection, [Point2<f64>; POINTS]);
 
 /// What the camera stage produced this step.
 #[derive(Debug, Clone, Default)]

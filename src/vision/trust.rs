@@ -88,6 +88,9 @@ impl fmt::Display for Rejection {
     }
 }
 
+/// A rejection and the (ideal) pixels of the corners it rejected.
+pub type RejectedCorners = (Rejection, [Point2<f64>; POINTS]);
+
 /// Offsets from which each corner is refined again to test convergence, px (1 px away,
 /// diagonally).
 const RESTARTS: [(f32, f32); 4] = [(0.7, 0.7), (-0.7, 0.7), (0.7, -0.7), (-0.7, -0.7)];
