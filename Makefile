@@ -6,13 +6,22 @@ CARGO_TARGET_DIR ?= $(HOME)/.cache/dmp-ibvs-target
 export CARGO_TARGET_DIR
 RERUN_VERSION := 0.36.3
 DEB_PACKAGES := pkg-config libopencv-dev clang libclang-dev
+# The window (`--features gui`): udev for the viewer's build; Xvfb and Mesa's software Vulkan
+# driver for the headless window test and the README's screenshot.
+GUI_PACKAGES := libudev-dev xvfb xauth mesa-vulkan-drivers
 BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 
-.PHONY: demo test deps viewer build bench assets report
+.PHONY: demo test deps gui-deps install-debs viewer build gui screenshot bench assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
-	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	@$(MAKE) --no-print-directory install-debs PACKAGES="$(DEB_PACKAGES)"
+
+gui-deps: deps
+	@$(MAKE) --no-print-directory install-debs PACKAGES="$(GUI_PACKAGES)"
+
+install-debs:
+	@missing=""; for p in $(PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:$$missing"; \
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
@@ -35,9 +44,21 @@ demo: build viewer
 	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then rerun exp1.rrd & else \
 	  echo "no display: open the recording later with 'rerun exp1.rrd'"; fi
 
-## All tests (unit + integration, real physics and real Rerun SDK).
-test: deps viewer
-	cargo test --release --locked
+## The interactive workbench on Experiment 1: the Rerun viewer and the control panel in one
+## window (needs a display).
+gui: gui-deps
+	cargo build --release --locked --features gui
+	$(BIN) gui scenes/exp1.toml
+
+## The README's picture of the window, made headless under Xvfb.
+screenshot: gui-deps
+	cargo build --release --locked --features gui
+	XDG_RUNTIME_DIR=$${XDG_RUNTIME_DIR:-$$(mktemp -d)} xvfb-run -a -s "-screen 0 1600x1000x24" \
+	  $(BIN) gui scenes/exp1.toml --screenshot-to docs/workbench.png --after 20
+
+## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb).
+test: gui-deps viewer
+	cargo test --release --locked --features gui
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise
 ## reaches the commanded acceleration (README "Vision"), a sweep's throughput (README "Sweeps").

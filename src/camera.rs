@@ -5,7 +5,7 @@
 
 use crate::pose::rotation_from_rpy;
 use crate::scene;
-use nalgebra::{Isometry3, Point2, Point3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Pinhole intrinsics and resolution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,6 +133,9 @@ pub struct Marker {
     pub world_from_marker: Isometry3<f64>,
     /// How it moves, if it does.
     pub motion: Option<MarkerMotion>,
+    /// Whether a person may move it while the loop runs (the workbench's nudges), so its pose
+    /// is logged every step.
+    pub movable: bool,
     /// Side length of the black square, metres.
     pub side: f64,
     /// Dictionary name.
@@ -149,6 +152,7 @@ impl From<&scene::Marker> for Marker {
                 rotation_from_rpy(m.rpy),
             ),
             motion: m.motion.as_ref().map(MarkerMotion::from),
+            movable: false,
             side: m.side,
             dictionary: m.dictionary.clone(),
             id: m.id,
@@ -163,6 +167,19 @@ impl Marker {
             None => self.world_from_marker,
             Some(motion) => Translation3::from(motion.offset(t)) * self.world_from_marker,
         }
+    }
+
+    /// Whether its pose may change during the run (a scripted motion, or by hand).
+    pub fn moves(&self) -> bool {
+        self.motion.is_some() || self.movable
+    }
+
+    /// Move it by `(dx, dy)` metres along world x and y and turn it by `yaw` radians about its
+    /// own normal, from now on.
+    pub fn nudge(&mut self, dx: f64, dy: f64, yaw: f64) {
+        let m = &mut self.world_from_marker;
+        m.translation.vector += Vector3::new(dx, dy, 0.0);
+        m.rotation *= UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
     }
 
     /// Cells across the marker's black square (its bit grid plus the black border), from the

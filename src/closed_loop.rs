@@ -22,11 +22,13 @@ mod actuate;
 mod record;
 mod sense;
 mod setup;
+mod tuning;
 
 use actuate::Plant;
 
 pub use record::{CameraFrame, Controller, RejectedCorners, Sensed, StepRecord, Timings};
 pub use setup::{SetupError, demonstration_for, world_from_dmp_goal, world_from_goal};
+pub use tuning::{Gain, HAND_SHEET, TuningError, with_hand_sheet};
 
 /// Phase of the two canonical systems.
 #[derive(Debug, Clone, Copy)]

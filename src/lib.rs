@@ -32,4 +32,5 @@ pub mod sweep;
 pub mod telemetry;
 pub mod twist;
 pub mod vision;
+pub mod workbench;
 pub mod world;

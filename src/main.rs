@@ -12,6 +12,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+#[cfg(feature = "gui")]
+mod window;
+
 #[derive(Parser)]
 #[command(
     version,
@@ -98,6 +101,22 @@ enum Command {
         #[arg(short, long, default_value = "out/sweep")]
         output: PathBuf,
     },
+    /// The interactive workbench: the Rerun viewer and a control panel in one window (needs a
+    /// display, and a build with the `gui` feature: `make gui`).
+    Gui {
+        /// Scene file to open (the panel picks among the scenes beside it).
+        #[arg(default_value = "scenes/exp1.toml")]
+        scene: PathBuf,
+        /// Also write the recording to this .rrd file.
+        #[arg(long)]
+        save: Option<PathBuf>,
+        /// Run to `--after` seconds as fast as it goes, write a screenshot of the window, exit.
+        #[arg(long, requires = "after")]
+        screenshot_to: Option<PathBuf>,
+        /// Simulated time of the screenshot, seconds.
+        #[arg(long, requires = "screenshot_to")]
+        after: Option<f64>,
+    },
     /// Generate the minimum-jerk demonstration from a scene's start pose to its goal.
     Demo {
         /// Scene file whose initial configuration and goal define the demonstration.
@@ -180,6 +199,12 @@ fn main() -> Result<()> {
             println!("wrote {}", output.display());
             Ok(())
         }
+        Command::Gui {
+            scene,
+            save,
+            screenshot_to,
+            after,
+        } => gui(scene, save, screenshot_to.zip(after)),
         Command::SweepMerge { shards, output } => {
             let rows = dmp_ibvs::sweep::merge(&shards, &output)?;
             print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));
@@ -271,6 +296,33 @@ fn run(
         bail!("did not converge: {}", summary.verdict());
     }
     Ok(())
+}
+
+#[cfg(feature = "gui")]
+fn gui(scene: PathBuf, save: Option<PathBuf>, screenshot: Option<(PathBuf, f64)>) -> Result<()> {
+    if let Some((_, after)) = &screenshot
+        && !(after.is_finite() && *after >= 0.0)
+    {
+        bail!("--after must be a non-negative number of seconds, got {after}");
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let handler_flag = stop.clone();
+    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let options = window::WindowOptions {
+        scene,
+        save,
+        screenshot,
+    };
+    window::run(options, stop)?;
+    Ok(())
+}
+
+#[cfg(not(feature = "gui"))]
+fn gui(_scene: PathBuf, _save: Option<PathBuf>, _screenshot: Option<(PathBuf, f64)>) -> Result<()> {
+    bail!(
+        "this dmp-ibvs was built without the `gui` feature; `make gui` builds it with the window (cargo build --release --features gui)"
+    )
 }
 
 fn train(demonstration: PathBuf, output: PathBuf, scene: Option<PathBuf>) -> Result<()> {

@@ -8,6 +8,7 @@ use crate::summary::{Summary, SummaryBuilder};
 use crate::supervisor::Mode;
 use crate::telemetry::{Telemetry, TelemetryError};
 use crate::vision::VisionError;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -19,7 +20,6 @@ pub enum RunError {
     #[error(transparent)]
     Vision(#[from] VisionError),
 }
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), with a
 /// warning for each one that is violated.
@@ -54,6 +54,56 @@ pub fn gain_report(sim: &Simulation) -> Vec<(String, bool)> {
         check.lambda_v > 0.0,
     ));
     out
+}
+
+/// Each condition of (eq:DMP_gain_cond) and (eq:IBVS_gain_cond) on its own, and whether it
+/// holds: the workbench shows them beside its sliders.
+pub fn gain_conditions(sim: &Simulation) -> Vec<(String, bool)> {
+    let dmp = DmpGainCheck::new(&sim.weights.gains, sim.scene.dmp.epsilon_2);
+    let ibvs = ibvs::gain_check(&sim.ibvs);
+    vec![
+        (
+            "(eq:DMP_gain_cond) α_v = 4β_v".to_owned(),
+            dmp.critically_damped_v,
+        ),
+        (
+            "(eq:DMP_gain_cond) α_ω = 4β_ω".to_owned(),
+            dmp.critically_damped_w,
+        ),
+        (
+            format!(
+                "(eq:DMP_gain_cond) ε₂ = {} in (0, {:.3})",
+                sim.scene.dmp.epsilon_2, dmp.epsilon_2_bound
+            ),
+            dmp.epsilon_2_in_range,
+        ),
+        (
+            "(eq:DMP_gain_cond) β_v > 3ε₂/8τ".to_owned(),
+            dmp.beta_v_large_enough,
+        ),
+        (
+            "(eq:DMP_gain_cond) β_ω > 3ε₂/8τ".to_owned(),
+            dmp.beta_w_large_enough,
+        ),
+        (
+            "(eq:DMP_gain_cond) P_d > 0".to_owned(),
+            dmp.p_d_positive_definite,
+        ),
+        (
+            format!(
+                "(eq:IBVS_gain_cond) λ_v = {:.4} > 0 at the scene's ε₁ = {}",
+                ibvs.lambda_v, sim.ibvs.epsilon_1
+            ),
+            ibvs.lambda_v > 0.0,
+        ),
+        (
+            format!(
+                "(eq:IBVS_gain_cond) some ε₁ gives λ_v > 0 (best λ_v = {:.4} at ε₁ = {:.3})",
+                ibvs.best_lambda_v, ibvs.best_epsilon_1
+            ),
+            ibvs.best_lambda_v > 0.0,
+        ),
+    ]
 }
 
 fn corners_text(r: &StepRecord) -> String {
@@ -128,16 +178,9 @@ pub fn run_observed(
     stop: &AtomicBool,
     observe: &mut dyn FnMut(&StepRecord),
 ) -> Result<Summary, RunError> {
-    let mut builder = SummaryBuilder::default();
-    let outcome = run_steps(sim, duration, telemetry, stop, &mut builder, observe);
-    let summary = builder.finish(&sim.scene.name, sim.scene.limits.converged_pose_error);
-    // Whatever happened, what was recorded reaches the sinks: a failed run leaves a readable file.
-    let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
-    let flushed = telemetry.flush();
-    outcome
-        .and(logged.map_err(RunError::from))
-        .and(flushed.map_err(RunError::from))?;
-    Ok(summary)
+    let mut runner = Runner::default();
+    let outcome = run_steps(sim, duration, telemetry, stop, &mut runner, observe);
+    runner.finish(sim, telemetry, outcome)
 }
 
 fn run_steps(
@@ -145,33 +188,69 @@ fn run_steps(
     duration: f64,
     telemetry: &mut Telemetry,
     stop: &AtomicBool,
-    builder: &mut SummaryBuilder,
+    runner: &mut Runner,
     observe: &mut dyn FnMut(&StepRecord),
 ) -> Result<(), RunError> {
-    telemetry.log_static(sim)?;
-    for (text, holds) in gain_report(sim) {
-        telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
-    }
-    let mut was_held = false;
+    runner.start(sim, telemetry)?;
     let steps = (duration * sim.scene.rates.control_hz).round() as u64;
     for _ in 0..steps {
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        let (record, ended) = runner.step(sim, telemetry)?;
+        observe(&record);
+        if ended {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// One run driven a step at a time (by [`run`], or by the workbench's thread): the telemetry
+/// and switching reasons of every step, and the summary being built.
+#[derive(Default)]
+pub struct Runner {
+    builder: SummaryBuilder,
+    was_held: bool,
+    /// The last switch, its time and reason.
+    pub last_switch: Option<(f64, String)>,
+}
+
+impl Runner {
+    /// Log what does not change and the gain conditions (eq:DMP_gain_cond),
+    /// (eq:IBVS_gain_cond).
+    pub fn start(&mut self, sim: &Simulation, telemetry: &mut Telemetry) -> Result<(), RunError> {
+        telemetry.log_static(sim)?;
+        for (text, holds) in gain_report(sim) {
+            telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
+        }
+        Ok(())
+    }
+
+    /// Run and log one control step; `true` beside the record when the run cannot go on (IBVS
+    /// alone without usable features, or diverged).
+    pub fn step(
+        &mut self,
+        sim: &mut Simulation,
+        telemetry: &mut Telemetry,
+    ) -> Result<(StepRecord, bool), RunError> {
         let record = sim.step()?;
         let logging = std::time::Instant::now();
         telemetry.log_step(sim, &record)?;
-        observe(&record);
-        let event = event_text(&record, was_held);
+        let event = event_text(&record, self.was_held);
         if let Some((text, switched)) = &event {
             telemetry.log_event(&record, text, *switched)?;
+            if *switched {
+                self.last_switch = Some((record.t, text.clone()));
+            }
         } else if record.step == 0 {
             telemetry.log_event(&record, "start", false)?;
         }
-        was_held = record.decision.held
-            || (was_held && record.decision.mode == Mode::Dmp && record.usable);
+        self.was_held = record.decision.held
+            || (self.was_held && record.decision.mode == Mode::Dmp && record.usable);
         sim.timings.logging += logging.elapsed();
-        builder.record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
+        self.builder
+            .record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
         if record.halted {
             let reason = format!(
                 "IBVS-only: the features are not usable at t = {:.3} s ({}); the arm was stopped rather than moved blind",
@@ -179,13 +258,32 @@ fn run_steps(
                 corners_text(&record)
             );
             telemetry.log_text("events/switch", &reason, "WARN")?;
-            builder.mark_stopped(reason);
-            break;
+            self.builder.mark_stopped(reason);
+            return Ok((record, true));
         }
         if record.e_p.norm() > sim.scene.limits.max_pose_error || !record.e_p.norm().is_finite() {
-            builder.mark_diverged();
-            break;
+            self.builder.mark_diverged();
+            return Ok((record, true));
         }
+        Ok((record, false))
     }
-    Ok(())
+
+    /// The summary of what ran, logged and flushed whatever `outcome` was: a failed run leaves
+    /// a readable file. The first error (the run's, then the logging's) is returned.
+    pub fn finish(
+        self,
+        sim: &Simulation,
+        telemetry: &mut Telemetry,
+        outcome: Result<(), RunError>,
+    ) -> Result<Summary, RunError> {
+        let summary = self
+            .builder
+            .finish(&sim.scene.name, sim.scene.limits.converged_pose_error);
+        let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
+        let flushed = telemetry.flush();
+        outcome
+            .and(logged.map_err(RunError::from))
+            .and(flushed.map_err(RunError::from))?;
+        Ok(summary)
+    }
 }

@@ -27,13 +27,15 @@ pub enum SceneError {
     },
     /// The TOML is malformed, has an unknown key, lacks a required key or has a value of the
     /// wrong type.
-    #[error("{file}:{line}: {message}")]
+    #[error("{file}:{line}: {}{message}", key.as_ref().map(|k| format!("key `{k}`: ")).unwrap_or_default())]
     Syntax {
         /// The scene file.
         file: PathBuf,
         /// 1-based line of the offending text.
         line: usize,
-        /// The parser's explanation, which names the key.
+        /// Dotted path of the key the offending text belongs to, when there is one.
+        key: Option<String>,
+        /// The parser's explanation.
         message: String,
     },
     /// A value is well-formed but out of its allowed range.
@@ -88,6 +90,9 @@ fn parse_toml<T: serde::de::DeserializeOwned>(
         line: error
             .span()
             .map_or(0, |span| keys::line_of_offset(text, span.start)),
+        key: error
+            .span()
+            .and_then(|span| keys::key_at_offset(text, span.start)),
         message: error.message().trim().to_owned(),
     })?;
     validate(&value).map_err(|invalid| SceneError::Invalid {

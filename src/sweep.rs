@@ -183,12 +183,13 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
                 let ok = out.iter().filter(|(r, _)| r.converged).count();
                 let ok = converged.fetch_add(ok, Ordering::Relaxed) + ok;
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                bar.set_message(format!("{ok} converged"));
+                let pairs = n * spec.controllers.len();
+                bar.set_message(format!("{ok}/{pairs} (run, controller) pairs converged"));
                 bar.inc(1);
                 if !options.progress_bar && (n % 10 == 0 || n == indices.len()) {
                     let rate = n as f64 / started.elapsed().as_secs_f64().max(1e-9);
                     println!(
-                        "{n}/{} runs, {ok} runs × controllers converged, {rate:.2} runs/s",
+                        "{n}/{} runs, {ok}/{pairs} (run, controller) pairs converged, {rate:.2} runs/s",
                         indices.len()
                     );
                 }

@@ -73,6 +73,19 @@ impl Telemetry {
         })
     }
 
+    /// Stream to the given sinks (the workbench's viewer and file), with the default blueprint.
+    pub fn with_sinks(
+        name: &str,
+        sinks: Vec<Box<dyn rerun::sink::LogSink>>,
+    ) -> Result<Self, TelemetryError> {
+        Ok(Self {
+            rec: sinks::open_with(name, sinks)?,
+            present: Vec::new(),
+            columns: columns::Columns::default(),
+            frames: 0,
+        })
+    }
+
     /// Log what does not change: the scene geometry, link shapes, series names.
     pub fn log_static(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
         static_scene::log(&self.rec, sim)?;
@@ -110,7 +123,7 @@ impl Telemetry {
         }
         let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);
         c.transform("world/camera", t, step, translation, rotation);
-        if sim.marker.motion.is_some() {
+        if sim.marker.moves() {
             let (translation, rotation) = translation_rotation(&r.world_from_marker);
             c.transform("world/marker", t, step, translation, rotation);
             let (translation, rotation) = translation_rotation(&sim.world_from_goal);
@@ -313,6 +326,26 @@ impl Telemetry {
             };
             self.rec
                 .log("events/mode", &rerun::StateChange::single(state))?;
+        }
+        Ok(())
+    }
+
+    /// Log an action taken in the workbench's panel at simulated time `t`: a text under
+    /// `events/ui` and, for a changed value, the value as a scalar under `signals/ui/<key>`.
+    pub fn log_ui(
+        &self,
+        t: f64,
+        text: &str,
+        value: Option<(&str, f64)>,
+    ) -> Result<(), TelemetryError> {
+        self.rec.set_duration_secs(SIM_TIME, t);
+        self.rec.log(
+            "events/ui",
+            &rerun::TextLog::new(format!("t = {t:.3} s: {text}")).with_level("INFO"),
+        )?;
+        if let Some((key, value)) = value {
+            self.rec
+                .log(format!("signals/ui/{key}"), &rerun::Scalars::single(value))?;
         }
         Ok(())
     }

@@ -18,6 +18,7 @@ fn marker(id: u32) -> Marker {
     Marker {
         world_from_marker: Isometry3::identity(),
         motion: None,
+        movable: false,
         side: 0.1,
         dictionary: "DICT_4X4_50".into(),
         id,

@@ -56,3 +56,36 @@ fn split_index(segment: &str) -> (&str, Option<usize>) {
         None => (segment, None),
     }
 }
+
+/// The dotted path of the innermost key whose name or value covers byte `offset` (where a type
+/// error points), e.g. `robot.initial_q` or `occluders[1].windows`.
+pub fn key_at_offset(text: &str, offset: usize) -> Option<String> {
+    let root = DeTable::parse(text).ok()?;
+    key_in_table(root.get_ref(), offset, "")
+}
+
+fn key_in_table(table: &DeTable<'_>, offset: usize, prefix: &str) -> Option<String> {
+    table.iter().find_map(|(key, value)| {
+        let path = if prefix.is_empty() {
+            key.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", key.get_ref())
+        };
+        let covers = |span: std::ops::Range<usize>| span.contains(&offset);
+        if covers(key.span()) {
+            return Some(path);
+        }
+        let inner = match value.get_ref() {
+            DeValue::Table(inner) => key_in_table(inner, offset, &path),
+            DeValue::Array(items) => items.iter().enumerate().find_map(|(i, item)| {
+                let indexed = format!("{path}[{i}]");
+                match item.get_ref() {
+                    DeValue::Table(inner) => key_in_table(inner, offset, &indexed),
+                    _ => None,
+                }
+            }),
+            _ => None,
+        };
+        inner.or_else(|| covers(value.span()).then_some(path))
+    })
+}

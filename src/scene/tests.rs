@@ -64,6 +64,25 @@ fn an_unknown_key_names_the_file_the_key_and_the_line() {
 }
 
 #[test]
+fn a_value_of_the_wrong_type_names_its_key_and_line() {
+    let text = MINIMAL.replace(
+        "initial_q = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]",
+        "initial_q = \"seven\"",
+    );
+    let message = parse_text(&text).expect_err("wrong type").to_string();
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("initial_q"))
+        .map_or(0, |i| i + 1);
+    assert!(
+        message.starts_with(&format!(
+            "scenes/test.toml:{line}: key `robot.initial_q`: invalid type"
+        )),
+        "{message}"
+    );
+}
+
+#[test]
 fn a_missing_required_key_is_named() {
     let text = MINIMAL.replace("id = 7\n", "");
     let message = parse_text(&text).expect_err("missing id").to_string();

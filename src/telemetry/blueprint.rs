@@ -1,9 +1,14 @@
-//! The default viewer layout: 3D scene and camera image on the left, the paper's figure panels
-//! (acceleration, e_p, e_i, V_σ) and the switching lane and log on the right.
+//! The default viewer layout, made to be read at 1600×1000: the paper's figure panels (a)-(d) in
+//! a 2×2 grid with the switching lane under them; the 3D scene and the camera image beside them;
+//! the other signals and the event log in tabs. The time panel opens on `sim_time`, following the
+//! newest data; the time, blueprint and selection panels start collapsed to leave room for the
+//! plots.
 
+use super::SIM_TIME;
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, StateTimelineView, Tabs,
-    TextLogView, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView,
+    Spatial3DView, StateTimelineView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 fn series(name: &str, contents: &[&str]) -> ContainerLike {
@@ -14,23 +19,25 @@ fn series(name: &str, contents: &[&str]) -> ContainerLike {
 
 /// The blueprint sent with every recording.
 pub fn default_blueprint() -> Blueprint {
-    let left = Vertical::new([
+    let scene = Vertical::new([
         Spatial3DView::new("world").with_origin("world").into(),
         Spatial2DView::new("camera image")
             .with_origin("world/camera/image")
             .into(),
     ])
-    .with_row_shares([0.6, 0.4]);
-    let figures = Vertical::new([
+    .with_row_shares([0.5, 0.5]);
+    let figures = Grid::new([
         series("(a) camera acceleration", &["signals/accel"]),
         series("(b) pose error e_p", &["signals/e_p"]),
         series("(c) image error e_i", &["signals/e_i"]),
         series("(d) Lyapunov V_d, V_v", &["signals/V_d", "signals/V_v"]),
-        StateTimelineView::new("mode σ and occluders")
-            .with_contents(["events/mode".to_owned(), "events/occluders/**".to_owned()])
-            .into(),
     ]);
+    let lane = StateTimelineView::new("mode σ and occluders")
+        .with_contents(["events/mode".to_owned(), "events/occluders/**".to_owned()]);
     let more = Tabs::new([
+        TextLogView::new("switching events")
+            .with_origin("events")
+            .into(),
         series("joints q", &["signals/q"]),
         series("joint rates", &["signals/qdot", "signals/qdot_command"]),
         series("twist ξ_c*", &["signals/xi"]),
@@ -43,14 +50,17 @@ pub fn default_blueprint() -> Blueprint {
                 "signals/mode",
             ],
         ),
+        series("panel actions", &["signals/ui/**"]),
     ]);
-    let right = Vertical::new([
-        figures.into(),
-        more.into(),
-        TextLogView::new("switching events")
-            .with_origin("events")
-            .into(),
-    ])
-    .with_row_shares([0.65, 0.2, 0.15]);
-    Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([0.5, 0.5]))
+    let plots = Vertical::new([figures.into(), lane.into(), more.into()])
+        .with_row_shares([0.64, 0.1, 0.26]);
+    Blueprint::new(Horizontal::new([plots.into(), scene.into()]).with_column_shares([0.62, 0.38]))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline(SIM_TIME)
+                .with_play_state(PlayState::Following)
+                .with_state(PanelState::Collapsed),
+        )
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
 }

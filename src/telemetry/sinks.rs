@@ -141,11 +141,19 @@ impl Sinks {
             check_reachable(url)?;
             sinks.push(Box::new(grpc_sink(url)?));
         }
-        Ok(RecordingStreamBuilder::new("dmp-ibvs")
-            .recording_name(name)
-            .with_default_blueprint(blueprint::default_blueprint())
-            .set_sinks(sinks)?)
+        open_with(name, sinks)
     }
+}
+
+/// A recording stream with the default blueprint on the given sinks.
+pub(super) fn open_with(
+    name: &str,
+    sinks: Vec<Box<dyn LogSink>>,
+) -> Result<RecordingStream, TelemetryError> {
+    Ok(RecordingStreamBuilder::new("dmp-ibvs")
+        .recording_name(name)
+        .with_default_blueprint(blueprint::default_blueprint())
+        .set_sinks(sinks)?)
 }
 
 #[cfg(test)]

@@ -38,7 +38,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     let cells = marker.cells() as f32;
     let quiet = h * (cells + 2.0) / cells;
     // The marker's geometry lives in its own frame; `world/marker` moves when the marker does.
-    if marker.motion.is_none() {
+    if !marker.moves() {
         rec.log_static("world/marker", &transform(&marker.world_from_marker))?;
     }
     rec.log_static(
@@ -69,7 +69,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
         "world/camera/image",
         &pinhole.clone().with_image_plane_distance(0.12),
     )?;
-    if marker.motion.is_none() {
+    if !marker.moves() {
         rec.log_static("world/goal_camera", &transform(&sim.world_from_goal))?;
     }
     if sim.world_from_dmp_goal != sim.world_from_goal {

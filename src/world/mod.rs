@@ -185,6 +185,34 @@ impl World {
         self.time = self.physics_steps as f64 / self.physics_hz;
     }
 
+    /// From now on, an occluder held at `world_from_box` (`present`), or taken away: a sheet
+    /// held over the marker by hand. Returns whether the scene has an occluder of that name.
+    pub fn hold_occluder(
+        &mut self,
+        name: &str,
+        world_from_box: &Isometry3<f64>,
+        present: bool,
+    ) -> bool {
+        let now = self.time;
+        let Some(fixture) = self.fixtures.iter_mut().find(|f| f.name == name) else {
+            return false;
+        };
+        let Role::Occluder { windows } = &mut fixture.role else {
+            return false;
+        };
+        if present {
+            if let Some(collider) = self.physics.colliders.get_mut(fixture.collider) {
+                collider.set_position(pose_from_isometry(world_from_box));
+            }
+            windows.push([now, f64::INFINITY]);
+        } else {
+            for window in windows.iter_mut().filter(|w| w[1] > now) {
+                window[1] = now.max(window[0]);
+            }
+        }
+        true
+    }
+
     /// Pose of a rigid body in world.
     pub fn body_pose(&self, body: RigidBodyHandle) -> Option<Isometry3<f64>> {
         self.physics

@@ -69,3 +69,20 @@ pub fn run_trusting(scene: Scene, controller: Controller) -> Summary {
     );
     summary
 }
+
+/// Every entity path of a recording (without the leading `/`) and how many rows it holds.
+pub fn rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let mut rows = std::collections::BTreeMap::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            let path = chunk.entity_path().to_string();
+            *rows
+                .entry(path.trim_start_matches('/').to_owned())
+                .or_default() += chunk.num_rows();
+        }
+    }
+    rows
+}

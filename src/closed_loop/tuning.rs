@@ -1,0 +1,261 @@
+//! Gains and thresholds changed while the loop runs (the workbench's sliders), and what a
+//! person does to the scene: a sheet held over the marker, the marker nudged.
+
+use super::Simulation;
+use crate::demonstration::Demonstration;
+use crate::dmp::{self, Gains};
+use crate::scene::{Occluder, Scene};
+use crate::state;
+use nalgebra::{Isometry3, Translation3, Vector3};
+use std::ops::RangeInclusive;
+
+/// The occluder the workbench holds over the marker ("cover the marker").
+pub const HAND_SHEET: &str = "hand_sheet";
+
+/// How far above the marker's face the hand-held sheet is, metres (as Experiment 2's sheet).
+const SHEET_HEIGHT: f64 = 0.05;
+
+/// A gain or threshold that can change while the loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Gain {
+    /// k_p of (eq:IBVS_control).
+    KP,
+    /// k_v of (eq:IBVS_control).
+    KV,
+    /// α_v of (eq:DMP_pos).
+    AlphaV,
+    /// β_v of (eq:DMP_pos).
+    BetaV,
+    /// α_ω of (eq:DMP_ori).
+    AlphaW,
+    /// β_ω of (eq:DMP_ori).
+    BetaW,
+    /// τ, the DMP's time constant, seconds.
+    Tau,
+    /// ῑ's x component (normalised image units), Algorithm 1's upper threshold on e_i.
+    IotaUpperX,
+    /// ῑ's y component.
+    IotaUpperY,
+    /// τ_a, the average dwell time, seconds.
+    TauA,
+}
+
+impl Gain {
+    /// Every gain, in the panel's order.
+    pub const ALL: [Gain; 10] = [
+        Gain::KP,
+        Gain::KV,
+        Gain::AlphaV,
+        Gain::BetaV,
+        Gain::AlphaW,
+        Gain::BetaW,
+        Gain::Tau,
+        Gain::IotaUpperX,
+        Gain::IotaUpperY,
+        Gain::TauA,
+    ];
+
+    /// The paper's symbol.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Gain::KP => "k_p",
+            Gain::KV => "k_v",
+            Gain::AlphaV => "α_v",
+            Gain::BetaV => "β_v",
+            Gain::AlphaW => "α_ω",
+            Gain::BetaW => "β_ω",
+            Gain::Tau => "τ",
+            Gain::IotaUpperX => "ῑ_x",
+            Gain::IotaUpperY => "ῑ_y",
+            Gain::TauA => "τ_a",
+        }
+    }
+
+    /// A name fit for an entity path.
+    pub fn key(self) -> &'static str {
+        match self {
+            Gain::KP => "k_p",
+            Gain::KV => "k_v",
+            Gain::AlphaV => "alpha_v",
+            Gain::BetaV => "beta_v",
+            Gain::AlphaW => "alpha_w",
+            Gain::BetaW => "beta_w",
+            Gain::Tau => "tau",
+            Gain::IotaUpperX => "iota_upper_x",
+            Gain::IotaUpperY => "iota_upper_y",
+            Gain::TauA => "tau_a",
+        }
+    }
+
+    /// The slider's range.
+    pub fn range(self) -> RangeInclusive<f64> {
+        match self {
+            Gain::KP | Gain::KV => 0.0..=20.0,
+            Gain::AlphaV | Gain::AlphaW => 0.1..=400.0,
+            Gain::BetaV | Gain::BetaW => 0.1..=100.0,
+            Gain::Tau => 0.5..=60.0,
+            Gain::IotaUpperX | Gain::IotaUpperY => 0.01..=2.0,
+            Gain::TauA => 0.0..=60.0,
+        }
+    }
+
+    fn is_dmp(self) -> bool {
+        matches!(
+            self,
+            Gain::AlphaV | Gain::BetaV | Gain::AlphaW | Gain::BetaW | Gain::Tau
+        )
+    }
+}
+
+/// A gain that could not be applied.
+#[derive(Debug, thiserror::Error)]
+pub enum TuningError {
+    /// Outside the slider's range, or not finite.
+    #[error("{symbol} = {value} is outside [{lower}, {upper}]")]
+    OutOfRange {
+        /// The gain's symbol.
+        symbol: &'static str,
+        /// The value asked for.
+        value: f64,
+        /// Lower bound.
+        lower: f64,
+        /// Upper bound.
+        upper: f64,
+    },
+    /// The DMP could not be refitted with the new gains.
+    #[error("refitting the DMP with {symbol} = {value}: {message}")]
+    Refit {
+        /// The gain's symbol.
+        symbol: &'static str,
+        /// The value asked for.
+        value: f64,
+        /// Why.
+        message: String,
+    },
+}
+
+/// The scene with the hand-held sheet added, absent until [`Simulation::cover_marker`]: an A4
+/// sheet over the marker, as Experiment 2's.
+pub fn with_hand_sheet(mut scene: Scene) -> Scene {
+    let m = &scene.marker;
+    scene.occluders.push(Occluder {
+        name: HAND_SHEET.to_owned(),
+        center: [m.position[0], m.position[1], m.position[2] + SHEET_HEIGHT],
+        size: [0.21, 0.297, 0.002],
+        rpy: m.rpy,
+        windows: Vec::new(),
+    });
+    scene
+}
+
+impl Simulation {
+    /// The current value of a gain.
+    pub fn gain(&self, gain: Gain) -> f64 {
+        let g = &self.weights.gains;
+        let iota = self.scene.supervisor.iota_upper;
+        match gain {
+            Gain::KP => self.ibvs.k_p,
+            Gain::KV => self.ibvs.k_v,
+            Gain::AlphaV => g.alpha_v,
+            Gain::BetaV => g.beta_v,
+            Gain::AlphaW => g.alpha_w,
+            Gain::BetaW => g.beta_w,
+            Gain::Tau => g.tau,
+            Gain::IotaUpperX => iota[0],
+            Gain::IotaUpperY => iota[1],
+            Gain::TauA => self.supervisor.tau_a,
+        }
+    }
+
+    /// Change a gain from the next step on. A DMP gain refits the weights to the scene's
+    /// demonstration (eq:Optimization depends on the gains) and recomputes P_d of
+    /// (eq:DMP_Lyapunov); nothing changes when that fails.
+    pub fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), TuningError> {
+        let range = gain.range();
+        if !range.contains(&value) {
+            return Err(TuningError::OutOfRange {
+                symbol: gain.symbol(),
+                value,
+                lower: *range.start(),
+                upper: *range.end(),
+            });
+        }
+        if gain.is_dmp() {
+            return self.refit(gain, value);
+        }
+        match gain {
+            Gain::KP => {
+                self.ibvs.k_p = value;
+                self.scene.ibvs.k_p = value;
+            }
+            Gain::KV => {
+                self.ibvs.k_v = value;
+                self.scene.ibvs.k_v = value;
+            }
+            Gain::IotaUpperX => self.scene.supervisor.iota_upper[0] = value,
+            Gain::IotaUpperY => self.scene.supervisor.iota_upper[1] = value,
+            Gain::TauA => {
+                self.supervisor.tau_a = value;
+                self.scene.supervisor.tau_a = Some(value);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn refit(&mut self, gain: Gain, value: f64) -> Result<(), TuningError> {
+        let mut gains: Gains = self.weights.gains.clone();
+        match gain {
+            Gain::AlphaV => gains.alpha_v = value,
+            Gain::BetaV => gains.beta_v = value,
+            Gain::AlphaW => gains.alpha_w = value,
+            Gain::BetaW => gains.beta_w = value,
+            Gain::Tau => gains.tau = value,
+            _ => {}
+        }
+        let refit_error = |message: String| TuningError::Refit {
+            symbol: gain.symbol(),
+            value,
+            message,
+        };
+        let demonstration = Demonstration::read(&self.scene.dmp.demonstration)
+            .map_err(|e| refit_error(e.to_string()))?;
+        let d = &self.scene.dmp;
+        self.weights = dmp::fit(&demonstration, gains.clone(), d.basis_p, d.basis_o)
+            .map_err(|e| refit_error(e.to_string()))?;
+        let d = &mut self.scene.dmp;
+        (d.alpha_v, d.beta_v, d.alpha_w, d.beta_w, d.tau) = (
+            gains.alpha_v,
+            gains.beta_v,
+            gains.alpha_w,
+            gains.beta_w,
+            gains.tau,
+        );
+        self.p_d = state::dmp_lyapunov_matrix(&gains, d.epsilon_2);
+        Ok(())
+    }
+
+    /// Hold the hand-held sheet over the marker where it is now, or take it away, from the next
+    /// step on. Returns whether the scene has the sheet (see [`with_hand_sheet`]).
+    pub fn cover_marker(&mut self, covered: bool) -> bool {
+        let world_from_marker = self.marker.world_from_marker_at(self.world.time);
+        let world_from_sheet =
+            world_from_marker * Isometry3::from(Translation3::new(0.0, 0.0, SHEET_HEIGHT));
+        self.world
+            .hold_occluder(HAND_SHEET, &world_from_sheet, covered)
+    }
+
+    /// Move the marker by `(dx, dy)` metres along world x, y and turn it by `yaw` radians about
+    /// its normal, from the next step on. The goal c* moves with it; the DMP is not told.
+    pub fn nudge_marker(&mut self, dx: f64, dy: f64, yaw: f64) {
+        self.marker.nudge(dx, dy, yaw);
+    }
+
+    /// Where the marker is now, world frame, metres.
+    pub fn marker_position(&self) -> Vector3<f64> {
+        self.marker
+            .world_from_marker_at(self.world.time)
+            .translation
+            .vector
+    }
+}

@@ -1,0 +1,331 @@
+//! The workbench's window (feature `gui`; part of the `dmp-ibvs` binary, not of the library, so
+//! that only the binary links the viewer): the Rerun viewer, in-process, beside the control
+//! panel. The simulation thread logs into the viewer through a `re_log_channel`, with no port and
+//! no second process; `--save` tees the same stream into a file.
+
+use dmp_ibvs::workbench::panel::Panel;
+use dmp_ibvs::workbench::{
+    Command, Handle, Options, RunState, Speed, Status, Workbench, WorkbenchError,
+};
+use re_viewer::external::re_log_channel::{self, LogSender, LogSource};
+use re_viewer::external::{eframe, egui};
+use rerun::sink::{FileSink, LogSink, SinkFlushError};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long the window waits, once the run has reached `--after`, for the viewer to draw the
+/// newest data before the screenshot.
+const SETTLE: Duration = Duration::from_millis(1500);
+
+/// What `dmp-ibvs gui` was asked for.
+#[derive(Debug, Clone)]
+pub struct WindowOptions {
+    /// The scene to open.
+    pub scene: PathBuf,
+    /// Tee the recording into this `.rrd` file.
+    pub save: Option<PathBuf>,
+    /// Run to this simulated time as fast as it goes, write a screenshot of the window there
+    /// and close.
+    pub screenshot: Option<(PathBuf, f64)>,
+}
+
+/// The window could not open or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum WindowError {
+    /// No display to open a window on.
+    #[error(
+        "gui needs a display (DISPLAY or WAYLAND_DISPLAY is unset); run it under a desktop or Xvfb, or use `run --save FILE.rrd`"
+    )]
+    NoDisplay,
+    /// The `.rrd` file could not be created.
+    #[error("{file}: cannot create the recording: {message}")]
+    File {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// The workbench did not start.
+    #[error(transparent)]
+    Workbench(#[from] WorkbenchError),
+    /// The async runtime the viewer needs.
+    #[error("cannot start the viewer's async runtime: {0}")]
+    Runtime(String),
+    /// eframe or the renderer failed.
+    #[error("the window failed: {0}")]
+    Window(String),
+    /// The screenshot could not be written.
+    #[error("{file}: cannot write the screenshot: {message}")]
+    Screenshot {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// The run failed; the recording holds what happened up to then.
+    #[error("the run failed: {0}")]
+    Run(String),
+}
+
+/// The embedded viewer's end of the recording stream.
+struct ViewerSink(LogSender);
+
+impl LogSink for ViewerSink {
+    fn send(&self, msg: rerun::log::LogMsg) {
+        // The viewer closing first is normal at shutdown; the file sink keeps the recording.
+        let _closed = self.0.send(msg.into());
+    }
+
+    fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
+        match self.0.flush_blocking(timeout) {
+            // The window closed first: nothing is left to show the data; the file has it.
+            Ok(()) | Err(re_log_channel::FlushError::Closed) => Ok(()),
+            Err(e) => Err(SinkFlushError::failed(e.to_string())),
+        }
+    }
+
+    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
+        rerun::log::ChunkBatcherConfig::LOW_LATENCY
+    }
+}
+
+/// Our screenshot request, told apart from the viewer's own.
+struct WorkbenchScreenshot;
+
+/// Where the screenshot is in its making.
+enum Shot {
+    /// Waiting for the run to reach the time.
+    Waiting { file: PathBuf, after: f64 },
+    /// The time is reached; waiting for the viewer to draw it.
+    Settling { file: PathBuf, since: Instant },
+    /// Asked for; waiting for the image.
+    Requested { file: PathBuf },
+}
+
+struct App {
+    viewer: re_viewer::App,
+    panel: Panel,
+    workbench: Handle,
+    stop: Arc<AtomicBool>,
+    shot: Option<Shot>,
+    outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
+}
+
+fn has_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// Write an RGBA image as PNG (through OpenCV's encoder, which the project already links).
+fn write_png(file: &Path, image: &egui::ColorImage) -> Result<(), WindowError> {
+    use opencv::core::Mat;
+    use opencv::prelude::*;
+    let error = |e: opencv::Error| WindowError::Screenshot {
+        file: file.to_path_buf(),
+        message: e.to_string(),
+    };
+    let height = image.size[1];
+    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+    let flat = Mat::from_slice(&rgba).map_err(error)?;
+    let rgba = flat.reshape(4, height as i32).map_err(error)?;
+    let mut bgr = Mat::default();
+    opencv::imgproc::cvt_color_def(&rgba, &mut bgr, opencv::imgproc::COLOR_RGBA2BGR)
+        .map_err(error)?;
+    let written = opencv::imgcodecs::imwrite_def(file.as_os_str(), &bgr).map_err(error)?;
+    if written {
+        Ok(())
+    } else {
+        Err(WindowError::Screenshot {
+            file: file.to_path_buf(),
+            message: "the encoder refused the file name".into(),
+        })
+    }
+}
+
+impl App {
+    /// The screenshot's next stage, given the status and this frame's input.
+    fn advance_shot(&mut self, ctx: &egui::Context, status: &Status) {
+        let Some(shot) = self.shot.take() else {
+            return;
+        };
+        self.shot = match shot {
+            Shot::Waiting { file, after } if status.t + 1e-9 >= after => Some(Shot::Settling {
+                file,
+                since: Instant::now(),
+            }),
+            Shot::Settling { file, since } if since.elapsed() >= SETTLE => {
+                ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::new(
+                    WorkbenchScreenshot,
+                )));
+                Some(Shot::Requested { file })
+            }
+            Shot::Requested { file } => {
+                let image = ctx.input(|i| {
+                    i.raw.events.iter().find_map(|e| match e {
+                        egui::Event::Screenshot {
+                            user_data, image, ..
+                        } if user_data
+                            .data
+                            .as_ref()
+                            .is_some_and(|d| d.is::<WorkbenchScreenshot>()) =>
+                        {
+                            Some(Arc::clone(image))
+                        }
+                        _ => None,
+                    })
+                });
+                match image {
+                    Some(image) => {
+                        if let Err(e) = write_png(&file, &image) {
+                            self.set_outcome(e);
+                        }
+                        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                        None
+                    }
+                    None => Some(Shot::Requested { file }),
+                }
+            }
+            waiting => Some(waiting),
+        };
+        if let RunState::Failed(why) = &status.state {
+            self.set_outcome(WindowError::Run(why.clone()));
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    fn set_outcome(&self, error: WindowError) {
+        let mut outcome = self
+            .outcome
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        outcome.get_or_insert(error);
+    }
+}
+
+impl eframe::App for App {
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.viewer.save(storage);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let status = self.workbench.status();
+        let workbench = self.workbench.clone();
+        egui::Panel::left("dmp-ibvs panel")
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.panel.ui(ui, &status, &mut |command| {
+                        // The thread ends only when the window does; its status says why.
+                        let _ended = workbench.send(command);
+                    });
+                });
+            });
+        self.viewer.ui(ui, frame);
+        self.advance_shot(ui.ctx(), &status);
+        if self.stop.load(Ordering::Relaxed) {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        ui.ctx().request_repaint_after(Duration::from_millis(50));
+    }
+
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        self.viewer.logic(ctx, frame);
+    }
+}
+
+/// Open the window on a scene and run until it is closed (or Ctrl-C raises `stop`, or the
+/// screenshot is written). The recording is finished either way.
+pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowError> {
+    if !has_display() {
+        return Err(WindowError::NoDisplay);
+    }
+    let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
+    let mut sinks: Vec<Arc<dyn LogSink>> = vec![Arc::new(ViewerSink(sender))];
+    if let Some(file) = &options.save {
+        let sink = FileSink::new(file.clone()).map_err(|e| WindowError::File {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        sinks.push(Arc::new(sink));
+    }
+    let screenshot = options.screenshot.clone();
+    let workbench = Workbench::start(
+        &options.scene,
+        Options {
+            sinks,
+            run: screenshot.is_none(),
+            speed: if screenshot.is_some() {
+                Speed::Fastest
+            } else {
+                Speed::RealTime
+            },
+        },
+    )?;
+    if let Some((_, after)) = &screenshot {
+        workbench.send(Command::RunUntil(*after))?;
+    }
+    let runtime =
+        tokio::runtime::Runtime::new().map_err(|e| WindowError::Runtime(e.to_string()))?;
+    let _entered = runtime.enter();
+    let async_runtime = re_viewer::AsyncRuntimeHandle::from_current_tokio_runtime_or_wasmbindgen()
+        .map_err(|e| WindowError::Runtime(e.to_string()))?;
+    let main_thread = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
+    let mut native = re_viewer::native::eframe_options(None);
+    native.viewport = native
+        .viewport
+        .with_app_id("dmp-ibvs")
+        .with_inner_size([1600.0, 1000.0]);
+    let outcome = Arc::new(std::sync::Mutex::new(None));
+    let app_outcome = Arc::clone(&outcome);
+    let shot = screenshot.map(|(file, after)| Shot::Waiting { file, after });
+    let handle = workbench.handle();
+    let startup = re_viewer::StartupOptions {
+        persist_state: false,
+        hide_welcome_screen: true,
+        ..Default::default()
+    };
+    let shown = eframe::run_native(
+        "dmp-ibvs workbench",
+        native,
+        Box::new(move |cc| {
+            re_viewer::customize_eframe_and_setup_renderer(cc)?;
+            let mut viewer = re_viewer::App::new(
+                main_thread,
+                re_viewer::build_info(),
+                re_viewer::AppEnvironment::Custom("dmp-ibvs workbench".to_owned()),
+                startup,
+                cc,
+                None,
+                async_runtime,
+            );
+            viewer.add_log_receiver(receiver);
+            Ok(Box::new(App {
+                viewer,
+                panel: Panel::default(),
+                workbench: handle,
+                stop,
+                shot,
+                outcome: app_outcome,
+            }))
+        }),
+    )
+    .map_err(|e| WindowError::Window(e.to_string()));
+    // Whatever closed the window, the run's summary and recording are finished here.
+    let finished = workbench.shutdown();
+    shown?;
+    let status = finished?;
+    if let RunState::Failed(why) = status.state {
+        return Err(WindowError::Run(why));
+    }
+    let failed = outcome
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    match failed {
+        Some(error) => Err(error),
+        None => Ok(()),
+    }
+}

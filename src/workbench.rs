@@ -1,0 +1,330 @@
+//! The interactive workbench: a scene's closed loop on its own thread, driven by [`Command`]s
+//! sent over a channel and reporting a [`Status`]; the egui [`panel`] sends the commands, and
+//! the binary's window (feature `gui`) embeds the Rerun viewer beside it. The boundary is the
+//! channel, so everything the panel can do is also tested without a window.
+
+mod session;
+
+pub mod panel;
+
+use crate::closed_loop::{Controller, Gain};
+use crate::scene::FeatureSource;
+use crate::supervisor::Mode;
+use rerun::sink::LogSink;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Sender};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How fast simulated time runs against the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Speed {
+    /// A quarter of real time.
+    Slow,
+    /// Real time.
+    #[default]
+    RealTime,
+    /// As fast as it goes.
+    Fastest,
+}
+
+impl Speed {
+    /// Simulated seconds per wall second (`None`: unpaced).
+    pub fn factor(self) -> Option<f64> {
+        match self {
+            Speed::Slow => Some(0.25),
+            Speed::RealTime => Some(1.0),
+            Speed::Fastest => None,
+        }
+    }
+
+    /// The panel's label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Speed::Slow => "¼× real time",
+            Speed::RealTime => "real time",
+            Speed::Fastest => "fastest",
+        }
+    }
+}
+
+/// What the panel (or a test) asks the simulation thread to do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Let simulated time run.
+    Run,
+    /// Stop simulated time.
+    Pause,
+    /// Pause, then advance exactly one camera frame.
+    Step,
+    /// Start the scene again (re-read from its file), with the chosen controller and features.
+    Reset,
+    /// Run until simulated time reaches this many seconds, then pause.
+    RunUntil(f64),
+    /// Pace simulated time.
+    Speed(Speed),
+    /// The controller for the next Reset.
+    Controller(Controller),
+    /// The feature source for the next Reset.
+    Features(FeatureSource),
+    /// Change a gain or threshold now.
+    Gain(Gain, f64),
+    /// Hold the sheet over the marker (`true`) or take it away.
+    Cover(bool),
+    /// Move the marker by (dx, dy) metres in world and turn it by yaw radians, now.
+    NudgeMarker {
+        /// Along world x, metres.
+        dx: f64,
+        /// Along world y, metres.
+        dy: f64,
+        /// About the marker's normal, radians.
+        yaw: f64,
+    },
+    /// Load another scene file and start it; on an error the running scene goes on.
+    Scene(PathBuf),
+    /// Finish the run (its summary and recording) and end the thread.
+    Quit,
+}
+
+/// Whether simulated time runs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum RunState {
+    /// Waiting for Run or Step.
+    #[default]
+    Paused,
+    /// Simulated time runs.
+    Running,
+    /// The run cannot go on (IBVS alone without features, or diverged); Reset starts again.
+    Ended(String),
+    /// The loop failed (telemetry, vision); the recording holds what happened up to then.
+    Failed(String),
+}
+
+/// What the simulation thread reports after every step and command.
+#[derive(Debug, Clone, Default)]
+pub struct Status {
+    /// The scene file running.
+    pub scene_file: PathBuf,
+    /// Its name.
+    pub scene_name: String,
+    /// The scene files beside it (the panel's picker).
+    pub scenes: Vec<PathBuf>,
+    /// Counts Resets and scene loads (the panel reloads its sliders when it changes).
+    pub generation: u64,
+    /// Whether time runs.
+    pub state: RunState,
+    /// The pacing.
+    pub speed: Speed,
+    /// The controller running.
+    pub controller: Controller,
+    /// The feature source running.
+    pub features: Option<FeatureSource>,
+    /// The controller the next Reset uses.
+    pub next_controller: Controller,
+    /// The feature source the next Reset uses.
+    pub next_features: Option<FeatureSource>,
+    /// Simulated time, seconds.
+    pub t: f64,
+    /// Control steps run.
+    pub steps: u64,
+    /// Camera frames taken.
+    pub frames: u64,
+    /// σ, the active subsystem (none before the first step).
+    pub mode: Option<Mode>,
+    /// N_σ, switches counted since the supervisor's last reset.
+    pub n_sigma: u32,
+    /// t_e, seconds.
+    pub t_e: f64,
+    /// t_c still to run, seconds.
+    pub t_c_left: f64,
+    /// ‖e_p‖.
+    pub e_p: f64,
+    /// V_σ: V_d under the DMP, V_v under IBVS.
+    pub v_sigma: Option<f64>,
+    /// Corners visible in the latest frame.
+    pub corners_visible: usize,
+    /// Whether the features are usable (all four corners, e_i within [ι̲, ῑ]).
+    pub usable: bool,
+    /// The last switch: its time and reason.
+    pub last_switch: Option<(f64, String)>,
+    /// Every gain and its value.
+    pub gains: Vec<(Gain, f64)>,
+    /// The gain conditions (eq:DMP_gain_cond), (eq:IBVS_gain_cond), each with whether it holds.
+    pub conditions: Vec<(String, bool)>,
+    /// Whether the sheet covers the marker.
+    pub covered: bool,
+    /// Where the marker is, world, metres.
+    pub marker: [f64; 3],
+    /// The last command that could not be carried out, and why (e.g. a scene file's error).
+    pub error: Option<String>,
+}
+
+/// The workbench could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkbenchError {
+    /// The scene did not load or build.
+    #[error("{0}")]
+    Scene(String),
+    /// The thread could not be started.
+    #[error("cannot start the simulation thread: {0}")]
+    Thread(#[from] std::io::Error),
+    /// The thread has ended.
+    #[error("the simulation thread has ended")]
+    Ended,
+    /// The thread panicked.
+    #[error("the simulation thread panicked")]
+    Panicked,
+}
+
+/// How a workbench starts.
+#[derive(Clone, Default)]
+pub struct Options {
+    /// Where every recording goes (the embedded viewer, a file); each Reset starts a new
+    /// recording on the same sinks.
+    pub sinks: Vec<Arc<dyn LogSink>>,
+    /// Start with simulated time running.
+    pub run: bool,
+    /// Initial pacing.
+    pub speed: Speed,
+}
+
+/// A sink shared by the recordings of successive Resets.
+struct Shared(Arc<dyn LogSink>);
+
+impl LogSink for Shared {
+    fn send(&self, msg: rerun::log::LogMsg) {
+        self.0.send(msg);
+    }
+
+    fn send_all(&self, messages: Vec<rerun::log::LogMsg>) {
+        self.0.send_all(messages);
+    }
+
+    fn flush_blocking(&self, timeout: Duration) -> Result<(), rerun::sink::SinkFlushError> {
+        self.0.flush_blocking(timeout)
+    }
+
+    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
+        self.0.default_batcher_config()
+    }
+}
+
+/// The running workbench: the simulation thread, its command channel and its status.
+pub struct Workbench {
+    handle: Handle,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// What a user interface needs of a workbench: its command channel and its status.
+#[derive(Clone)]
+pub struct Handle {
+    commands: Sender<Command>,
+    status: Arc<Mutex<Status>>,
+}
+
+impl Handle {
+    /// Send a command; fails once the thread has ended (its last status says why).
+    pub fn send(&self, command: Command) -> Result<(), WorkbenchError> {
+        self.commands
+            .send(command)
+            .map_err(|_| WorkbenchError::Ended)
+    }
+
+    /// The latest status.
+    pub fn status(&self) -> Status {
+        self.status
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+}
+
+impl Workbench {
+    /// Load `scene` and start its loop on a thread (paused unless `options.run`).
+    pub fn start(scene: &Path, options: Options) -> Result<Self, WorkbenchError> {
+        let session = session::Session::new(scene, options)?;
+        let status = session.status_handle();
+        let (commands, receiver) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("simulation".to_owned())
+            .spawn(move || session.serve(&receiver))?;
+        Ok(Self {
+            handle: Handle { commands, status },
+            thread: Some(thread),
+        })
+    }
+
+    /// The command channel and status, for a user interface.
+    pub fn handle(&self) -> Handle {
+        self.handle.clone()
+    }
+
+    /// Send a command; fails once the thread has ended (its last status says why).
+    pub fn send(&self, command: Command) -> Result<(), WorkbenchError> {
+        self.handle.send(command)
+    }
+
+    /// The latest status.
+    pub fn status(&self) -> Status {
+        self.handle.status()
+    }
+
+    /// Wait until `done` holds for the status, or `timeout` passes; the last status either way.
+    pub fn wait_for(&self, timeout: Duration, done: impl Fn(&Status) -> bool) -> (bool, Status) {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let status = self.status();
+            if done(&status) {
+                return (true, status);
+            }
+            if Instant::now() >= deadline {
+                return (false, status);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Finish the run (summary, recording flushed) and join the thread.
+    pub fn shutdown(mut self) -> Result<Status, WorkbenchError> {
+        // The thread may have ended by itself; then Quit has nobody to reach and join returns.
+        let _ended = self.send(Command::Quit);
+        let joined = self.thread.take().map(JoinHandle::join);
+        match joined {
+            Some(Err(_)) => Err(WorkbenchError::Panicked),
+            _ => Ok(self.status()),
+        }
+    }
+}
+
+impl Drop for Workbench {
+    fn drop(&mut self) {
+        if let Some(thread) = self.thread.take() {
+            // As in `shutdown`; a panic on the thread was already reported by the panic hook.
+            let _ended = self.send(Command::Quit);
+            let _joined = thread.join();
+        }
+    }
+}
+
+/// The scene files in the folder of `scene` (itself included), sorted.
+pub fn sibling_scenes(scene: &Path) -> Vec<PathBuf> {
+    let folder = scene
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(folder)
+        .map(|entries| {
+            entries
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect()
+        })
+        .unwrap_or_default();
+    if !scenes.iter().any(|p| p == scene) {
+        scenes.push(scene.to_path_buf());
+    }
+    scenes.sort();
+    scenes
+}

@@ -1,0 +1,441 @@
+//! The simulation thread: one scene's run, a step at a time, between the commands it receives.
+
+use super::{Command, Options, RunState, Shared, Speed, Status, WorkbenchError, sibling_scenes};
+use crate::closed_loop::{Controller, Gain, Simulation, StepRecord, with_hand_sheet};
+use crate::run::{self, RunError, Runner};
+use crate::scene::{self, FeatureSource};
+use crate::telemetry::Telemetry;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// How long a paused thread waits for a command before it looks again.
+const IDLE: Duration = Duration::from_millis(20);
+
+/// The run in progress.
+struct Active {
+    sim: Simulation,
+    telemetry: Telemetry,
+    runner: Runner,
+    last: Option<StepRecord>,
+    frames: u64,
+    covered: bool,
+}
+
+/// Where simulated time was against the wall clock when the pacing last changed.
+struct Pace {
+    wall: Instant,
+    sim: f64,
+}
+
+/// The thread's state.
+pub(super) struct Session {
+    scene_file: PathBuf,
+    options: Options,
+    active: Active,
+    state: RunState,
+    speed: Speed,
+    pace: Pace,
+    /// Run until this simulated time, then pause.
+    until: Option<f64>,
+    next_controller: Controller,
+    next_features: Option<FeatureSource>,
+    generation: u64,
+    error: Option<String>,
+    /// The picker's scene files, read at each (re)start.
+    scenes: Vec<PathBuf>,
+    /// The gain conditions, evaluated at each (re)start and gain change.
+    conditions: Vec<(String, bool)>,
+    status: Arc<Mutex<Status>>,
+}
+
+/// Load a scene and start a run of it with its own recording.
+fn start_run(
+    scene_file: &Path,
+    controller: Controller,
+    features: Option<FeatureSource>,
+    options: &Options,
+    generation: u64,
+) -> Result<Active, String> {
+    let mut scene = scene::load(scene_file).map_err(|e| e.to_string())?;
+    if let Some(features) = features {
+        scene.features = features;
+    }
+    let mut sim = Simulation::new(with_hand_sheet(scene)).map_err(|e| e.to_string())?;
+    sim.controller = controller;
+    sim.marker.movable = true;
+    let name = if generation == 0 {
+        sim.scene.name.clone()
+    } else {
+        format!("{} (reset {generation})", sim.scene.name)
+    };
+    let sinks = options
+        .sinks
+        .iter()
+        .map(|s| Box::new(Shared(Arc::clone(s))) as Box<dyn rerun::sink::LogSink>)
+        .collect();
+    let mut telemetry = Telemetry::with_sinks(&name, sinks).map_err(|e| e.to_string())?;
+    let mut runner = Runner::default();
+    runner
+        .start(&sim, &mut telemetry)
+        .map_err(|e| e.to_string())?;
+    Ok(Active {
+        sim,
+        telemetry,
+        runner,
+        last: None,
+        frames: 0,
+        covered: false,
+    })
+}
+
+impl Session {
+    /// Load the scene and prepare its run (paused unless `options.run`).
+    pub(super) fn new(scene_file: &Path, options: Options) -> Result<Self, WorkbenchError> {
+        let active = start_run(scene_file, Controller::Switched, None, &options, 0)
+            .map_err(WorkbenchError::Scene)?;
+        let state = if options.run {
+            RunState::Running
+        } else {
+            RunState::Paused
+        };
+        let session = Self {
+            scenes: sibling_scenes(scene_file),
+            conditions: run::gain_conditions(&active.sim),
+            scene_file: scene_file.to_path_buf(),
+            speed: options.speed,
+            options,
+            active,
+            state,
+            pace: Pace {
+                wall: Instant::now(),
+                sim: 0.0,
+            },
+            until: None,
+            next_controller: Controller::Switched,
+            next_features: None,
+            generation: 0,
+            error: None,
+            status: Arc::new(Mutex::new(Status::default())),
+        };
+        session.publish();
+        Ok(session)
+    }
+
+    /// The status the thread keeps up to date.
+    pub(super) fn status_handle(&self) -> Arc<Mutex<Status>> {
+        Arc::clone(&self.status)
+    }
+
+    /// Serve commands until Quit (or the channel closes), stepping while time runs; the run's
+    /// summary and recording are finished either way.
+    pub(super) fn serve(mut self, commands: &Receiver<Command>) {
+        loop {
+            let command = if self.state == RunState::Running {
+                commands.try_recv().ok()
+            } else {
+                match commands.recv_timeout(IDLE) {
+                    Ok(command) => Some(command),
+                    Err(RecvTimeoutError::Timeout) => None,
+                    Err(RecvTimeoutError::Disconnected) => Some(Command::Quit),
+                }
+            };
+            if let Some(command) = command {
+                if command == Command::Quit {
+                    break;
+                }
+                self.apply(command);
+            }
+            if self.state == RunState::Running {
+                self.advance();
+            }
+            self.publish();
+        }
+        self.publish();
+        let status = Arc::clone(&self.status);
+        if let Err(e) = finish(self.active) {
+            status.lock().unwrap_or_else(PoisonError::into_inner).state =
+                RunState::Failed(e.to_string());
+        }
+    }
+
+    /// Carry out one command, logging it to the recording.
+    fn apply(&mut self, command: Command) {
+        self.error = None;
+        let t = self.active.sim.time();
+        let logged = match &command {
+            Command::Run => self.resume(),
+            Command::Pause => self.pause(),
+            Command::Step => self.pause().and_then(|()| {
+                self.step_frame();
+                self.log_ui(t, "step one camera frame", None)
+            }),
+            Command::RunUntil(until) => {
+                self.until = Some(*until);
+                self.resume()
+            }
+            Command::Reset => self.restart(self.scene_file.clone()),
+            Command::Speed(speed) => {
+                self.speed = *speed;
+                self.rebase();
+                self.log_ui(t, &format!("speed: {}", speed.label()), None)
+            }
+            Command::Controller(c) => {
+                self.next_controller = *c;
+                self.log_ui(t, &format!("controller at the next Reset: {c:?}"), None)
+            }
+            Command::Features(f) => {
+                self.next_features = Some(*f);
+                self.log_ui(t, &format!("features at the next Reset: {f:?}"), None)
+            }
+            Command::Gain(gain, value) => self.set_gain(*gain, *value),
+            Command::Cover(covered) => self.cover(*covered),
+            Command::NudgeMarker { dx, dy, yaw } => {
+                self.active.sim.nudge_marker(*dx, *dy, *yaw);
+                let p = self.active.sim.marker_position();
+                self.log_ui(
+                    t,
+                    &format!(
+                        "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
+                        yaw.to_degrees(),
+                        p.x,
+                        p.y,
+                        p.z
+                    ),
+                    None,
+                )
+            }
+            Command::Scene(path) => self.restart(path.clone()),
+            Command::Quit => Ok(()),
+        };
+        if let Err(e) = logged {
+            self.fail(e.to_string());
+        }
+    }
+
+    fn resume(&mut self) -> Result<(), RunError> {
+        if self.state == RunState::Paused {
+            self.state = RunState::Running;
+            self.rebase();
+            return self.log_ui(self.active.sim.time(), "run", None);
+        }
+        Ok(())
+    }
+
+    fn pause(&mut self) -> Result<(), RunError> {
+        if self.state == RunState::Running {
+            self.state = RunState::Paused;
+            self.until = None;
+            return self.log_ui(self.active.sim.time(), "pause", None);
+        }
+        Ok(())
+    }
+
+    fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), RunError> {
+        let t = self.active.sim.time();
+        match self.active.sim.set_gain(gain, value) {
+            Ok(()) => {
+                self.conditions = run::gain_conditions(&self.active.sim);
+                let failing: Vec<&str> = self
+                    .conditions
+                    .iter()
+                    .filter(|(_, holds)| !holds)
+                    .map(|(text, _)| text.as_str())
+                    .collect();
+                let verdict = if failing.is_empty() {
+                    "the gain conditions hold".to_owned()
+                } else {
+                    format!("failing: {}", failing.join("; "))
+                };
+                self.log_ui(
+                    t,
+                    &format!("{} = {value} ({verdict})", gain.symbol()),
+                    Some((gain.key(), value)),
+                )
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                Ok(())
+            }
+        }
+    }
+
+    fn cover(&mut self, covered: bool) -> Result<(), RunError> {
+        if covered == self.active.covered {
+            return Ok(());
+        }
+        if !self.active.sim.cover_marker(covered) {
+            self.error = Some("this scene has no hand-held sheet".to_owned());
+            return Ok(());
+        }
+        self.active.covered = covered;
+        let text = if covered {
+            "sheet held over the marker"
+        } else {
+            "sheet taken away"
+        };
+        self.log_ui(
+            self.active.sim.time(),
+            text,
+            Some(("covered", f64::from(u8::from(covered)))),
+        )
+    }
+
+    /// Start `scene_file` again from its file; when it does not load, the running scene goes
+    /// on and the error is shown.
+    fn restart(&mut self, scene_file: PathBuf) -> Result<(), RunError> {
+        let generation = self.generation + 1;
+        let started = start_run(
+            &scene_file,
+            self.next_controller,
+            self.next_features,
+            &self.options,
+            generation,
+        );
+        match started {
+            Ok(active) => {
+                let t = self.active.sim.time();
+                self.log_ui(t, &format!("reset: {}", scene_file.display()), None)?;
+                let previous = std::mem::replace(&mut self.active, active);
+                self.conditions = run::gain_conditions(&self.active.sim);
+                self.scenes = sibling_scenes(&scene_file);
+                self.scene_file = scene_file;
+                self.generation = generation;
+                self.state = RunState::Paused;
+                self.until = None;
+                finish(previous)
+            }
+            Err(e) => {
+                self.error = Some(e);
+                Ok(())
+            }
+        }
+    }
+
+    /// Advance one control step, paced; pause at `until`.
+    fn advance(&mut self) {
+        if let Err(e) = self.step_once() {
+            self.fail(e.to_string());
+            return;
+        }
+        let t = self.active.sim.time();
+        if self.until.is_some_and(|until| t + 1e-9 >= until) {
+            self.state = RunState::Paused;
+            self.until = None;
+            return;
+        }
+        if let Some(factor) = self.speed.factor() {
+            let due = self.pace.wall + Duration::from_secs_f64((t - self.pace.sim) / factor);
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+    }
+
+    /// Run control steps until one takes a camera frame.
+    fn step_frame(&mut self) {
+        let frames = self.active.frames;
+        while self.active.frames == frames && !self.ended() {
+            if let Err(e) = self.step_once() {
+                self.fail(e.to_string());
+                return;
+            }
+        }
+    }
+
+    fn ended(&self) -> bool {
+        matches!(self.state, RunState::Ended(_) | RunState::Failed(_))
+    }
+
+    fn step_once(&mut self) -> Result<(), RunError> {
+        if self.ended() {
+            return Ok(());
+        }
+        let a = &mut self.active;
+        let (record, ended) = a.runner.step(&mut a.sim, &mut a.telemetry)?;
+        if record.frame.is_some() {
+            a.frames += 1;
+        }
+        a.last = Some(record);
+        if ended {
+            let reason = a.last.as_ref().map_or(String::new(), |r| {
+                if r.halted {
+                    "IBVS alone: the features are not usable, the arm was stopped".to_owned()
+                } else {
+                    format!("diverged: ‖e_p‖ = {:.3}", r.e_p.norm())
+                }
+            });
+            self.state = RunState::Ended(reason);
+        }
+        Ok(())
+    }
+
+    fn rebase(&mut self) {
+        self.pace = Pace {
+            wall: Instant::now(),
+            sim: self.active.sim.time(),
+        };
+    }
+
+    fn fail(&mut self, message: String) {
+        self.state = RunState::Failed(message);
+    }
+
+    fn log_ui(&self, t: f64, text: &str, value: Option<(&str, f64)>) -> Result<(), RunError> {
+        Ok(self.active.telemetry.log_ui(t, text, value)?)
+    }
+
+    fn publish(&self) {
+        let a = &self.active;
+        let sim = &a.sim;
+        let mut status = Status {
+            scene_file: self.scene_file.clone(),
+            scene_name: sim.scene.name.clone(),
+            scenes: self.scenes.clone(),
+            generation: self.generation,
+            state: self.state.clone(),
+            speed: self.speed,
+            controller: sim.controller,
+            features: Some(sim.scene.features),
+            next_controller: self.next_controller,
+            next_features: self.next_features,
+            t: sim.time(),
+            frames: a.frames,
+            last_switch: a.runner.last_switch.clone(),
+            gains: Gain::ALL.iter().map(|&g| (g, sim.gain(g))).collect(),
+            conditions: self.conditions.clone(),
+            covered: a.covered,
+            marker: {
+                let p = sim.marker_position();
+                [p.x, p.y, p.z]
+            },
+            error: self.error.clone(),
+            ..Status::default()
+        };
+        if let Some(r) = &a.last {
+            status.steps = r.step + 1;
+            status.mode = Some(r.decision.mode);
+            status.n_sigma = r.supervisor.n_sigma;
+            status.t_e = r.supervisor.t_e;
+            status.t_c_left = r.compensation_left;
+            status.e_p = r.e_p.norm();
+            status.v_sigma = r.v_d.or(r.v_v);
+            status.corners_visible = r.measurement.visible_count();
+            status.usable = r.usable;
+        }
+        *self.status.lock().unwrap_or_else(PoisonError::into_inner) = status;
+    }
+}
+
+/// A run's summary logged and its recording flushed.
+fn finish(active: Active) -> Result<(), RunError> {
+    let Active {
+        sim,
+        mut telemetry,
+        runner,
+        ..
+    } = active;
+    runner.finish(&sim, &mut telemetry, Ok(())).map(|_| ())
+}

@@ -1,0 +1,74 @@
+//! The window itself (feature `gui`): it starts under Xvfb, draws the viewer and the panel, and
+//! writes its screenshot; without a display it says so.
+#![cfg(feature = "gui")]
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+fn dmp_ibvs() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+}
+
+/// Width, height, and how many distinct sampled bytes the PNG's pixels hold (few: blank).
+fn png_facts(file: &Path) -> (u32, u32, usize) {
+    let image = opencv::imgcodecs::imread_def(file.as_os_str()).expect("readable PNG");
+    use opencv::prelude::*;
+    let bytes = image.data_bytes().expect("pixels");
+    let distinct: std::collections::BTreeSet<u8> = bytes.iter().step_by(97).copied().collect();
+    (image.cols() as u32, image.rows() as u32, distinct.len())
+}
+
+#[test]
+fn the_window_starts_draws_and_writes_its_screenshot() {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-gui-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (png, rrd) = (dir.join("window.png"), dir.join("window.rrd"));
+    let runtime = dir.join("xdg");
+    private_dir(&runtime);
+    let output = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1600x1000x24"])
+        .arg(env!("CARGO_BIN_EXE_dmp-ibvs"))
+        .args(["gui", "scenes/exp1.toml", "--after", "2", "--screenshot-to"])
+        .arg(&png)
+        .arg("--save")
+        .arg(&rrd)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .expect("xvfb-run (make test installs it)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let (width, height, distinct) = png_facts(&png);
+    assert_eq!((width, height), (1600, 1000), "the whole window");
+    assert!(
+        distinct > 20,
+        "the screenshot looks blank: {distinct} distinct values"
+    );
+    let rows = common::rows_per_entity(&rrd);
+    assert!(rows.contains_key("world/camera"), "{rows:#?}");
+    assert!(
+        rows.contains_key("events/summary"),
+        "closing the window finished the recording"
+    );
+}
+
+/// A folder only its owner may enter (what XDG_RUNTIME_DIR must be).
+fn private_dir(path: &Path) {
+    use std::os::unix::fs::PermissionsExt as _;
+    std::fs::create_dir_all(path).expect("runtime dir");
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o700)).expect("chmod");
+}
+
+#[test]
+fn without_a_display_the_window_says_so() {
+    let output = dmp_ibvs()
+        .args(["gui", "scenes/exp1.toml"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("dmp-ibvs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("gui needs a display"), "{stderr}");
+}

@@ -1,0 +1,334 @@
+//! The workbench without a window: commands over the channel to a real simulation thread, and
+//! the egui panel driven headless with egui_kittest (the viewer's egui version) on top of it.
+
+use dmp_ibvs::closed_loop::Gain;
+use dmp_ibvs::scene::FeatureSource;
+use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs::workbench::panel::{COVER_LABEL, Panel};
+use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+mod common;
+
+use common::rows_per_entity;
+
+const EXP1: &str = "scenes/exp1.toml";
+const WAIT: Duration = Duration::from_secs(120);
+
+fn start(options: Options) -> Workbench {
+    Workbench::start(Path::new(EXP1), options).expect("workbench")
+}
+
+fn fastest() -> Options {
+    Options {
+        speed: Speed::Fastest,
+        ..Options::default()
+    }
+}
+
+fn send(w: &Workbench, command: Command) {
+    w.send(command).expect("the thread is running");
+}
+
+/// Wait for `done`, failing the test with the last status when it does not come.
+fn wait(w: &Workbench, what: &str, done: impl Fn(&Status) -> bool) -> Status {
+    let (reached, status) = w.wait_for(WAIT, done);
+    assert!(reached, "{what}: {status:#?}");
+    status
+}
+
+fn paused(s: &Status) -> bool {
+    s.state == RunState::Paused
+}
+
+/// Send `command` and wait until the thread has applied it (the status moves on).
+fn apply(w: &Workbench, command: Command, done: impl Fn(&Status) -> bool) -> Status {
+    send(w, command);
+    wait(w, "command applied", done)
+}
+
+/// Run Experiment 1 to 16 s: IBVS has taken over (the switch is at 14.90 s).
+fn run_into_ibvs(w: &Workbench) -> Status {
+    send(w, Command::RunUntil(16.0));
+    let s = wait(w, "paused at 16 s", |s| s.t >= 16.0 && paused(s));
+    assert_eq!(s.mode, Some(Mode::Ibvs), "{s:#?}");
+    assert!(s.usable);
+    s
+}
+
+#[test]
+fn pause_stops_simulated_time() {
+    let w = start(Options {
+        run: true,
+        ..fastest()
+    });
+    wait(&w, "running", |s| s.t > 0.5);
+    let s = apply(&w, Command::Pause, paused);
+    std::thread::sleep(Duration::from_millis(300));
+    let later = w.status();
+    assert_eq!(later.t, s.t);
+    assert_eq!(later.steps, s.steps);
+    assert!(paused(&later));
+}
+
+#[test]
+fn step_advances_exactly_one_camera_frame() {
+    let w = start(fastest());
+    let first = apply(&w, Command::Step, |s| s.frames == 1);
+    let second = apply(&w, Command::Step, |s| s.frames == 2);
+    std::thread::sleep(Duration::from_millis(200));
+    let settled = w.status();
+    assert_eq!(settled.frames, 2, "one frame per Step");
+    assert!(paused(&settled));
+    let camera_period = 1.0 / 30.0;
+    assert!(
+        (second.t - first.t - camera_period).abs() < 1e-9,
+        "Δt = {} s",
+        second.t - first.t
+    );
+}
+
+#[test]
+fn covering_the_marker_hands_over_to_the_dmp_at_the_next_frame() {
+    let w = start(fastest());
+    let before = run_into_ibvs(&w);
+    send(&w, Command::Cover(true));
+    let s = apply(&w, Command::Step, |s| s.frames == before.frames + 1);
+    assert!(s.covered);
+    assert!(!s.usable);
+    assert_eq!(s.corners_visible, 0, "the sheet hides every corner");
+    assert_eq!(s.mode, Some(Mode::Dmp));
+    let (t, reason) = s.last_switch.clone().expect("a switch");
+    assert!(t >= before.t && reason.contains("IBVS → DMP"), "{reason}");
+    // Taken away, the marker is seen again.
+    send(&w, Command::Cover(false));
+    let s = apply(&w, Command::Step, |s| s.frames == before.frames + 2);
+    assert_eq!(s.corners_visible, 4);
+}
+
+#[test]
+fn a_gain_out_of_its_condition_shows_which_condition_fails() {
+    let w = start(fastest());
+    let failing = |s: &Status| -> Vec<String> {
+        s.conditions
+            .iter()
+            .filter(|(_, holds)| !holds)
+            .map(|(c, _)| c.clone())
+            .collect()
+    };
+    let before = failing(&w.status());
+    assert!(
+        !before.iter().any(|c| c.contains("DMP_gain_cond")),
+        "{before:?}"
+    );
+    let s = apply(&w, Command::Gain(Gain::AlphaV, 30.0), |s| {
+        s.gains.contains(&(Gain::AlphaV, 30.0))
+    });
+    let newly: Vec<String> = failing(&s)
+        .into_iter()
+        .filter(|c| !before.contains(c))
+        .collect();
+    assert_eq!(newly, ["(eq:DMP_gain_cond) α_v = 4β_v"]);
+    let s = apply(&w, Command::Gain(Gain::KP, -1.0), |s| s.error.is_some());
+    assert!(
+        s.error.as_deref().is_some_and(|e| e.contains("k_p = -1")),
+        "{s:#?}"
+    );
+}
+
+#[test]
+fn reset_restores_the_scene() {
+    let w = start(fastest());
+    let start_status = w.status();
+    send(&w, Command::RunUntil(2.0));
+    wait(&w, "paused at 2 s", |s| s.t >= 2.0 && paused(s));
+    send(&w, Command::Gain(Gain::KP, 3.0));
+    send(
+        &w,
+        Command::NudgeMarker {
+            dx: 0.02,
+            dy: 0.0,
+            yaw: 0.1,
+        },
+    );
+    send(&w, Command::Cover(true));
+    let changed = apply(&w, Command::Features(FeatureSource::Projected), |s| {
+        s.next_features == Some(FeatureSource::Projected)
+    });
+    assert!(changed.covered && changed.marker != start_status.marker);
+    let s = apply(&w, Command::Reset, |s| s.generation == 1);
+    assert_eq!(s.t, 0.0);
+    assert_eq!(s.steps, 0);
+    assert!(!s.covered);
+    assert_eq!(s.marker, start_status.marker);
+    assert_eq!(s.gains, start_status.gains);
+    assert_eq!(s.features, Some(FeatureSource::Projected));
+}
+
+#[test]
+fn a_scene_that_fails_to_load_leaves_the_running_scene_alone() {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-workbench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let broken = dir.join("broken.toml");
+    let exp1 = std::fs::read_to_string(EXP1).expect("exp1.toml");
+    let text: String = exp1
+        .lines()
+        .map(|line| {
+            if line.starts_with("initial_q") {
+                "initial_q = \"seven\"".to_owned()
+            } else {
+                line.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&broken, text).expect("write");
+    let w = start(Options {
+        run: true,
+        ..fastest()
+    });
+    wait(&w, "running", |s| s.t > 0.2);
+    let s = apply(&w, Command::Scene(broken.clone()), |s| s.error.is_some());
+    let error = s.error.clone().unwrap_or_default();
+    assert!(
+        error.contains("broken.toml") && error.contains("initial_q"),
+        "{error}"
+    );
+    assert_eq!(s.scene_file, PathBuf::from(EXP1));
+    assert_eq!(s.generation, 0);
+    let later = wait(&w, "still running", |later| later.t > s.t + 0.2);
+    assert_eq!(later.state, RunState::Running);
+}
+
+#[test]
+fn every_panel_action_is_in_the_recording() {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-ui-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("ui.rrd");
+    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
+    let w = start(Options {
+        sinks: vec![Arc::new(sink)],
+        ..fastest()
+    });
+    let actions = [
+        Command::Step,
+        Command::Gain(Gain::KV, 2.5),
+        Command::Cover(true),
+        Command::Cover(false),
+        Command::NudgeMarker {
+            dx: 0.0,
+            dy: 0.01,
+            yaw: 0.0,
+        },
+        Command::Speed(Speed::RealTime),
+    ];
+    for action in actions.iter().cloned() {
+        send(&w, action);
+    }
+    wait(&w, "applied", |s| s.speed == Speed::RealTime);
+    w.shutdown().expect("shutdown");
+    let rows = rows_per_entity(&file);
+    assert_eq!(rows.get("events/ui"), Some(&actions.len()), "{rows:#?}");
+    assert_eq!(rows.get("signals/ui/k_v"), Some(&1));
+    assert_eq!(rows.get("signals/ui/covered"), Some(&2));
+    assert!(rows.contains_key("events/summary"), "the run was finished");
+}
+
+// ---- the panel, driven with egui_kittest ---------------------------------------------------
+
+/// The panel drawing the workbench's live status and sending to it.
+fn harness(w: &Workbench) -> Harness<'static, Panel> {
+    let handle = w.handle();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(420.0, 1400.0))
+        .build_ui_state(
+            move |ui, panel: &mut Panel| {
+                let status = handle.status();
+                panel.ui(ui, &status, &mut |command| {
+                    handle.send(command).expect("the thread is running");
+                });
+            },
+            Panel::default(),
+        );
+    harness.run_steps(2);
+    harness
+}
+
+fn click(harness: &mut Harness<'_, Panel>, label: &str) {
+    harness.get_by_label(label).click();
+    harness.run_steps(2);
+}
+
+#[test]
+fn the_panel_pauses_steps_covers_and_resets() {
+    let w = start(fastest());
+    let mut panel = harness(&w);
+    click(&mut panel, "Run");
+    wait(&w, "running", |s| s.t > 0.3);
+    click(&mut panel, "Pause");
+    let s = wait(&w, "paused", paused);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(w.status().t, s.t, "Pause stops simulated time");
+
+    click(&mut panel, "Step");
+    let stepped = wait(&w, "one frame", |x| x.frames == s.frames + 1);
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(w.status().frames, stepped.frames, "exactly one frame");
+
+    send(&w, Command::RunUntil(16.0));
+    let ibvs = wait(&w, "at 16 s", |s| s.t >= 16.0 && paused(s));
+    assert_eq!(ibvs.mode, Some(Mode::Ibvs));
+    // Press and hold the cover button: the sheet is there while the button is held. The
+    // status is settled now, so the layout the button's place is read from stays.
+    panel.run_steps(2);
+    let centre = panel.get_by_label(COVER_LABEL).rect().center();
+    panel.hover_at(centre);
+    panel.run_steps(1);
+    panel.drag_at(centre);
+    panel.run_steps(2);
+    wait(&w, "covered", |s| s.covered);
+    // The one pointer holds the cover button, so the frame is stepped over the channel.
+    send(&w, Command::Step);
+    let covered = wait(&w, "a frame", |s| s.frames == ibvs.frames + 1);
+    assert!(!covered.usable);
+    assert_eq!(covered.mode, Some(Mode::Dmp));
+    panel.drop_at(centre);
+    panel.run_steps(2);
+    wait(&w, "uncovered", |s| !s.covered);
+
+    click(&mut panel, "Reset");
+    let reset = wait(&w, "reset", |s| s.generation == 1);
+    assert_eq!((reset.t, reset.steps, reset.mode), (0.0, 0, None));
+}
+
+#[test]
+fn the_panel_shows_a_failing_gain_condition() {
+    let w = start(fastest());
+    let mut panel = harness(&w);
+    assert!(
+        panel
+            .query_by_label_contains("❌ fails: (eq:DMP_gain_cond)")
+            .is_none()
+    );
+    let before = w.status().gains;
+    // Nudge the β_ω slider with the keyboard, as a user can.
+    panel.get_by_label("β_ω").focus();
+    panel.run_steps(1);
+    panel.key_press(egui::Key::ArrowRight);
+    panel.run_steps(2);
+    let s = wait(&w, "β_ω changed", |s| s.gains != before);
+    let changed: Vec<Gain> = s
+        .gains
+        .iter()
+        .zip(&before)
+        .filter(|(a, b)| a != b)
+        .map(|(a, _)| a.0)
+        .collect();
+    assert_eq!(changed, [Gain::BetaW]);
+    panel.run_steps(2);
+    panel.get_by_label_contains("❌ fails: (eq:DMP_gain_cond) α_ω = 4β_ω");
+}
