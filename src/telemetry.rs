@@ -8,7 +8,7 @@ mod columns;
 mod sinks;
 mod static_scene;
 
-pub use sinks::{Sinks, TelemetryError};
+pub use sinks::{Sinks, TelemetryError, has_display};
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;

@@ -3,6 +3,7 @@
 //! panel. The simulation thread logs into the viewer through a `re_log_channel`, with no port and
 //! no second process; `--save` tees the same stream into a file.
 
+use dmp_ibvs::telemetry::has_display;
 use dmp_ibvs::workbench::panel::Panel;
 use dmp_ibvs::workbench::{
     Command, Handle, Options, RunState, Speed, Status, Workbench, WorkbenchError,
@@ -111,12 +112,6 @@ struct App {
     stop: Arc<AtomicBool>,
     shot: Option<Shot>,
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
-}
-
-fn has_display() -> bool {
-    ["DISPLAY", "WAYLAND_DISPLAY"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
 }
 
 /// Write an RGBA image as PNG (through OpenCV's encoder, which the project already links).

@@ -64,6 +64,13 @@ pub enum TelemetryError {
     Flush(String),
 }
 
+/// Whether a window can open here (DISPLAY or WAYLAND_DISPLAY is set).
+pub fn has_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
 /// The `host:port` of a `rerun+http://host:port/proxy` URL.
 fn address_of(url: &str) -> Option<String> {
     let rest = url.split_once("://")?.1;
@@ -126,10 +133,7 @@ impl Sinks {
             sinks.push(Box::new(file));
         }
         if self.spawn {
-            let has_display = ["DISPLAY", "WAYLAND_DISPLAY"]
-                .iter()
-                .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
-            if !has_display {
+            if !has_display() {
                 return Err(TelemetryError::NoDisplay);
             }
             let options = rerun::SpawnOptions::default();
