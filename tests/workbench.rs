@@ -332,3 +332,33 @@ fn the_panel_shows_a_failing_gain_condition() {
     panel.run_steps(2);
     panel.get_by_label_contains("❌ fails: (eq:DMP_gain_cond) α_ω = 4β_ω");
 }
+
+#[test]
+fn a_broken_scene_picked_in_the_panel_shows_its_error_there() {
+    // A scenes folder of our own: Experiment 1 (its assets linked beside it) and a broken copy.
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-picker-{}", std::process::id()));
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).expect("temp dir");
+    let assets = dir.join("assets");
+    if !assets.exists() {
+        let shipped = std::fs::canonicalize("assets").expect("assets");
+        std::os::unix::fs::symlink(shipped, &assets).expect("link assets");
+    }
+    let exp1 = std::fs::read_to_string(EXP1).expect("exp1.toml");
+    std::fs::write(scenes.join("exp1.toml"), &exp1).expect("write");
+    let broken = exp1.replacen("[robot]", "[robot]\nurdf_typo = 1", 1);
+    std::fs::write(scenes.join("broken.toml"), broken).expect("write");
+    let w = Workbench::start(&scenes.join("exp1.toml"), fastest()).expect("workbench");
+    let mut panel = harness(&w);
+    click(&mut panel, "scene");
+    click(&mut panel, "broken.toml");
+    let s = wait(&w, "the error", |s| s.error.is_some());
+    assert_eq!(
+        s.scene_file,
+        scenes.join("exp1.toml"),
+        "the running scene stays"
+    );
+    panel.run_steps(2);
+    panel.get_by_label_contains("broken.toml:");
+    panel.get_by_label_contains("urdf_typo");
+}
