@@ -8,7 +8,7 @@ mod columns;
 mod sinks;
 mod static_scene;
 
-pub use sinks::{Sinks, TelemetryError, has_display};
+pub use sinks::{Sinks, TelemetryError, file_sink, has_display};
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;
@@ -65,12 +65,7 @@ fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
 impl Telemetry {
     /// Open the sinks and send the blueprint (nothing is sent when no sink is asked for).
     pub fn open(name: &str, sinks: &Sinks) -> Result<Self, TelemetryError> {
-        Ok(Self {
-            rec: sinks.open(name)?,
-            present: Vec::new(),
-            columns: columns::Columns::default(),
-            frames: 0,
-        })
+        Ok(Self::on_stream(sinks.open(name)?))
     }
 
     /// Stream to the given sinks (the workbench's viewer and file), with the default blueprint.
@@ -78,12 +73,16 @@ impl Telemetry {
         name: &str,
         sinks: Vec<Box<dyn rerun::sink::LogSink>>,
     ) -> Result<Self, TelemetryError> {
-        Ok(Self {
-            rec: sinks::open_with(name, sinks)?,
+        Ok(Self::on_stream(sinks::open_with(name, sinks)?))
+    }
+
+    fn on_stream(rec: RecordingStream) -> Self {
+        Self {
+            rec,
             present: Vec::new(),
             columns: columns::Columns::default(),
             frames: 0,
-        })
+        }
     }
 
     /// Log what does not change: the scene geometry, link shapes, series names.

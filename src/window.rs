@@ -3,14 +3,14 @@
 //! panel. The simulation thread logs into the viewer through a `re_log_channel`, with no port and
 //! no second process; `--save` tees the same stream into a file.
 
-use dmp_ibvs::telemetry::has_display;
+use dmp_ibvs::telemetry::{TelemetryError, file_sink, has_display};
 use dmp_ibvs::workbench::panel::Panel;
 use dmp_ibvs::workbench::{
     Command, Handle, Options, RunState, Speed, Status, Workbench, WorkbenchError,
 };
 use re_viewer::external::re_log_channel::{self, LogSender, LogSource};
 use re_viewer::external::{eframe, egui};
-use rerun::sink::{FileSink, LogSink, SinkFlushError};
+use rerun::sink::{LogSink, SinkFlushError};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -41,13 +41,8 @@ pub enum WindowError {
     )]
     NoDisplay,
     /// The `.rrd` file could not be created.
-    #[error("{file}: cannot create the recording: {message}")]
-    File {
-        /// The file.
-        file: PathBuf,
-        /// Why.
-        message: String,
-    },
+    #[error(transparent)]
+    File(#[from] TelemetryError),
     /// The workbench did not start.
     #[error(transparent)]
     Workbench(#[from] WorkbenchError),
@@ -240,11 +235,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
     let mut sinks: Vec<Arc<dyn LogSink>> = vec![Arc::new(ViewerSink(sender))];
     if let Some(file) = &options.save {
-        let sink = FileSink::new(file.clone()).map_err(|e| WindowError::File {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
-        sinks.push(Arc::new(sink));
+        sinks.push(Arc::new(file_sink(file)?));
     }
     let screenshot = options.screenshot.clone();
     let workbench = Workbench::start(

@@ -5,7 +5,7 @@ use super::blueprint;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::net::{TcpStream, ToSocketAddrs};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The sinks asked for on the command line.
@@ -62,6 +62,14 @@ pub enum TelemetryError {
     /// Flushing failed.
     #[error("rerun: flush failed: {0}")]
     Flush(String),
+}
+
+/// A sink writing an `.rrd` file at `path`.
+pub fn file_sink(path: &Path) -> Result<FileSink, TelemetryError> {
+    FileSink::new(path.to_path_buf()).map_err(|e| TelemetryError::File {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 /// Whether a window can open here (DISPLAY or WAYLAND_DISPLAY is set).
@@ -126,11 +134,7 @@ impl Sinks {
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = &self.save {
-            let file = FileSink::new(path.clone()).map_err(|e| TelemetryError::File {
-                file: path.clone(),
-                message: e.to_string(),
-            })?;
-            sinks.push(Box::new(file));
+            sinks.push(Box::new(file_sink(path)?));
         }
         if self.spawn {
             if !has_display() {
