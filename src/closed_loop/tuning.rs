@@ -4,7 +4,7 @@
 use super::Simulation;
 use crate::demonstration::Demonstration;
 use crate::dmp::{self, Gains};
-use crate::scene::{Occluder, Scene};
+use crate::scene::{DmpSpec, Occluder, Scene};
 use crate::state;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use std::ops::RangeInclusive;
@@ -98,13 +98,6 @@ impl Gain {
             Gain::TauA => 0.0..=60.0,
         }
     }
-
-    fn is_dmp(self) -> bool {
-        matches!(
-            self,
-            Gain::AlphaV | Gain::BetaV | Gain::AlphaW | Gain::BetaW | Gain::Tau
-        )
-    }
 }
 
 /// A gain that could not be applied.
@@ -180,9 +173,6 @@ impl Simulation {
                 upper: *range.end(),
             });
         }
-        if gain.is_dmp() {
-            return self.refit(gain, value);
-        }
         match gain {
             Gain::KP => {
                 self.ibvs.k_p = value;
@@ -198,40 +188,37 @@ impl Simulation {
                 self.supervisor.tau_a = value;
                 self.scene.supervisor.tau_a = Some(value);
             }
-            _ => {}
+            Gain::AlphaV => return self.refit(gain, value, |d| d.alpha_v = value),
+            Gain::BetaV => return self.refit(gain, value, |d| d.beta_v = value),
+            Gain::AlphaW => return self.refit(gain, value, |d| d.alpha_w = value),
+            Gain::BetaW => return self.refit(gain, value, |d| d.beta_w = value),
+            Gain::Tau => return self.refit(gain, value, |d| d.tau = value),
         }
         Ok(())
     }
 
-    fn refit(&mut self, gain: Gain, value: f64) -> Result<(), TuningError> {
-        let mut gains: Gains = self.weights.gains.clone();
-        match gain {
-            Gain::AlphaV => gains.alpha_v = value,
-            Gain::BetaV => gains.beta_v = value,
-            Gain::AlphaW => gains.alpha_w = value,
-            Gain::BetaW => gains.beta_w = value,
-            Gain::Tau => gains.tau = value,
-            _ => {}
-        }
+    /// Refit the DMP with the scene's DMP section changed by `set`; the scene keeps the change
+    /// only when the fit succeeds.
+    fn refit(
+        &mut self,
+        gain: Gain,
+        value: f64,
+        set: impl FnOnce(&mut DmpSpec),
+    ) -> Result<(), TuningError> {
+        let mut spec = self.scene.dmp.clone();
+        set(&mut spec);
+        let gains = Gains::from(&spec);
         let refit_error = |message: String| TuningError::Refit {
             symbol: gain.symbol(),
             value,
             message,
         };
-        let demonstration = Demonstration::read(&self.scene.dmp.demonstration)
+        let demonstration =
+            Demonstration::read(&spec.demonstration).map_err(|e| refit_error(e.to_string()))?;
+        self.weights = dmp::fit(&demonstration, gains.clone(), spec.basis_p, spec.basis_o)
             .map_err(|e| refit_error(e.to_string()))?;
-        let d = &self.scene.dmp;
-        self.weights = dmp::fit(&demonstration, gains.clone(), d.basis_p, d.basis_o)
-            .map_err(|e| refit_error(e.to_string()))?;
-        let d = &mut self.scene.dmp;
-        (d.alpha_v, d.beta_v, d.alpha_w, d.beta_w, d.tau) = (
-            gains.alpha_v,
-            gains.beta_v,
-            gains.alpha_w,
-            gains.beta_w,
-            gains.tau,
-        );
-        self.p_d = state::dmp_lyapunov_matrix(&gains, d.epsilon_2);
+        self.p_d = state::dmp_lyapunov_matrix(&gains, spec.epsilon_2);
+        self.scene.dmp = spec;
         Ok(())
     }
 
