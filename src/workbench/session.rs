@@ -13,6 +13,9 @@ use std::time::{Duration, Instant};
 /// How long a paused thread waits for a command before it looks again.
 const IDLE: Duration = Duration::from_millis(20);
 
+/// How often a running thread publishes its status.
+const PUBLISH: Duration = Duration::from_millis(10);
+
 /// The run in progress.
 struct Active {
     sim: Simulation,
@@ -131,6 +134,7 @@ impl Session {
     /// Serve commands until Quit (or the channel closes), stepping while time runs; the run's
     /// summary and recording are finished either way.
     pub(super) fn serve(mut self, commands: &Receiver<Command>) {
+        let mut published = Instant::now();
         loop {
             let command = if self.state == RunState::Running {
                 commands.try_recv().ok()
@@ -141,6 +145,7 @@ impl Session {
                     Err(RecvTimeoutError::Disconnected) => Some(Command::Quit),
                 }
             };
+            let commanded = command.is_some();
             if let Some(command) = command {
                 if command == Command::Quit {
                     break;
@@ -150,7 +155,12 @@ impl Session {
             if self.state == RunState::Running {
                 self.advance();
             }
-            self.publish();
+            // While time runs, the status goes out at most every PUBLISH (a step can be far
+            // shorter); after a command, or when time stops, at once.
+            if commanded || self.state != RunState::Running || published.elapsed() >= PUBLISH {
+                self.publish();
+                published = Instant::now();
+            }
         }
         self.publish();
         let status = Arc::clone(&self.status);
