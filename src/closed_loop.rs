@@ -14,7 +14,7 @@ use crate::state;
 use crate::supervisor::{Decision, Mode, Supervisor};
 use crate::twist::{self, TwistIntegrator};
 use crate::vision::trust::TrustGates;
-use crate::vision::{Detector, Renderer, VisionError};
+use crate::vision::{Detector, Renderer, Track, VisionError};
 use crate::world::{ArmState, World};
 use nalgebra::{Isometry3, SMatrix, Vector6};
 
@@ -42,6 +42,9 @@ struct Vision {
     renderer: Renderer,
     detector: Detector,
     gates: TrustGates,
+    /// Where the detector looks next (`vision.search = "track"`); `None` searches every
+    /// frame whole.
+    track: Option<Track>,
 }
 
 /// Stage 1's output: where the camera is relative to the goal.

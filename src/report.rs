@@ -5,7 +5,7 @@
 mod figures;
 
 use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
-use crate::scene::{self, FeatureSource, HandoverSpec, SceneError};
+use crate::scene::{self, FeatureSource, HandoverSpec, SceneError, Search};
 use crate::summary::Summary;
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
 use std::path::{Path, PathBuf};
@@ -44,7 +44,8 @@ pub struct RunSpec {
 pub enum Variant {
     /// The scene as written.
     AsScene,
-    /// `[handover]` reset to its defaults: Algorithm 1 as printed.
+    /// `[handover]` reset to its defaults and the detector searching every frame whole: the
+    /// paper's pipeline and Algorithm 1 as printed.
     AsPrinted,
     /// The detector's trust gates off (every detection handed on).
     Untrusted,
@@ -57,6 +58,11 @@ impl Variant {
     pub fn apply(self, scene: &mut scene::Scene) {
         if matches!(self, Variant::AsPrinted | Variant::UntrustedAsPrinted) {
             scene.handover = HandoverSpec::default();
+            // The tracked search is beyond the paper too. Without the trust gates the as-printed
+            // run behind the walls is chaotic: the tracked search's false corners differ from
+            // the whole frame's by 0.14 px at 9.3 s, and that run recovers at 12.4 s instead of
+            // spinning out.
+            scene.vision.search = Search::FullFrame;
         }
         if matches!(self, Variant::Untrusted | Variant::UntrustedAsPrinted) {
             scene.vision.trust.enabled = false;

@@ -3,9 +3,9 @@
 use dmp_ibvs::camera::{Marker, Pinhole};
 use dmp_ibvs::features::{CornerStatus, Measurement, POINTS, project};
 use dmp_ibvs::scene::{CornerRefinement, TrustSpec};
-use dmp_ibvs::vision::Detector;
 use dmp_ibvs::vision::render::{Degradation, Renderer};
 use dmp_ibvs::vision::trust::{Rejection, TrustGates};
+use dmp_ibvs::vision::{Detector, Track};
 use dmp_ibvs::world::Surface;
 use nalgebra::{Isometry3, Point2, Point3, Rotation3, UnitQuaternion, Vector2, Vector3};
 
@@ -415,4 +415,105 @@ fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() 
             seen.verdict(&corners)
         );
     }
+}
+
+/// A rendered frame of the marker seen from `world_from_camera`, clean.
+fn frame_from(world_from_camera: &Isometry3<f64>) -> opencv::core::Mat {
+    let pinhole = pinhole();
+    let drawn = marker(7);
+    let draw_detector =
+        Detector::new(&pinhole, &drawn, None, CornerRefinement::Subpix).expect("detector");
+    let mut renderer = Renderer::new(
+        &pinhole,
+        &drawn,
+        draw_detector.dictionary(),
+        Degradation::default(),
+    )
+    .expect("renderer");
+    renderer
+        .render(world_from_camera, &drawn.world_from_marker, &table(), &[])
+        .expect("render")
+}
+
+#[test]
+fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
+    let pinhole = pinhole();
+    let detector =
+        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let poses = poses();
+    let mut searched_regions = 0;
+    let mut largest_difference: f64 = 0.0;
+    for (name, pose) in &poses {
+        // Prime the track on this pose, then look again after the camera moved 3 mm sideways.
+        let mut track = Track::default();
+        detector
+            .detect_tracked(&frame_from(pose), &mut track)
+            .expect("detect");
+        let moved = pose * Isometry3::translation(0.003, -0.002, 0.0);
+        let frame = frame_from(&moved);
+        let region = track.region(pinhole.width, pinhole.height);
+        searched_regions += usize::from(region.is_some());
+        let tracked = detector.detect_tracked(&frame, &mut track).expect("detect");
+        let whole = detector.detect(&frame).expect("detect");
+        let (Some(tracked), Some(whole)) = (tracked.corners, whole.corners) else {
+            panic!("{name}: tracked {tracked:?}, whole frame {whole:?}");
+        };
+        for (t, w) in tracked.iter().zip(&whole) {
+            largest_difference = largest_difference.max((t - w).norm());
+        }
+        let reference = project(&pinhole, &moved.inverse(), &marker(7).corners_in_world());
+        let rms = ((0..POINTS)
+            .map(|j| (tracked[j] - reference.pixels[j]).norm_squared())
+            .sum::<f64>()
+            / POINTS as f64)
+            .sqrt();
+        assert!(
+            rms <= 0.5,
+            "{name}: tracked RMS {rms} px from the projection"
+        );
+    }
+    // The small and middle fills leave a region smaller than most of the frame; the largest
+    // fills are searched whole.
+    assert!(
+        2 * searched_regions >= poses.len(),
+        "{searched_regions} regions searched of {} poses",
+        poses.len()
+    );
+    assert!(
+        largest_difference <= 0.001,
+        "tracked and whole-frame corners differ by up to {largest_difference} px"
+    );
+}
+
+#[test]
+fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
+    let pinhole = pinhole();
+    let detector =
+        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let mut track = Track::default();
+    let near = camera(distance_for(0.05), 0.0, 0.0, 0.0);
+    detector
+        .detect_tracked(&frame_from(&near), &mut track)
+        .expect("detect");
+    assert!(track.region(pinhole.width, pinhole.height).is_some());
+    // The camera swings so that the marker lands in another part of the frame.
+    let swung = near * Isometry3::rotation(Vector3::new(0.12, 0.15, 0.0));
+    let frame = frame_from(&swung);
+    let found = detector.detect_tracked(&frame, &mut track).expect("detect");
+    let reference = project(&pinhole, &swung.inverse(), &marker(7).corners_in_world());
+    let corners = found.corners.expect("found by the whole-frame search");
+    for (c, r) in corners.iter().zip(&reference.pixels) {
+        assert!((c - r).norm() < 1.0, "corner {c} vs projection {r}");
+    }
+    // The track follows the marker to its new place.
+    let region = track
+        .region(pinhole.width, pinhole.height)
+        .expect("a region");
+    let inside = |p: &Point2<f64>| {
+        f64::from(region.x) <= p.x
+            && p.x <= f64::from(region.x + region.width)
+            && f64::from(region.y) <= p.y
+            && p.y <= f64::from(region.y + region.height)
+    };
+    assert!(corners.iter().all(inside), "{region:?} vs {corners:?}");
 }

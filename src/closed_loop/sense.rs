@@ -118,7 +118,10 @@ impl Simulation {
                 .renderer
                 .render(world_from_camera, world_from_marker, &table, &objects)?;
         let rendered = std::time::Instant::now();
-        let detection = vision.detector.detect(&image)?;
+        let detection = match &mut vision.track {
+            Some(track) => vision.detector.detect_tracked(&image, track)?,
+            None => vision.detector.detect(&image)?,
+        };
         let mut corners = detection.corners;
         let fault = self.faults.corrupt(&mut corners);
         let mut rejection = None;

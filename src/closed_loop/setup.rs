@@ -11,13 +11,13 @@ use crate::features;
 use crate::handover::Handover;
 use crate::ibvs::{FeatureRateEstimator, Ibvs};
 use crate::pose::rotation_from_rpy;
-use crate::scene::{FeatureSource, PlantKind, Scene};
+use crate::scene::{FeatureSource, PlantKind, Scene, Search};
 use crate::state;
 use crate::supervisor::Supervisor;
 use crate::twist::TwistIntegrator;
 use crate::vision::render::Degradation;
 use crate::vision::trust::TrustGates;
-use crate::vision::{Detector, Renderer, VisionError};
+use crate::vision::{Detector, Renderer, Track, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
 use crate::world::free_camera::FreeCamera;
@@ -195,6 +195,7 @@ impl Simulation {
                     renderer,
                     detector,
                     gates,
+                    track: (v.search == Search::Track).then(Track::default),
                 })
             }
         };

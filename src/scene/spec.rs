@@ -103,11 +103,24 @@ pub struct VisionSpec {
     pub image_log_hz: f64,
     /// OpenCV's corner refinement of the ArUco detector.
     pub corner_refinement: CornerRefinement,
+    /// Where the detector looks in each frame.
+    pub search: Search,
     /// Up to this many camera frames in a row without the marker (not found, rejected or
     /// dropped) keep the last complete features instead of losing them (0: as the paper).
     pub hold_frames: usize,
     /// When a detection is trusted.
     pub trust: TrustSpec,
+}
+
+/// Where the ArUco detector looks in a camera frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Search {
+    /// A region around the corners found in the last frame, moved on by their last motion;
+    /// the whole frame when the marker is not found there or there is no track.
+    Track,
+    /// The whole frame, every frame.
+    FullFrame,
 }
 
 /// OpenCV's ArUco corner refinement (`cornerRefinementMethod`).
@@ -166,6 +179,7 @@ impl Default for VisionSpec {
             seed: 1,
             image_log_hz: 5.0,
             corner_refinement: CornerRefinement::Subpix,
+            search: Search::Track,
             hold_frames: 0,
             trust: TrustSpec::default(),
         }

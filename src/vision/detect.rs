@@ -3,11 +3,12 @@
 
 use super::VisionError;
 use super::render::camera_matrix;
+use super::track::Track;
 use crate::camera::{Marker, Pinhole};
 use crate::features::{CornerStatus, Measurement, POINTS};
 use crate::scene::CornerRefinement;
 use nalgebra::Point2;
-use opencv::core::{self, Mat, Point2f, Ptr, Vector};
+use opencv::core::{self, Mat, Point2f, Ptr, Rect, Vector};
 use opencv::prelude::*;
 use opencv::{aruco, calib3d};
 
@@ -115,13 +116,51 @@ impl Detector {
         &self.dictionary
     }
 
-    /// Run the detector on a frame.
+    /// Run the detector on the whole frame.
     pub fn detect(&self, frame: &Mat) -> Result<Detection, VisionError> {
+        self.detect_in(frame, None)
+    }
+
+    /// Run the detector in the region `track` predicts, then on the whole frame when the
+    /// marker is not found there, and follow what it found. Candidates and other markers are
+    /// those of the area searched last.
+    pub fn detect_tracked(&self, frame: &Mat, track: &mut Track) -> Result<Detection, VisionError> {
+        let size = frame.size()?;
+        let region = track.region(size.width.unsigned_abs(), size.height.unsigned_abs());
+        let mut detection = None;
+        if let Some(region) = region {
+            let found = self.detect_in(frame, Some(region))?;
+            detection = found.corners.is_some().then_some(found);
+        }
+        let detection = match detection {
+            Some(found) => found,
+            None => self.detect_in(frame, None)?,
+        };
+        track.update(detection.corners.as_ref());
+        Ok(detection)
+    }
+
+    /// Run the detector on `region` of the frame (the whole frame for `None`); pixels are
+    /// those of the whole frame either way.
+    fn detect_in(&self, frame: &Mat, region: Option<Rect>) -> Result<Detection, VisionError> {
+        let (view, offset) = match region {
+            Some(r) => (Mat::roi(frame, r)?, (f64::from(r.x), f64::from(r.y))),
+            None => (
+                Mat::roi(frame, Rect::new(0, 0, frame.cols(), frame.rows()))?,
+                (0.0, 0.0),
+            ),
+        };
+        let shift = |points: &Vector<Point2f>| {
+            corners_of(points)
+                .into_iter()
+                .map(|p| Point2::new(p.x + offset.0, p.y + offset.1))
+                .collect::<Vec<_>>()
+        };
         let mut corners: Vector<Vector<Point2f>> = Vector::new();
         let mut ids: Vector<i32> = Vector::new();
         let mut rejected: Vector<Vector<Point2f>> = Vector::new();
         aruco::detect_markers(
-            frame,
+            &view,
             &self.dictionary,
             &mut corners,
             &mut ids,
@@ -129,11 +168,11 @@ impl Detector {
             &mut rejected,
         )?;
         let mut detection = Detection {
-            rejected: rejected.iter().map(|r| corners_of(&r)).collect(),
+            rejected: rejected.iter().map(|r| shift(&r)).collect(),
             ..Detection::default()
         };
         for (id, points) in ids.iter().zip(corners.iter()) {
-            let points = corners_of(&points);
+            let points = shift(&points);
             let Ok(four) = <[Point2<f64>; POINTS]>::try_from(points) else {
                 continue;
             };

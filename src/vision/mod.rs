@@ -4,10 +4,12 @@
 
 pub mod detect;
 pub mod render;
+pub mod track;
 pub mod trust;
 
 pub use detect::{Detection, Detector};
 pub use render::Renderer;
+pub use track::Track;
 
 /// OpenCV failed (a bug or a broken installation, never bad user data).
 #[derive(Debug, thiserror::Error)]
