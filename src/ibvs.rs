@@ -35,12 +35,25 @@ pub fn interaction_matrix(s: &FeatureVector, depths: &[f64; POINTS]) -> Interact
     l
 }
 
-/// `L̂_i^+ = (L̂_iᵀ L̂_i)^{-1} L̂_iᵀ`, computed by SVD (identical for the full-column-rank `L̂_i`
-/// the paper assumes; well defined when it is not).
+/// `L̂_i^+ = (L̂_iᵀ L̂_i)^{-1} L̂_iᵀ`. For the full-column-rank `L̂_i` the paper assumes, through
+/// the QR decomposition `L̂_i = Q R` as `R^{-1} Qᵀ` (the same matrix, without squaring the
+/// condition number in `L̂_iᵀ L̂_i`, and a fraction of an SVD's cost); by SVD, still well
+/// defined, when `R` is singular.
 pub fn pseudo_inverse(l: &InteractionMatrix) -> InteractionPseudoInverse {
+    let qr = l.qr();
+    let r = qr.r();
+    let diagonal = r.diagonal().abs();
+    if diagonal.min() > RANK_TOLERANCE * diagonal.max()
+        && let Some(inverse) = r.solve_upper_triangular(&qr.q().transpose())
+    {
+        return inverse;
+    }
     l.pseudo_inverse(1e-12)
         .unwrap_or_else(|_| InteractionPseudoInverse::zeros())
 }
+
+/// Below this ratio of its smallest to its largest diagonal entry, `R` counts as singular.
+const RANK_TOLERANCE: f64 = 1e-10;
 
 /// The IBVS controller of Eq. (eq:IBVS_control) around the goal features `s_i^*`.
 #[derive(Debug, Clone)]
@@ -242,5 +255,24 @@ mod tests {
         assert!(expected.is_some_and(|e| (e - accel).norm() < 1e-9));
         assert_eq!(ibvs.lyapunov(&s_star, &FeatureVector::zeros()), 0.0);
         assert!(ibvs.lyapunov(&s, &rate) > 0.0);
+    }
+
+    #[test]
+    fn the_pseudo_inverse_is_the_svd_one_with_full_rank_and_without() {
+        let tilted = Isometry3::new(
+            Vector3::new(0.03, -0.02, -0.4),
+            Vector3::new(0.15, -0.1, 0.05),
+        );
+        let (s, z) = features(&tilted);
+        let full = interaction_matrix(&s, &z);
+        // All four points at one place: rank 2.
+        let one_point = FeatureVector::from_fn(|i, _| s[i % 2]);
+        let deficient = interaction_matrix(&one_point, &z);
+        for l in [full, deficient] {
+            let svd = l.pseudo_inverse(1e-12).expect("svd");
+            let ours = pseudo_inverse(&l);
+            assert!((ours - svd).norm() < 1e-9 * svd.norm(), "{ours} vs {svd}");
+            assert!((l * ours * l - l).norm() < 1e-9 * l.norm());
+        }
     }
 }

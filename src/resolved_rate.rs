@@ -3,7 +3,7 @@
 
 use crate::scene::ResolvedRateSpec;
 use crate::world::arm::{JOINTS, Joint, JointVector};
-use nalgebra::{Matrix6xX, Vector6};
+use nalgebra::{Matrix6xX, SMatrix, Vector6};
 
 /// The result of one resolved-rate solve.
 #[derive(Debug, Clone)]
@@ -34,7 +34,9 @@ pub fn solve(
     twist_in_world: &Vector6<f64>,
     spec: &ResolvedRateSpec,
 ) -> Solution {
-    let svd = jacobian.clone().svd(true, true);
+    // The arm has exactly JOINTS columns: a fixed-size SVD, without heap storage.
+    let jacobian: SMatrix<f64, 6, JOINTS> = jacobian.fixed_columns::<JOINTS>(0).into_owned();
+    let svd = jacobian.svd(true, true);
     let sigma_min = svd.singular_values.min();
     let lambda = damping(sigma_min, spec);
     let mut qdot = JointVector::zeros();

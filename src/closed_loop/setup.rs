@@ -99,7 +99,7 @@ pub fn demonstration_for(
     duration: f64,
     rate_hz: f64,
 ) -> Result<Demonstration, SetupError> {
-    let mut world = World::new(scene)?;
+    let world = World::new(scene)?;
     let marker = Marker::from(&scene.marker);
     let goal_from_start =
         world_from_dmp_goal(scene, &marker).inverse() * world.arm_state().world_from_camera;

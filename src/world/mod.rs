@@ -157,9 +157,9 @@ impl World {
         self.arm.update_kinematics(&mut self.physics);
     }
 
-    /// Read the arm: joints, camera pose and Jacobian.
-    pub fn arm_state(&mut self) -> ArmState {
-        self.arm.update_kinematics(&mut self.physics);
+    /// Read the arm: joints, camera pose and Jacobian. The multibody's kinematics are current:
+    /// [`Self::set_configuration`] updates them, and each physics step ends with them.
+    pub fn arm_state(&self) -> ArmState {
         ArmState {
             q: self.arm.joint_positions(&self.physics),
             qdot: self.arm.joint_velocities(&self.physics),
