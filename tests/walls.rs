@@ -1,7 +1,8 @@
 //! Behind the walls (`scenes/exp3_walls.toml`): corners that come and go behind the box walls.
-//! Without the trust gates, Algorithm 1 as printed spins out: the half-hidden marker is "found"
-//! far from where it is and IBVS's bursts hand the slow DMP a spin. The trust gates alone, and
-//! the hand-over options alone (beyond the paper), each make the switched system converge.
+//! Without the trust gates, Algorithm 1 as printed spins out from some starts (it is chaotic
+//! there: starts 1 mrad apart end differently): the half-hidden marker is "found" far from where
+//! it is and IBVS's bursts hand the slow DMP a spin. The trust gates alone, and the hand-over
+//! options alone (beyond the paper), each make the switched system converge.
 
 mod common;
 
@@ -36,17 +37,69 @@ fn the_trust_gates_alone_make_algorithm_1_as_printed_converge() {
     assert!(worst <= 1.0, "an accepted detection {worst:.2} px off");
 }
 
+/// The walls scene with `variant`, from the starts of a sweep around the scene's (each joint
+/// ±1 mrad, seed 5): for each, whether it converged, the verdict, and the worst accepted
+/// detection error.
+fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
+    let dir = std::env::temp_dir().join(format!(
+        "dmp-ibvs-walls-{}-{variant:?}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let scene = std::fs::canonicalize("scenes/exp3_walls.toml").expect("walls scene");
+    let file = dir.join("sweep.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "scene = \"{}\"\ncontrollers = [\"switched\"]\nseed = 5\nruns = {STARTS}\n\n[vary]\ninitial_q = [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]\n",
+            scene.display()
+        ),
+    )
+    .expect("sweep file");
+    let (spec, mut base) = dmp_ibvs::sweep::spec::load(&file).expect("sweep");
+    std::fs::remove_dir_all(&dir).ok();
+    variant.apply(&mut base);
+    (0..STARTS)
+        .map(|k| {
+            let (scene, _) = spec.sample(&base, k);
+            let mut worst: f64 = 0.0;
+            let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
+                worst = worst.max(accepted_detection_error(r).unwrap_or(0.0));
+            });
+            (summary.converged, summary.verdict(), worst)
+        })
+        .collect()
+}
+
+/// Starts in [`walls_from_nearby_starts`].
+const STARTS: usize = 8;
+
+/// Without the trust gates, Algorithm 1 as printed is chaotic behind the walls: from starts
+/// 1 mrad apart some runs converge and some spin out (measured with `dmp-ibvs sweep`: 8 of 12
+/// converge). The mechanism in every run: detections far from the marker's corners reach IBVS.
 #[test]
-fn without_the_trust_gates_algorithm_1_as_printed_spins_out_and_says_so() {
-    let (summary, worst) = walls(Variant::UntrustedAsPrinted);
-    // The mechanism: detections far from the marker's corners reach IBVS.
-    assert!(worst > 5.0, "worst accepted detection {worst:.2} px off");
-    assert!(!summary.converged, "{summary}");
-    assert!(
-        summary.verdict().contains("limits.converged_pose_error"),
-        "{}",
-        summary.verdict()
-    );
+fn without_the_trust_gates_algorithm_1_as_printed_spins_out_from_some_starts_and_says_so() {
+    let runs = walls_from_nearby_starts(Variant::UntrustedAsPrinted);
+    for (k, (_, _, worst)) in runs.iter().enumerate() {
+        assert!(*worst > 5.0, "start {k}: worst accepted detection {worst:.2} px off");
+    }
+    let failed: Vec<_> = runs.iter().filter(|(converged, ..)| !converged).collect();
+    assert!(!failed.is_empty(), "all {STARTS} starts converged");
+    for (_, verdict, _) in failed {
+        assert!(verdict.contains("limits.converged_pose_error"), "{verdict}");
+    }
+}
+
+/// The same starts with the trust gates on all converge, and nothing far off reaches IBVS.
+#[test]
+fn the_trust_gates_make_algorithm_1_as_printed_converge_from_every_nearby_start() {
+    for (k, (converged, verdict, worst)) in walls_from_nearby_starts(Variant::AsPrinted)
+        .into_iter()
+        .enumerate()
+    {
+        assert!(converged, "start {k}: {verdict}");
+        assert!(worst <= 1.0, "start {k}: an accepted detection {worst:.2} px off");
+    }
 }
 
 #[test]

@@ -2,8 +2,10 @@
 //! and the camera's kinematics read from the multibody (the one source of truth for kinematics).
 
 use super::convert::{isometry_from_pose, vector_from_glam};
-use nalgebra::{Isometry3, Matrix6xX, SVector};
+use crate::pose::rotation_from_rpy;
+use nalgebra::{Isometry3, Matrix6xX, SVector, Translation3};
 use rapier3d::prelude::*;
+use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use std::path::Path;
 
@@ -25,6 +27,10 @@ pub const CAMERA_LINK: &str = "right_hand_camera";
 /// [`Arm::compensate_gravity`]), so the servo only handles the motion itself; the URDF effort
 /// limits, which on Baxter come on top of that compensation, are not applied to it.
 const VELOCITY_SERVO_GAIN: f32 = 1e5;
+/// The largest mass of a link that only marks a frame (no collider, no visual, fixed to its
+/// parent), kg. Baxter's description gives its arm mount and hand camera 0.1 g each; such links
+/// are folded into their parent, since every multibody link costs time in each physics step.
+const FRAME_MASS: f64 = 1e-3;
 
 /// One actuated joint: where it sits in the multibody and its limits from the URDF.
 #[derive(Debug, Clone)]
@@ -75,6 +81,26 @@ pub enum ArmError {
     },
 }
 
+/// Empty the inertia of the links that only mark a frame (no collider, no visual, a fixed joint
+/// to the parent, under [`FRAME_MASS`]), so that the loader folds them into their parent.
+fn fold_frames(robot: &mut Robot) {
+    let fixed_children: Vec<String> = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type == JointType::Fixed)
+        .map(|j| j.child.link.clone())
+        .collect();
+    for link in &mut robot.links {
+        if link.collision.is_empty()
+            && link.visual.is_empty()
+            && link.inertial.mass.value < FRAME_MASS
+            && fixed_children.contains(&link.name)
+        {
+            link.inertial = urdf_rs::Inertial::default();
+        }
+    }
+}
+
 /// The arm inside the physics world.
 #[derive(Debug, Clone)]
 pub struct Arm {
@@ -83,7 +109,10 @@ pub struct Arm {
     pub joints: Vec<Joint>,
     /// All links (root first), for drawing and ray-cast filtering.
     pub links: Vec<Link>,
+    /// Multibody link of the camera's mount (the camera's own link is a folded frame).
     camera_link: usize,
+    /// The camera optical frame in its mount's frame.
+    mount_from_camera: Isometry3<f64>,
     /// Rigid body of the link the camera looks out of (its own colliders never hide the view).
     pub camera_mount_body: RigidBodyHandle,
 }
@@ -96,19 +125,25 @@ impl Arm {
         physics: &mut PhysicsWorld,
     ) -> Result<Self, ArmError> {
         let file = urdf.display().to_string();
+        let load_error = |message: String| ArmError::Load {
+            file: file.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(urdf).map_err(|e| load_error(e.to_string()))?;
+        let mut description =
+            urdf_rs::read_from_string(&text).map_err(|e| load_error(e.to_string()))?;
+        fold_frames(&mut description);
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
             shift: world_from_base,
-            squeeze_empty_fixed_links: false,
+            // Empty links, and the frames `fold_frames` emptied, join their parent.
+            squeeze_empty_fixed_links: true,
             // A servoed arm never rests: a sleeping multibody would ignore new motor targets.
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..Default::default()
         };
-        let (robot, description) =
-            UrdfRobot::from_file(urdf, options, None).map_err(|e| ArmError::Load {
-                file: file.clone(),
-                message: format!("{e:#}"),
-            })?;
+        let mesh_dir = urdf.parent().unwrap_or_else(|| Path::new("."));
+        let robot = UrdfRobot::from_robot(&description, options, mesh_dir);
         let link_names: Vec<String> = robot
             .links
             .iter()
@@ -188,27 +223,36 @@ impl Arm {
                 colliders: h.colliders.iter().map(|c| c.handle).collect(),
             })
             .collect();
-        let camera = links
-            .iter()
-            .find(|l| l.name == CAMERA_LINK)
-            .ok_or_else(|| structure(format!("link `{CAMERA_LINK}` is missing")))?;
-        let camera_link = link_of(camera.body)
-            .ok_or_else(|| structure(format!("link `{CAMERA_LINK}` is not in the multibody")))?;
-        let camera_joint = description
-            .joints
-            .iter()
-            .find(|j| j.child.link == CAMERA_LINK)
-            .ok_or_else(|| structure(format!("no joint carries `{CAMERA_LINK}`")))?;
-        let camera_mount_body = links
-            .iter()
-            .find(|l| l.name == camera_joint.parent.link)
-            .map(|l| l.body)
-            .ok_or_else(|| structure("the camera's parent link is missing".into()))?;
+        if !description.links.iter().any(|l| l.name == CAMERA_LINK) {
+            return Err(structure(format!("link `{CAMERA_LINK}` is missing")));
+        }
+        // The camera link is a frame: walk up its fixed joints to the link that carries it.
+        let mut mount = CAMERA_LINK;
+        let mut mount_from_camera = Isometry3::identity();
+        let camera_mount_body = loop {
+            if let Some(link) = links.iter().find(|l| l.name == mount) {
+                break link.body;
+            }
+            let joint = description
+                .joints
+                .iter()
+                .find(|j| j.child.link == mount)
+                .ok_or_else(|| structure(format!("no joint carries `{mount}`")))?;
+            let origin = &joint.origin;
+            mount_from_camera = Isometry3::from_parts(
+                Translation3::from(nalgebra::Vector3::from(*origin.xyz)),
+                rotation_from_rpy(*origin.rpy),
+            ) * mount_from_camera;
+            mount = &joint.parent.link;
+        };
+        let camera_link = link_of(camera_mount_body)
+            .ok_or_else(|| structure(format!("link `{mount}` is not in the multibody")))?;
         let mut arm = Self {
             multibody,
             joints,
             links,
             camera_link,
+            mount_from_camera,
             camera_mount_body,
         };
         arm.configure_joints(physics);
@@ -335,14 +379,14 @@ impl Arm {
         multibody
             .link(self.camera_link)
             .map_or_else(Isometry3::identity, |l| {
-                isometry_from_pose(l.local_to_world())
+                isometry_from_pose(l.local_to_world()) * self.mount_from_camera
             })
     }
 
     /// The 6×7 camera Jacobian in world axes: `[v; ω] = J q̇`, with `v` the velocity of the camera
     /// origin and `ω` the angular velocity, both expressed in world. Read from rapier's body
-    /// Jacobian of the camera link (which refers to the link's centre of mass) and shifted to the
-    /// camera origin.
+    /// Jacobian of the camera's mount (which refers to the mount's centre of mass) and shifted to
+    /// the camera origin.
     pub fn camera_jacobian(&self, physics: &PhysicsWorld) -> Matrix6xX<f64> {
         let multibody = self.multibody(physics);
         let body_jacobian = multibody.body_jacobian(self.camera_link);
@@ -357,7 +401,9 @@ impl Arm {
         };
         let body = &physics.bodies[link.rigid_body_handle()];
         let com = vector_from_glam(body.center_of_mass());
-        let origin = vector_from_glam(link.local_to_world().translation);
+        let origin = (isometry_from_pose(link.local_to_world()) * self.mount_from_camera)
+            .translation
+            .vector;
         let lever = crate::pose::skew(&(origin - com));
         let angular = jacobian.fixed_rows::<3>(3).into_owned();
         let mut linear = jacobian.fixed_rows_mut::<3>(0);
