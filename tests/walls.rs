@@ -41,10 +41,8 @@ fn the_trust_gates_alone_make_algorithm_1_as_printed_converge() {
 /// ±1 mrad, seed 5): for each, whether it converged, the verdict, and the worst accepted
 /// detection error.
 fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
-    let dir = std::env::temp_dir().join(format!(
-        "dmp-ibvs-walls-{}-{variant:?}",
-        std::process::id()
-    ));
+    let dir =
+        std::env::temp_dir().join(format!("dmp-ibvs-walls-{}-{variant:?}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch dir");
     let scene = std::fs::canonicalize("scenes/exp3_walls.toml").expect("walls scene");
     let file = dir.join("sweep.toml");
@@ -81,7 +79,10 @@ const STARTS: usize = 8;
 fn without_the_trust_gates_algorithm_1_as_printed_spins_out_from_some_starts_and_says_so() {
     let runs = walls_from_nearby_starts(Variant::UntrustedAsPrinted);
     for (k, (_, _, worst)) in runs.iter().enumerate() {
-        assert!(*worst > 5.0, "start {k}: worst accepted detection {worst:.2} px off");
+        assert!(
+            *worst > 5.0,
+            "start {k}: worst accepted detection {worst:.2} px off"
+        );
     }
     let failed: Vec<_> = runs.iter().filter(|(converged, ..)| !converged).collect();
     assert!(!failed.is_empty(), "all {STARTS} starts converged");
@@ -98,7 +99,10 @@ fn the_trust_gates_make_algorithm_1_as_printed_converge_from_every_nearby_start(
         .enumerate()
     {
         assert!(converged, "start {k}: {verdict}");
-        assert!(worst <= 1.0, "start {k}: an accepted detection {worst:.2} px off");
+        assert!(
+            worst <= 1.0,
+            "start {k}: an accepted detection {worst:.2} px off"
+        );
     }
 }
 

@@ -89,8 +89,9 @@ impl Detector {
         // OpenCV stops refining at 0.1 px by default; the features deserve better.
         parameters.set_corner_refinement_min_accuracy(0.001);
         parameters.set_corner_refinement_max_iterations(100);
-        // Two thresholding scales (3 and 13 px windows) instead of OpenCV's three: rendered
-        // frames are evenly lit, and detection was the largest cost per frame.
+        // One thresholding scale (a 13 px window) instead of OpenCV's three (3, 13, 23):
+        // rendered frames are evenly lit, and thresholding is the largest cost per frame.
+        parameters.set_adaptive_thresh_win_size_min(13);
         parameters.set_adaptive_thresh_win_size_max(13);
         Ok(Self {
             dictionary: dictionary(&marker.dictionary)?,

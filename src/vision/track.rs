@@ -8,7 +8,7 @@ use nalgebra::{Point2, Vector2};
 use opencv::core::Rect;
 
 /// The margin around the predicted corners, as a fraction of the marker's size in the image.
-const MARGIN_FRACTION: f64 = 0.5;
+const MARGIN_FRACTION: f64 = 0.25;
 /// The smallest margin, px: room for the adaptive threshold's 13 px window and the sub-pixel
 /// refinement's window beyond the marker's outline.
 const MARGIN_MIN_PX: f64 = 24.0;
@@ -91,11 +91,15 @@ mod tests {
     #[test]
     fn the_region_holds_the_corners_moved_on_with_a_margin() {
         let mut track = Track::default();
-        track.update(Some(&square(100.0, 100.0, 60.0)));
-        track.update(Some(&square(110.0, 95.0, 60.0)));
+        track.update(Some(&square(100.0, 100.0, 120.0)));
+        track.update(Some(&square(110.0, 95.0, 120.0)));
         let region = track.region(640, 480).expect("a region");
-        // Last corners span 110..170 × 95..155; predicted 120..180 × 90..150; margin 35 px.
-        assert_eq!(region, Rect::new(75, 55, 140, 135));
+        // Last corners span 110..230 × 95..215; predicted 120..240 × 90..210; margin ¼ of 130.
+        assert_eq!(region, Rect::new(77, 57, 196, 191));
+        // A small marker gets the smallest margin.
+        track.update(Some(&square(300.0, 200.0, 20.0)));
+        track.update(Some(&square(300.0, 200.0, 20.0)));
+        assert_eq!(track.region(640, 480), Some(Rect::new(276, 176, 68, 68)));
     }
 
     #[test]
