@@ -73,8 +73,9 @@ fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
 const STARTS: usize = 8;
 
 /// Without the trust gates, Algorithm 1 as printed is chaotic behind the walls: from starts
-/// 1 mrad apart some runs converge and some spin out (measured with `dmp-ibvs sweep`: 8 of 12
-/// converge). The mechanism in every run: detections far from the marker's corners reach IBVS.
+/// 1 mrad apart some runs converge and some spin out (measured with `dmp-ibvs sweep`, seed 5:
+/// 5 of 12 converge). The mechanism in every run: detections far from the marker's corners
+/// reach IBVS.
 #[test]
 fn without_the_trust_gates_algorithm_1_as_printed_spins_out_from_some_starts_and_says_so() {
     let runs = walls_from_nearby_starts(Variant::UntrustedAsPrinted);
