@@ -58,10 +58,9 @@ impl Variant {
     pub fn apply(self, scene: &mut scene::Scene) {
         if matches!(self, Variant::AsPrinted | Variant::UntrustedAsPrinted) {
             scene.handover = HandoverSpec::default();
-            // The tracked search is beyond the paper too. Without the trust gates the as-printed
-            // run behind the walls is chaotic: the tracked search's false corners differ from
-            // the whole frame's by 0.14 px at 9.3 s, and that run recovers at 12.4 s instead of
-            // spinning out.
+            // The tracked search is beyond the paper too. (Without the trust gates the
+            // as-printed run behind the walls is chaotic, and sub-pixel differences between
+            // the two searches' false corners change its outcome: `tests/walls.rs`.)
             scene.vision.search = Search::FullFrame;
         }
         if matches!(self, Variant::Untrusted | Variant::UntrustedAsPrinted) {

@@ -227,11 +227,14 @@ impl Arm {
             return Err(structure(format!("link `{CAMERA_LINK}` is missing")));
         }
         // The camera link is a frame: walk up its fixed joints to the link that carries it.
+        // At most one step per joint: a cycle in a malformed URDF ends the walk.
         let mut mount = CAMERA_LINK;
         let mut mount_from_camera = Isometry3::identity();
-        let camera_mount_body = loop {
+        let mut camera_mount_body = None;
+        for _ in 0..=description.joints.len() {
             if let Some(link) = links.iter().find(|l| l.name == mount) {
-                break link.body;
+                camera_mount_body = Some(link.body);
+                break;
             }
             let joint = description
                 .joints
@@ -244,7 +247,9 @@ impl Arm {
                 rotation_from_rpy(*origin.rpy),
             ) * mount_from_camera;
             mount = &joint.parent.link;
-        };
+        }
+        let camera_mount_body = camera_mount_body
+            .ok_or_else(|| structure(format!("`{CAMERA_LINK}` hangs from no link of the arm")))?;
         let camera_link = link_of(camera_mount_body)
             .ok_or_else(|| structure(format!("link `{mount}` is not in the multibody")))?;
         let mut arm = Self {
