@@ -214,14 +214,18 @@ mod tests {
         (s, z)
     }
 
+    /// A camera 0.4 m in front of the marker, tilted, looking at it.
+    fn tilted_camera() -> Isometry3<f64> {
+        Isometry3::new(
+            Vector3::new(0.03, -0.02, -0.4),
+            Vector3::new(0.15, -0.1, 0.05),
+        )
+    }
+
     /// ṡ = L_i ξ_c (eq:Feature-Dyn): move the camera by a small body twist and compare.
     #[test]
     fn interaction_matrix_matches_finite_differences_of_the_projection() {
-        // A camera 0.4 m in front of the marker, tilted, looking at it.
-        let world_from_camera = Isometry3::new(
-            Vector3::new(0.03, -0.02, -0.4),
-            Vector3::new(0.15, -0.1, 0.05),
-        );
+        let world_from_camera = tilted_camera();
         let (s, z) = features(&world_from_camera);
         let l = interaction_matrix(&s, &z);
         for axis in 0..6 {
@@ -259,11 +263,7 @@ mod tests {
 
     #[test]
     fn the_pseudo_inverse_is_the_svd_one_with_full_rank_and_without() {
-        let tilted = Isometry3::new(
-            Vector3::new(0.03, -0.02, -0.4),
-            Vector3::new(0.15, -0.1, 0.05),
-        );
-        let (s, z) = features(&tilted);
+        let (s, z) = features(&tilted_camera());
         let full = interaction_matrix(&s, &z);
         // All four points at one place: rank 2.
         let one_point = FeatureVector::from_fn(|i, _| s[i % 2]);

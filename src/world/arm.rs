@@ -315,7 +315,8 @@ impl Arm {
             .0
     }
 
-    /// Put the arm at rest in configuration `q` (joint limits are not checked here).
+    /// Put the arm at rest in configuration `q` (joint limits are not checked here), with its
+    /// link poses and Jacobians updated.
     pub fn set_configuration(&self, physics: &mut PhysicsWorld, q: &JointVector) {
         let current = self.joint_positions(physics);
         let PhysicsWorld {
@@ -366,19 +367,8 @@ impl Arm {
         }
     }
 
-    /// Recompute link poses and Jacobians from the current joint coordinates.
-    pub fn update_kinematics(&self, physics: &mut PhysicsWorld) {
-        let PhysicsWorld {
-            bodies,
-            multibody_joints,
-            ..
-        } = physics;
-        if let Some((multibody, _)) = multibody_joints.get_mut(self.multibody) {
-            multibody.forward_kinematics(bodies, false);
-        }
-    }
-
-    /// T_c^w: the camera optical frame in world, as of the last [`Self::update_kinematics`].
+    /// T_c^w: the camera optical frame in world, as of the last physics step or
+    /// [`Self::set_configuration`] (both end with the multibody's forward kinematics).
     pub fn world_from_camera(&self, physics: &PhysicsWorld) -> Isometry3<f64> {
         let multibody = self.multibody(physics);
         multibody

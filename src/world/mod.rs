@@ -151,10 +151,9 @@ impl World {
         Ok(world)
     }
 
-    /// Put the arm at rest in configuration `q`.
+    /// Put the arm at rest in configuration `q` (its kinematics updated).
     pub fn set_configuration(&mut self, q: &JointVector) {
         self.arm.set_configuration(&mut self.physics, q);
-        self.arm.update_kinematics(&mut self.physics);
     }
 
     /// Read the arm: joints, camera pose and Jacobian. The multibody's kinematics are current:
