@@ -445,7 +445,7 @@ fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
     let mut largest_difference: f64 = 0.0;
     for (name, pose) in &poses {
         // Prime the track on this pose, then look again after the camera moved 3 mm sideways.
-        let mut track = Track::default();
+        let mut track = Track::new(0.5);
         detector
             .detect_tracked(&frame_from(pose), &mut track)
             .expect("detect");
@@ -490,7 +490,7 @@ fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
     let pinhole = pinhole();
     let detector =
         Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
-    let mut track = Track::default();
+    let mut track = Track::new(0.5);
     let near = camera(distance_for(0.05), 0.0, 0.0, 0.0);
     detector
         .detect_tracked(&frame_from(&near), &mut track)
@@ -516,4 +516,60 @@ fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
             && p.y <= f64::from(region.y + region.height)
     };
     assert!(corners.iter().all(inside), "{region:?} vs {corners:?}");
+}
+
+#[test]
+fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
+    let pinhole = pinhole();
+    let detector =
+        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let mut largest_difference: f64 = 0.0;
+    for (name, pose) in poses() {
+        let frame = frame_from(&pose);
+        let found = detector
+            .detect_tracked(&frame, &mut Track::new(0.5))
+            .expect("detect");
+        let whole = detector.detect(&frame).expect("detect");
+        let (Some(found), Some(whole)) = (found.corners, whole.corners) else {
+            panic!("{name}: found at half resolution {found:?}, whole frame {whole:?}");
+        };
+        for (f, w) in found.iter().zip(&whole) {
+            largest_difference = largest_difference.max((f - w).norm());
+        }
+    }
+    assert!(
+        largest_difference <= 0.001,
+        "corners found at half resolution differ from the whole-frame ones by up to {largest_difference} px"
+    );
+}
+
+#[test]
+fn the_half_resolution_search_finds_markers_down_to_32_pixels() {
+    let pinhole = pinhole();
+    let detector =
+        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    // Measured: every side from 31 px up to 52° (from 24 px head-on, from 37 px at 60°),
+    // where the whole frame at full resolution finds 20 px.
+    for tilt_deg in [0.0, 30.0, 52.0] {
+        for side in 32..=80 {
+            // Head-on, the marker's side spans `side` pixels at this distance; tilted, its
+            // near edge a little more and its far edge less.
+            let distance = pinhole.fx * 0.1 / f64::from(side);
+            let pose = camera(distance, f64::to_radians(tilt_deg), 0.3, 0.2);
+            let frame = frame_from(&pose);
+            let whole = detector.detect(&frame).expect("detect").corners;
+            let found = detector
+                .detect_tracked(&frame, &mut Track::new(0.5))
+                .expect("detect")
+                .corners;
+            assert!(
+                whole.is_some(),
+                "side {side} px, tilt {tilt_deg}°: whole frame"
+            );
+            assert!(
+                found.is_some(),
+                "side {side} px, tilt {tilt_deg}°: half resolution"
+            );
+        }
+    }
 }

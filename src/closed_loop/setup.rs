@@ -195,7 +195,7 @@ impl Simulation {
                     renderer,
                     detector,
                     gates,
-                    track: (v.search == Search::Track).then(Track::default),
+                    track: (v.search == Search::Track).then(|| Track::new(v.find_scale)),
                 })
             }
         };

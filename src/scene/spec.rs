@@ -105,6 +105,10 @@ pub struct VisionSpec {
     pub corner_refinement: CornerRefinement,
     /// Where the detector looks in each frame.
     pub search: Search,
+    /// The `track` search looks for a lost marker in the whole frame scaled by this factor,
+    /// in (0, 1], and measures what it finds at full resolution around it (1: the whole frame
+    /// at full resolution).
+    pub find_scale: f64,
     /// Up to this many camera frames in a row without the marker (not found, rejected or
     /// dropped) keep the last complete features instead of losing them (0: as the paper).
     pub hold_frames: usize,
@@ -180,6 +184,7 @@ impl Default for VisionSpec {
             image_log_hz: 5.0,
             corner_refinement: CornerRefinement::Subpix,
             search: Search::Track,
+            find_scale: 0.5,
             hold_frames: 0,
             trust: TrustSpec::default(),
         }

@@ -143,3 +143,18 @@ fn unknown_dictionary_is_rejected() {
     let message = parse_text(&text).expect_err("bad dictionary").to_string();
     assert!(message.contains("marker.dictionary"), "{message}");
 }
+
+#[test]
+fn a_find_scale_outside_its_range_is_named_with_its_line() {
+    for bad in ["0.0", "1.5"] {
+        let text = format!("{MINIMAL}\n[vision]\nfind_scale = {bad}\n");
+        match parse_text(&text).expect_err("find_scale out of range") {
+            SceneError::Invalid { key, line, .. } => {
+                assert_eq!(key, "vision.find_scale");
+                let expected = text.lines().position(|l| l.starts_with("find_scale"));
+                assert_eq!(Some(line), expected.map(|i| i + 1));
+            }
+            other => panic!("expected Invalid, got {other}"),
+        }
+    }
+}

@@ -163,6 +163,11 @@ impl Scene {
             "vision.image_log_hz",
             "must lie in [0, rates.camera_hz]",
         )?;
+        check(
+            (0.1..=1.0).contains(&v.find_scale),
+            "vision.find_scale",
+            "must lie in [0.1, 1]",
+        )?;
         if let Some(motion) = &self.marker.motion {
             validate_motion(motion)?;
         }

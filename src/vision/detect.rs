@@ -3,14 +3,14 @@
 
 use super::VisionError;
 use super::render::camera_matrix;
-use super::track::Track;
+use super::track::{Track, region_around};
 use crate::camera::{Marker, Pinhole};
 use crate::features::{CornerStatus, Measurement, POINTS};
 use crate::scene::CornerRefinement;
 use nalgebra::Point2;
 use opencv::core::{self, Mat, Point2f, Ptr, Rect, Vector};
 use opencv::prelude::*;
-use opencv::{aruco, calib3d};
+use opencv::{aruco, calib3d, imgproc};
 
 /// What the detector found in one frame.
 #[derive(Debug, Clone, Default)]
@@ -122,9 +122,9 @@ impl Detector {
         self.detect_in(frame, None)
     }
 
-    /// Run the detector in the region `track` predicts, then on the whole frame when the
-    /// marker is not found there, and follow what it found. Candidates and other markers are
-    /// those of the area searched last.
+    /// Run the detector in the region `track` predicts, then on the whole frame (see
+    /// [`Self::find`]) when the marker is not found there, and follow what it found.
+    /// Candidates and other markers are those of the area searched last.
     pub fn detect_tracked(&self, frame: &Mat, track: &mut Track) -> Result<Detection, VisionError> {
         let size = frame.size()?;
         let region = track.region(size.width.unsigned_abs(), size.height.unsigned_abs());
@@ -135,10 +135,63 @@ impl Detector {
         }
         let detection = match detection {
             Some(found) => found,
-            None => self.detect_in(frame, None)?,
+            None => self.find(frame, track.find_scale())?,
         };
         track.update(detection.corners.as_ref());
         Ok(detection)
+    }
+
+    /// Search the whole frame for the marker: on the frame scaled down by `scale` (area
+    /// averaging), then, where it was found, at full resolution in a region around it, so
+    /// the corners are measured as a tracked detection measures them. Candidates and other
+    /// markers of a search that finds nothing come from the scaled frame, in full-frame
+    /// pixels. At `scale` 1, or when the full-resolution look misses, the whole frame at full
+    /// resolution.
+    fn find(&self, frame: &Mat, scale: f64) -> Result<Detection, VisionError> {
+        if scale >= 1.0 {
+            return self.detect_in(frame, None);
+        }
+        let mut scaled = Mat::default();
+        imgproc::resize(
+            frame,
+            &mut scaled,
+            core::Size::default(),
+            scale,
+            scale,
+            imgproc::INTER_AREA,
+        )?;
+        // Pixel centres: scaled pixel i covers full pixels [i, i + 1) / scale.
+        let full =
+            |p: &Point2<f64>| Point2::new((p.x + 0.5) / scale - 0.5, (p.y + 0.5) / scale - 0.5);
+        let coarse = self.detect_in(&scaled, None)?;
+        let Some(corners) = coarse.corners else {
+            return Ok(Detection {
+                corners: None,
+                other_markers: coarse
+                    .other_markers
+                    .iter()
+                    .map(|(id, c)| (*id, c.map(|p| full(&p))))
+                    .collect(),
+                rejected: coarse
+                    .rejected
+                    .iter()
+                    .map(|r| r.iter().map(full).collect())
+                    .collect(),
+            });
+        };
+        let size = frame.size()?;
+        let corners = corners.map(|p| full(&p));
+        if let Some(region) = region_around(
+            corners.iter(),
+            size.width.unsigned_abs(),
+            size.height.unsigned_abs(),
+        ) {
+            let measured = self.detect_in(frame, Some(region))?;
+            if measured.corners.is_some() {
+                return Ok(measured);
+            }
+        }
+        self.detect_in(frame, None)
     }
 
     /// Run the detector on `region` of the frame (the whole frame for `None`); pixels are

@@ -1,7 +1,7 @@
 //! Where the detector looks in the next frame (`vision.search = "track"`): a region around the
 //! corners it found in the last frame, moved on by their last frame-to-frame motion, or the
-//! whole frame when there is no track. Only the detector's own output feeds the track, never
-//! the scene's marker pose.
+//! whole frame, scaled by `vision.find_scale`, when there is no track. Only the detector's own
+//! output feeds the track, never the scene's marker pose.
 
 use crate::features::POINTS;
 use nalgebra::{Point2, Vector2};
@@ -16,40 +16,35 @@ const MARGIN_MIN_PX: f64 = 24.0;
 const FULL_FRAME_FRACTION: f64 = 0.6;
 
 /// The marker's corners in the last frame and their motion since the frame before.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Track {
     last: Option<[Point2<f64>; POINTS]>,
     motion: Vector2<f64>,
+    find_scale: f64,
 }
 
 impl Track {
+    /// A track with nothing found yet, whose whole-frame searches run on the frame scaled by
+    /// `find_scale` (`vision.find_scale`, in (0, 1]; 1: full resolution).
+    pub fn new(find_scale: f64) -> Self {
+        Self {
+            last: None,
+            motion: Vector2::zeros(),
+            find_scale,
+        }
+    }
+
+    /// The scale of the frame a whole-frame search runs on.
+    pub fn find_scale(&self) -> f64 {
+        self.find_scale
+    }
+
     /// The region of a `width`×`height` frame to search first, or `None` for the whole frame
     /// (no track, or a region that would cover most of the frame anyway).
     pub fn region(&self, width: u32, height: u32) -> Option<Rect> {
         let last = self.last.as_ref()?;
         let predicted = last.map(|p| p + self.motion);
-        let (mut low, mut high) = (predicted[0], predicted[0]);
-        for p in last.iter().chain(&predicted) {
-            low = low.inf(p);
-            high = high.sup(p);
-        }
-        let size = high - low;
-        let margin = (MARGIN_FRACTION * size.max()).max(MARGIN_MIN_PX);
-        let (w, h) = (f64::from(width), f64::from(height));
-        let x0 = (low.x - margin).floor().clamp(0.0, w);
-        let y0 = (low.y - margin).floor().clamp(0.0, h);
-        let x1 = (high.x + margin).ceil().clamp(0.0, w);
-        let y1 = (high.y + margin).ceil().clamp(0.0, h);
-        let area = (x1 - x0) * (y1 - y0);
-        if area <= 0.0 || area > FULL_FRAME_FRACTION * w * h {
-            return None;
-        }
-        Some(Rect::new(
-            x0 as i32,
-            y0 as i32,
-            (x1 - x0) as i32,
-            (y1 - y0) as i32,
-        ))
+        region_around(last.iter().chain(&predicted), width, height)
     }
 
     /// Follow the corners found in this frame (`None`: the track is lost).
@@ -60,6 +55,40 @@ impl Track {
         };
         self.last = found.copied();
     }
+}
+
+/// The bounding box of `points` with the track's margin, clipped to a `width`×`height` frame;
+/// `None` when it is empty or covers most of the frame.
+pub(crate) fn region_around<'a>(
+    points: impl Iterator<Item = &'a Point2<f64>>,
+    width: u32,
+    height: u32,
+) -> Option<Rect> {
+    let (mut low, mut high) = (
+        Point2::new(f64::MAX, f64::MAX),
+        Point2::new(f64::MIN, f64::MIN),
+    );
+    for p in points {
+        low = low.inf(p);
+        high = high.sup(p);
+    }
+    let size = high - low;
+    let margin = (MARGIN_FRACTION * size.max()).max(MARGIN_MIN_PX);
+    let (w, h) = (f64::from(width), f64::from(height));
+    let x0 = (low.x - margin).floor().clamp(0.0, w);
+    let y0 = (low.y - margin).floor().clamp(0.0, h);
+    let x1 = (high.x + margin).ceil().clamp(0.0, w);
+    let y1 = (high.y + margin).ceil().clamp(0.0, h);
+    // Also `None` for no points, whose box is inside out.
+    if x1 <= x0 || y1 <= y0 || (x1 - x0) * (y1 - y0) > FULL_FRAME_FRACTION * w * h {
+        return None;
+    }
+    Some(Rect::new(
+        x0 as i32,
+        y0 as i32,
+        (x1 - x0) as i32,
+        (y1 - y0) as i32,
+    ))
 }
 
 fn centroid(points: &[Point2<f64>; POINTS]) -> Vector2<f64> {
@@ -81,8 +110,8 @@ mod tests {
 
     #[test]
     fn without_a_track_the_whole_frame_is_searched() {
-        assert_eq!(Track::default().region(640, 480), None);
-        let mut track = Track::default();
+        assert_eq!(Track::new(1.0).region(640, 480), None);
+        let mut track = Track::new(1.0);
         track.update(Some(&square(100.0, 100.0, 60.0)));
         track.update(None);
         assert_eq!(track.region(640, 480), None);
@@ -90,7 +119,7 @@ mod tests {
 
     #[test]
     fn the_region_holds_the_corners_moved_on_with_a_margin() {
-        let mut track = Track::default();
+        let mut track = Track::new(1.0);
         track.update(Some(&square(100.0, 100.0, 120.0)));
         track.update(Some(&square(110.0, 95.0, 120.0)));
         let region = track.region(640, 480).expect("a region");
@@ -104,7 +133,7 @@ mod tests {
 
     #[test]
     fn the_region_is_clipped_to_the_frame_and_a_huge_one_is_the_whole_frame() {
-        let mut track = Track::default();
+        let mut track = Track::new(1.0);
         track.update(Some(&square(2.0, 3.0, 40.0)));
         let region = track.region(640, 480).expect("a region");
         assert_eq!((region.x, region.y), (0, 0));
