@@ -24,6 +24,8 @@ pub const STEP: &str = "step";
 pub struct Telemetry {
     rec: RecordingStream,
     present: Vec<bool>,
+    /// `world/robot/<link>` of each arm link, in the arm's order.
+    link_paths: Vec<String>,
     columns: columns::Columns,
     frames: u64,
 }
@@ -80,6 +82,7 @@ impl Telemetry {
         Self {
             rec,
             present: Vec::new(),
+            link_paths: Vec::new(),
             columns: columns::Columns::default(),
             frames: 0,
         }
@@ -89,6 +92,9 @@ impl Telemetry {
     pub fn log_static(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
         static_scene::log(&self.rec, sim)?;
         self.present = vec![false; sim.world.fixtures.len()];
+        self.link_paths = (sim.world.arm.links.iter())
+            .map(|link| format!("world/robot/{}", link.name))
+            .collect();
         Ok(())
     }
 
@@ -101,23 +107,11 @@ impl Telemetry {
         let (t, step) = (r.t, r.step as i64);
         let c = &mut self.columns;
         // The root link is fixed: its pose went out once, as static.
-        for link in sim
-            .world
-            .arm
-            .links
-            .iter()
-            .skip(1)
-            .filter(|_| sim.world.arm_present)
-        {
+        let links = sim.world.arm.links.iter().zip(&self.link_paths);
+        for (link, path) in links.skip(1).filter(|_| sim.world.arm_present) {
             if let Some(pose) = sim.world.body_pose(link.body) {
                 let (translation, rotation) = translation_rotation(&pose);
-                c.transform(
-                    &format!("world/robot/{}", link.name),
-                    t,
-                    step,
-                    translation,
-                    rotation,
-                );
+                c.transform(path, t, step, translation, rotation);
             }
         }
         let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);

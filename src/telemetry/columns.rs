@@ -60,7 +60,10 @@ impl Columns {
         step: i64,
         values: impl IntoIterator<Item = f64>,
     ) {
-        let series = self.scalars.entry(path.to_owned()).or_default();
+        let series = match self.scalars.get_mut(path) {
+            Some(series) => series,
+            None => self.scalars.entry(path.to_owned()).or_default(),
+        };
         let before = series.values.len();
         series.values.extend(values);
         series.width = series.values.len() - before;
@@ -76,7 +79,10 @@ impl Columns {
         translation: [f32; 3],
         rotation: rerun::Quaternion,
     ) {
-        let series = self.transforms.entry(path.to_owned()).or_default();
+        let series = match self.transforms.get_mut(path) {
+            Some(series) => series,
+            None => self.transforms.entry(path.to_owned()).or_default(),
+        };
         series.translations.push(translation);
         series.quaternions.push(rotation);
         series.index.push(t, step);
