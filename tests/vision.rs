@@ -417,6 +417,11 @@ fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() 
     }
 }
 
+/// The detector of marker 7 with `subpix` refinement.
+fn subpix_detector(pinhole: &Pinhole) -> Detector {
+    Detector::new(pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector")
+}
+
 /// A rendered frame of the marker seen from `world_from_camera`, clean.
 fn frame_from(world_from_camera: &Isometry3<f64>) -> opencv::core::Mat {
     let pinhole = pinhole();
@@ -438,8 +443,7 @@ fn frame_from(world_from_camera: &Isometry3<f64>) -> opencv::core::Mat {
 #[test]
 fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
     let pinhole = pinhole();
-    let detector =
-        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let detector = subpix_detector(&pinhole);
     let poses = poses();
     let mut searched_regions = 0;
     let mut largest_difference: f64 = 0.0;
@@ -488,8 +492,7 @@ fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
 #[test]
 fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
     let pinhole = pinhole();
-    let detector =
-        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let detector = subpix_detector(&pinhole);
     let mut track = Track::new(0.5);
     let near = camera(distance_for(0.05), 0.0, 0.0, 0.0);
     detector
@@ -521,8 +524,7 @@ fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
 #[test]
 fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
     let pinhole = pinhole();
-    let detector =
-        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let detector = subpix_detector(&pinhole);
     let mut largest_difference: f64 = 0.0;
     for (name, pose) in poses() {
         let frame = frame_from(&pose);
@@ -546,8 +548,7 @@ fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
 #[test]
 fn the_half_resolution_search_finds_markers_down_to_32_pixels() {
     let pinhole = pinhole();
-    let detector =
-        Detector::new(&pinhole, &marker(7), None, CornerRefinement::Subpix).expect("detector");
+    let detector = subpix_detector(&pinhole);
     // Measured: every side from 31 px up to 52° (from 24 px head-on, from 37 px at 60°),
     // where the whole frame at full resolution finds 20 px.
     for tilt_deg in [0.0, 30.0, 52.0] {
