@@ -1,6 +1,8 @@
 //! Kinematics come from the simulated multibody: the camera pose against the published
-//! description, and the camera Jacobian against finite differences of the simulated pose.
+//! description, and the camera Jacobian against finite differences of the simulated pose; the
+//! joint velocity servos realise the resolved-rate command.
 
+use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene;
 use dmp_ibvs::world::World;
 use dmp_ibvs::world::arm::JointVector;
@@ -77,4 +79,29 @@ fn camera_jacobian_matches_finite_differences_of_the_simulated_pose() {
             "joint {j}: numeric {numeric:?} vs Jacobian {analytic:?} (|Δ| = {error})"
         );
     }
+}
+
+#[test]
+fn the_joint_servos_realise_the_commanded_rates_over_experiment_1() {
+    let mut scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
+    scene.features = scene::FeatureSource::Projected;
+    let steps = (scene.duration * scene.rates.control_hz) as usize;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let mut commanded: Option<JointVector> = None;
+    let (mut worst, mut sum) = (0.0_f64, 0.0);
+    for _ in 0..steps {
+        let record = sim.step().expect("step");
+        // q̇ read at the start of a step is what the servos made of the last step's command.
+        if let Some(command) = commanded {
+            let error = (record.arm.qdot - command).amax();
+            worst = worst.max(error);
+            sum += error;
+        }
+        commanded = Some(record.qdot_command);
+    }
+    let mean = sum / (steps - 1) as f64;
+    println!("|q̇ − q̇_command|∞: worst {worst:.2e}, mean {mean:.2e} rad/s");
+    // Measured with 2 solver substeps: worst 4.4e-3, mean 1.1e-4 rad/s (1 substep: 8.5e-3).
+    assert!(worst < 0.006, "worst servo tracking error {worst} rad/s");
+    assert!(mean < 2e-4, "mean servo tracking error {mean} rad/s");
 }
