@@ -92,14 +92,19 @@ impl Telemetry {
     pub fn log_static(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
         static_scene::log(&self.rec, sim)?;
         self.present = vec![false; sim.world.fixtures.len()];
-        self.link_paths = (sim.world.arm.links.iter())
+        self.link_paths = sim
+            .world
+            .arm
+            .links
+            .iter()
             .map(|link| format!("world/robot/{}", link.name))
             .collect();
         Ok(())
     }
 
-    /// Log one control step: poses and signals go to column buffers sent every
-    /// [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are logged at once.
+    /// Log one control step, after [`Self::log_static`]: poses and signals go to column buffers
+    /// sent every [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are logged
+    /// at once.
     pub fn log_step(&mut self, sim: &Simulation, r: &StepRecord) -> Result<(), TelemetryError> {
         if !self.rec.is_enabled() {
             return Ok(());

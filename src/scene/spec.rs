@@ -106,7 +106,7 @@ pub struct VisionSpec {
     /// Where the detector looks in each frame.
     pub search: Search,
     /// The `track` search looks for a lost marker in the whole frame scaled by this factor,
-    /// in (0, 1], and measures what it finds at full resolution around it (1: the whole frame
+    /// in [0.1, 1], and measures what it finds at full resolution around it (1: the whole frame
     /// at full resolution).
     pub find_scale: f64,
     /// Up to this many camera frames in a row without the marker (not found, rejected or

@@ -25,7 +25,7 @@ pub struct Track {
 
 impl Track {
     /// A track with nothing found yet, whose whole-frame searches run on the frame scaled by
-    /// `find_scale` (`vision.find_scale`, in (0, 1]; 1: full resolution).
+    /// `find_scale` (`vision.find_scale`, in [0.1, 1]; 1: full resolution).
     pub fn new(find_scale: f64) -> Self {
         Self {
             last: None,
