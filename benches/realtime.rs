@@ -1,5 +1,6 @@
 //! How many times faster than real time Experiment 1 runs headless while saving an `.rrd`.
-//! Run on one core: `taskset -c 0 cargo bench --bench realtime` (what `make bench` does).
+//! Run on one core: `taskset -c 0 cargo bench --bench realtime` (what `make bench` does). Issue
+//! 8's goal with detected features: ≥ 30× real time per core.
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene::FeatureSource;
@@ -9,6 +10,8 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 const RUNS: usize = 7;
+/// Issue 8's goal with detected features, × real time per core.
+const DETECTED_GOAL: f64 = 30.0;
 
 fn main() -> anyhow::Result<()> {
     for features in [FeatureSource::Detected, FeatureSource::Projected] {
@@ -45,11 +48,22 @@ fn bench(scene: &dmp_ibvs::scene::Scene) -> anyhow::Result<()> {
     let size = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
     std::fs::remove_file(&file)?;
     factors.sort_by(f64::total_cmp);
+    let median = factors[RUNS / 2];
+    let goal = match scene.features {
+        FeatureSource::Detected => format!(
+            " (goal ≥ {DETECTED_GOAL}×: {})",
+            if median >= DETECTED_GOAL {
+                "met"
+            } else {
+                "not met"
+            }
+        ),
+        FeatureSource::Projected => String::new(),
+    };
     println!(
-        "Experiment 1 ({} s simulated, --save, {:?} features): median {:.1}× real time (min {:.1}×, max {:.1}×) over {RUNS} runs; .rrd {:.1} MB",
+        "Experiment 1 ({} s simulated, --save, {:?} features): median {median:.1}× real time{goal} (min {:.1}×, max {:.1}×) over {RUNS} runs; .rrd {:.1} MB",
         scene.duration,
         scene.features,
-        factors[RUNS / 2],
         factors[0],
         factors[RUNS - 1],
         size as f64 / 1e6

@@ -1,6 +1,8 @@
 //! A sweep's throughput: simulated seconds per wall-clock second per core, the switched system
 //! on Experiment 1's starts (each joint ±0.35 rad), projected features, no recording, with 1 and
-//! with 2 worker threads, on the arm and on the free camera. Run: `cargo bench --bench sweep`.
+//! with 2 worker threads, on the arm and on the free camera, beside issue 8's goals (≥ 250× per
+//! core on the arm, ≥ 2000× on the free camera, 1000 arm runs in under 3 min on 2 cores). Run:
+//! `cargo bench --bench sweep`.
 
 use dmp_ibvs::sweep::{self, Options};
 use std::time::Instant;
@@ -8,13 +10,20 @@ use std::time::Instant;
 const RUNS: usize = 16;
 
 fn main() -> anyhow::Result<()> {
-    for plant in ["exp1", "exp1_free_camera"] {
-        bench(plant)?;
+    for (plant, goal_per_core) in [("exp1", 250.0), ("exp1_free_camera", 2000.0)] {
+        bench(plant, goal_per_core)?;
     }
     Ok(())
 }
 
-fn bench(plant: &str) -> anyhow::Result<()> {
+/// The goal for 1000 arm runs on 2 cores, minutes.
+const THOUSAND_RUNS_GOAL_MIN: f64 = 3.0;
+
+fn verdict(met: bool) -> &'static str {
+    if met { "met" } else { "not met" }
+}
+
+fn bench(plant: &str, goal_per_core: f64) -> anyhow::Result<()> {
     let dir = std::env::temp_dir().join(format!("dmp-ibvs-bench-sweep-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let scene = std::fs::canonicalize(format!("scenes/{plant}.toml"))?;
@@ -39,11 +48,20 @@ fn bench(plant: &str) -> anyhow::Result<()> {
         let rows = sweep::run(&file, &options)?;
         let wall = started.elapsed().as_secs_f64();
         let simulated = rows.len() as f64 * duration;
+        let per_core = simulated / wall / jobs as f64;
+        let thousand_runs_min = 1000.0 * wall / rows.len() as f64 / 60.0;
+        let thousand_runs_goal = if plant == "exp1" && jobs == 2 {
+            format!(
+                " (goal < {THOUSAND_RUNS_GOAL_MIN} min: {})",
+                verdict(thousand_runs_min < THOUSAND_RUNS_GOAL_MIN)
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "{plant}: {RUNS} runs of {duration} s on {jobs} thread(s): {wall:.1} s wall, {:.0}× real time in all, {:.0}× per core; 1000 runs would take {:.1} min",
+            "{plant}: {RUNS} runs of {duration} s on {jobs} thread(s): {wall:.1} s wall, {:.0}× real time in all, {per_core:.0}× per core (goal ≥ {goal_per_core}×: {}); 1000 runs would take {thousand_runs_min:.1} min{thousand_runs_goal}",
             simulated / wall,
-            simulated / wall / jobs as f64,
-            1000.0 * wall / rows.len() as f64 / 60.0
+            verdict(per_core >= goal_per_core),
         );
     }
     std::fs::remove_dir_all(&dir)?;
