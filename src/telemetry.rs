@@ -24,7 +24,7 @@ pub const STEP: &str = "step";
 pub struct Telemetry {
     rec: RecordingStream,
     present: Vec<bool>,
-    /// `world/robot/<link>` of each arm link, in the arm's order.
+    /// `world/robot/<link>` of each arm link, in the arm's order (built at the first step).
     link_paths: Vec<String>,
     columns: columns::Columns,
     frames: u64,
@@ -92,28 +92,28 @@ impl Telemetry {
     pub fn log_static(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
         static_scene::log(&self.rec, sim)?;
         self.present = vec![false; sim.world.fixtures.len()];
-        self.link_paths = sim
-            .world
-            .arm
-            .links
-            .iter()
-            .map(|link| format!("world/robot/{}", link.name))
-            .collect();
         Ok(())
     }
 
-    /// Log one control step, after [`Self::log_static`]: poses and signals go to column buffers
-    /// sent every [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are logged
-    /// at once.
+    /// Log one control step, after [`Self::log_static`]: poses and signals go to column
+    /// buffers sent every [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are
+    /// logged at once.
     pub fn log_step(&mut self, sim: &Simulation, r: &StepRecord) -> Result<(), TelemetryError> {
         if !self.rec.is_enabled() {
             return Ok(());
         }
         let (t, step) = (r.t, r.step as i64);
+        let links = &sim.world.arm.links;
+        if self.link_paths.len() != links.len() {
+            self.link_paths = links
+                .iter()
+                .map(|link| format!("world/robot/{}", link.name))
+                .collect();
+        }
         let c = &mut self.columns;
         // The root link is fixed: its pose went out once, as static.
-        let links = sim.world.arm.links.iter().zip(&self.link_paths);
-        for (link, path) in links.skip(1).filter(|_| sim.world.arm_present) {
+        let paths = links.iter().zip(&self.link_paths);
+        for (link, path) in paths.skip(1).filter(|_| sim.world.arm_present) {
             if let Some(pose) = sim.world.body_pose(link.body) {
                 let (translation, rotation) = translation_rotation(&pose);
                 c.transform(path, t, step, translation, rotation);

@@ -88,7 +88,7 @@ fn the_joint_servos_realise_the_commanded_rates_over_experiment_1() {
     let steps = (scene.duration * scene.rates.control_hz) as usize;
     let mut sim = Simulation::new(scene).expect("simulation");
     let mut commanded: Option<JointVector> = None;
-    let (mut worst, mut sum) = (0.0_f64, 0.0);
+    let (mut worst, mut sum, mut fastest) = (0.0_f64, 0.0, 0.0_f64);
     for _ in 0..steps {
         let record = sim.step().expect("step");
         // q̇ read at the start of a step is what the servos made of the last step's command.
@@ -97,10 +97,16 @@ fn the_joint_servos_realise_the_commanded_rates_over_experiment_1() {
             worst = worst.max(error);
             sum += error;
         }
+        fastest = fastest.max(record.qdot_command.amax());
         commanded = Some(record.qdot_command);
     }
+    // The arm moves: the largest commanded joint rate is 0.15 rad/s.
+    assert!(
+        fastest > 0.1,
+        "the fastest commanded joint rate is {fastest} rad/s"
+    );
     let mean = sum / (steps - 1) as f64;
-    println!("|q̇ − q̇_command|∞: worst {worst:.2e}, mean {mean:.2e} rad/s");
+    println!("|q̇ − q̇_command|∞: worst {worst:.2e}, mean {mean:.2e} rad/s; fastest {fastest:.2}");
     // Measured with 2 solver substeps: worst 4.4e-3, mean 1.1e-4 rad/s (1 substep: 8.5e-3).
     assert!(worst < 0.006, "worst servo tracking error {worst} rad/s");
     assert!(mean < 2e-4, "mean servo tracking error {mean} rad/s");

@@ -525,9 +525,11 @@ fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
 fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
     let pinhole = pinhole();
     let detector = subpix_detector(&pinhole);
+    let poses = poses();
     let mut largest_difference: f64 = 0.0;
-    for (name, pose) in poses() {
-        let frame = frame_from(&pose);
+    let mut looked_in_a_region = 0;
+    for (name, pose) in &poses {
+        let frame = frame_from(pose);
         let found = detector
             .detect_tracked(&frame, &mut Track::new(0.5))
             .expect("detect");
@@ -538,7 +540,17 @@ fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
         for (f, w) in found.iter().zip(&whole) {
             largest_difference = largest_difference.max((f - w).norm());
         }
+        // Where the region around the corners is smaller than most of the frame, the corners
+        // came from the full-resolution look in it, not from a whole-frame search.
+        let mut around = Track::new(1.0);
+        around.update(Some(&whole));
+        looked_in_a_region += usize::from(around.region(pinhole.width, pinhole.height).is_some());
     }
+    assert!(
+        2 * looked_in_a_region >= poses.len(),
+        "{looked_in_a_region} of {} poses measured in a region",
+        poses.len()
+    );
     assert!(
         largest_difference <= 0.001,
         "corners found at half resolution differ from the whole-frame ones by up to {largest_difference} px"

@@ -17,9 +17,10 @@ use opencv::{aruco, calib3d, imgproc};
 pub struct Detection {
     /// The scene's marker corners (paper's order), in recorded pixels, when found.
     pub corners: Option<[Point2<f64>; POINTS]>,
-    /// Other markers found (ids not the scene's), their corners in pixels.
+    /// Other markers found (ids not the scene's) in the area searched last, their corners in
+    /// pixels.
     pub other_markers: Vec<(i32, [Point2<f64>; POINTS])>,
-    /// Candidates the detector rejected, in pixels.
+    /// Candidates the detector rejected in the area searched last, in pixels.
     pub rejected: Vec<Vec<Point2<f64>>>,
 }
 
@@ -27,6 +28,10 @@ pub struct Detection {
 pub struct Detector {
     dictionary: Ptr<aruco::Dictionary>,
     parameters: Ptr<aruco::DetectorParameters>,
+    /// The scaled whole-frame search's: no corner refinement (its corners only place the
+    /// full-resolution look), and candidates allowed nearer the border, which is nearer in
+    /// scaled pixels.
+    coarse_parameters: Ptr<aruco::DetectorParameters>,
     id: i32,
     refinement: CornerRefinement,
     pinhole: Pinhole,
@@ -93,9 +98,15 @@ impl Detector {
         // rendered frames are evenly lit, and thresholding is the largest cost per frame.
         parameters.set_adaptive_thresh_win_size_min(13);
         parameters.set_adaptive_thresh_win_size_max(13);
+        let mut coarse_parameters = aruco::DetectorParameters::create()?;
+        coarse_parameters.set_corner_refinement_method(aruco::CORNER_REFINE_NONE);
+        coarse_parameters.set_adaptive_thresh_win_size_min(13);
+        coarse_parameters.set_adaptive_thresh_win_size_max(13);
+        coarse_parameters.set_min_distance_to_border(1);
         Ok(Self {
             dictionary: dictionary(&marker.dictionary)?,
             parameters,
+            coarse_parameters,
             id: marker.id as i32,
             refinement,
             pinhole: *pinhole,
@@ -119,22 +130,27 @@ impl Detector {
 
     /// Run the detector on the whole frame.
     pub fn detect(&self, frame: &Mat) -> Result<Detection, VisionError> {
-        self.detect_in(frame, None)
+        self.detect_in(frame, None, &self.parameters)
     }
 
     /// Run the detector in the region `track` predicts, then on the whole frame (see
-    /// [`Self::find`]) when the marker is not found there, and follow what it found.
-    /// Candidates and other markers are those of the area searched last.
+    /// [`Self::find`]) when the marker is not found there, and follow what it found. A marker
+    /// followed so close that its region would cover most of the frame is looked for in the
+    /// whole frame at full resolution. Candidates and other markers are those of the area
+    /// searched last.
     pub fn detect_tracked(&self, frame: &Mat, track: &mut Track) -> Result<Detection, VisionError> {
         let size = frame.size()?;
         let region = track.region(size.width.unsigned_abs(), size.height.unsigned_abs());
         let mut detection = None;
         if let Some(region) = region {
-            let found = self.detect_in(frame, Some(region))?;
+            let found = self.detect_in(frame, Some(region), &self.parameters)?;
             detection = found.corners.is_some().then_some(found);
         }
         let detection = match detection {
             Some(found) => found,
+            None if region.is_none() && track.is_following() => {
+                self.detect_in(frame, None, &self.parameters)?
+            }
             None => self.find(frame, track.find_scale())?,
         };
         track.update(detection.corners.as_ref());
@@ -143,13 +159,14 @@ impl Detector {
 
     /// Search the whole frame for the marker: on the frame scaled down by `scale` (area
     /// averaging), then, where it was found, at full resolution in a region around it, so
-    /// the corners are measured as a tracked detection measures them. Candidates and other
-    /// markers of a search that finds nothing come from the scaled frame, in full-frame
-    /// pixels. At `scale` 1, or when the full-resolution look misses, the whole frame at full
+    /// the corners are measured as a tracked detection measures them; candidates and other
+    /// markers are then those of that region. Those of a search that finds nothing come from
+    /// the scaled frame, in full-frame pixels. At `scale` 1, when the region would cover most
+    /// of the frame, or when the full-resolution look misses: the whole frame at full
     /// resolution.
     fn find(&self, frame: &Mat, scale: f64) -> Result<Detection, VisionError> {
         if scale >= 1.0 {
-            return self.detect_in(frame, None);
+            return self.detect_in(frame, None, &self.parameters);
         }
         let mut scaled = Mat::default();
         imgproc::resize(
@@ -163,7 +180,7 @@ impl Detector {
         // Pixel centres: scaled pixel i covers full pixels [i, i + 1) / scale.
         let full =
             |p: &Point2<f64>| Point2::new((p.x + 0.5) / scale - 0.5, (p.y + 0.5) / scale - 0.5);
-        let coarse = self.detect_in(&scaled, None)?;
+        let coarse = self.detect_in(&scaled, None, &self.coarse_parameters)?;
         let Some(corners) = coarse.corners else {
             return Ok(Detection {
                 corners: None,
@@ -186,17 +203,22 @@ impl Detector {
             size.width.unsigned_abs(),
             size.height.unsigned_abs(),
         ) {
-            let measured = self.detect_in(frame, Some(region))?;
+            let measured = self.detect_in(frame, Some(region), &self.parameters)?;
             if measured.corners.is_some() {
                 return Ok(measured);
             }
         }
-        self.detect_in(frame, None)
+        self.detect_in(frame, None, &self.parameters)
     }
 
-    /// Run the detector on `region` of the frame (the whole frame for `None`); pixels are
-    /// those of the whole frame either way.
-    fn detect_in(&self, frame: &Mat, region: Option<Rect>) -> Result<Detection, VisionError> {
+    /// Run the detector with `parameters` on `region` of the frame (the whole frame for
+    /// `None`); pixels are those of the whole frame either way.
+    fn detect_in(
+        &self,
+        frame: &Mat,
+        region: Option<Rect>,
+        parameters: &Ptr<aruco::DetectorParameters>,
+    ) -> Result<Detection, VisionError> {
         let (view, offset) = match region {
             Some(r) => (Mat::roi(frame, r)?, (f64::from(r.x), f64::from(r.y))),
             None => (
@@ -218,7 +240,7 @@ impl Detector {
             &self.dictionary,
             &mut corners,
             &mut ids,
-            &self.parameters,
+            parameters,
             &mut rejected,
         )?;
         let mut detection = Detection {

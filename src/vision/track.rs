@@ -1,7 +1,7 @@
 //! Where the detector looks in the next frame (`vision.search = "track"`): a region around the
-//! corners it found in the last frame, moved on by their last frame-to-frame motion, or the
-//! whole frame, scaled by `vision.find_scale`, when there is no track. Only the detector's own
-//! output feeds the track, never the scene's marker pose.
+//! corners it found in the last frame, moved on by their last frame-to-frame motion; the whole
+//! frame, scaled by `vision.find_scale`, when there is no track or the marker is not in its
+//! region. Only the detector's own output feeds the track, never the scene's marker pose.
 
 use crate::features::POINTS;
 use nalgebra::{Point2, Vector2};
@@ -25,13 +25,23 @@ pub struct Track {
 
 impl Track {
     /// A track with nothing found yet, whose whole-frame searches run on the frame scaled by
-    /// `find_scale` (`vision.find_scale`, in [0.1, 1]; 1: full resolution).
+    /// `find_scale` (`vision.find_scale`, in [0.1, 1], where a value outside is clamped; NaN:
+    /// 1, full resolution).
     pub fn new(find_scale: f64) -> Self {
         Self {
             last: None,
             motion: Vector2::zeros(),
-            find_scale,
+            find_scale: if find_scale.is_nan() {
+                1.0
+            } else {
+                find_scale.clamp(0.1, 1.0)
+            },
         }
+    }
+
+    /// Whether the last frame found the marker.
+    pub fn is_following(&self) -> bool {
+        self.last.is_some()
     }
 
     /// The scale of the frame a whole-frame search runs on.
