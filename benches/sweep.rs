@@ -1,18 +1,45 @@
 //! A sweep's throughput: simulated seconds per wall-clock second per core, the switched system
 //! on Experiment 1's starts (each joint ±0.35 rad), projected features, no recording, with 1 and
 //! with 2 worker threads, on the arm and on the free camera, beside issue 8's goals (≥ 250× per
-//! core on the arm, ≥ 2000× on the free camera, 1000 arm runs in under 3 min on 2 cores). Run:
-//! `cargo bench --bench sweep`.
+//! core on the arm, ≥ 2000× on the free camera, 1000 arm runs in under 3 min on 2 cores); and
+//! what a run's set-up costs (the URDF's read and parse in it). Run: `cargo bench --bench sweep`.
 
+use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::sweep::{self, Options};
 use std::time::Instant;
 
 const RUNS: usize = 16;
+/// Set-ups timed for the mean.
+const SETUPS: u32 = 200;
 
 fn main() -> anyhow::Result<()> {
     for (plant, goal_per_core) in [("exp1", 250.0), ("exp1_free_camera", 2000.0)] {
         bench(plant, goal_per_core)?;
     }
+    setup()
+}
+
+/// The set-up of one sweep run (the DMP already fitted, as the sweep fits it once), and the
+/// URDF's read and parse, which it does every run.
+fn setup() -> anyhow::Result<()> {
+    let scene = dmp_ibvs::scene::load(std::path::Path::new("scenes/exp1.toml"))?;
+    let weights = Simulation::new(scene.clone())?.weights;
+    let started = Instant::now();
+    for _ in 0..SETUPS {
+        Simulation::with_weights(scene.clone(), weights.clone())?;
+    }
+    let per_run = started.elapsed() / SETUPS;
+    let started = Instant::now();
+    for _ in 0..SETUPS {
+        let text = std::fs::read_to_string(&scene.robot.urdf)?;
+        rapier3d_urdf::urdf_rs::read_from_string(&text)?;
+    }
+    let urdf = started.elapsed() / SETUPS;
+    println!(
+        "set-up of one run (Experiment 1): {:.2} ms, of which the URDF's read and parse {:.2} ms",
+        per_run.as_secs_f64() * 1e3,
+        urdf.as_secs_f64() * 1e3
+    );
     Ok(())
 }
 
