@@ -405,9 +405,7 @@ fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() 
         );
         let corners = seen.corners.expect("the detector finds the covered marker");
         let ideal = seen.detector.ideal_pixels(&corners).expect("ideal");
-        let off = (0..POINTS)
-            .map(|j| (ideal[j] - seen.reference.pixels[j]).norm())
-            .fold(0.0, f64::max);
+        let off = farthest_apart(&ideal, &seen.reference.pixels);
         assert!(off > 5.0, "the covered corner is {off} px off");
         assert!(
             matches!(seen.verdict(&corners), Err(Rejection::Covered { .. })),
@@ -415,6 +413,14 @@ fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() 
             seen.verdict(&corners)
         );
     }
+}
+
+/// The largest distance between corresponding corners of two detections, px.
+fn farthest_apart(a: &[Point2<f64>; POINTS], b: &[Point2<f64>; POINTS]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
 }
 
 /// The detector of marker 7 with `subpix` refinement.
@@ -462,9 +468,7 @@ fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
         let (Some(tracked), Some(whole)) = (tracked.corners, whole.corners) else {
             panic!("{name}: tracked {tracked:?}, whole frame {whole:?}");
         };
-        for (t, w) in tracked.iter().zip(&whole) {
-            largest_difference = largest_difference.max((t - w).norm());
-        }
+        largest_difference = largest_difference.max(farthest_apart(&tracked, &whole));
         let reference = project(&pinhole, &moved.inverse(), &marker(7).corners_in_world());
         let rms = ((0..POINTS)
             .map(|j| (tracked[j] - reference.pixels[j]).norm_squared())
@@ -537,9 +541,7 @@ fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
         let (Some(found), Some(whole)) = (found.corners, whole.corners) else {
             panic!("{name}: found at half resolution {found:?}, whole frame {whole:?}");
         };
-        for (f, w) in found.iter().zip(&whole) {
-            largest_difference = largest_difference.max((f - w).norm());
-        }
+        largest_difference = largest_difference.max(farthest_apart(&found, &whole));
         // Where the region around the corners is smaller than most of the frame, the corners
         // came from the full-resolution look in it, not from a whole-frame search.
         let mut around = Track::new(1.0);

@@ -69,6 +69,13 @@ pub fn dictionary(name: &str) -> Result<Ptr<aruco::Dictionary>, VisionError> {
     Ok(aruco::get_predefined_dictionary(id)?)
 }
 
+/// One thresholding scale (a 13 px window) instead of OpenCV's three (3, 13, 23): rendered
+/// frames are evenly lit, and thresholding is the largest cost per frame.
+fn one_threshold_scale(parameters: &mut Ptr<aruco::DetectorParameters>) {
+    parameters.set_adaptive_thresh_win_size_min(13);
+    parameters.set_adaptive_thresh_win_size_max(13);
+}
+
 fn corners_of(points: &Vector<Point2f>) -> Vec<Point2<f64>> {
     points
         .iter()
@@ -94,14 +101,10 @@ impl Detector {
         // OpenCV stops refining at 0.1 px by default; the features deserve better.
         parameters.set_corner_refinement_min_accuracy(0.001);
         parameters.set_corner_refinement_max_iterations(100);
-        // One thresholding scale (a 13 px window) instead of OpenCV's three (3, 13, 23):
-        // rendered frames are evenly lit, and thresholding is the largest cost per frame.
-        parameters.set_adaptive_thresh_win_size_min(13);
-        parameters.set_adaptive_thresh_win_size_max(13);
+        one_threshold_scale(&mut parameters);
         let mut coarse_parameters = aruco::DetectorParameters::create()?;
         coarse_parameters.set_corner_refinement_method(aruco::CORNER_REFINE_NONE);
-        coarse_parameters.set_adaptive_thresh_win_size_min(13);
-        coarse_parameters.set_adaptive_thresh_win_size_max(13);
+        one_threshold_scale(&mut coarse_parameters);
         coarse_parameters.set_min_distance_to_border(1);
         Ok(Self {
             dictionary: dictionary(&marker.dictionary)?,
