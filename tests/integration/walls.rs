@@ -4,7 +4,7 @@
 //! it is and IBVS's bursts hand the slow DMP a spin. The trust gates alone, and the hand-over
 //! options alone (beyond the paper), each make the switched system converge.
 
-mod common;
+use crate::common;
 
 use common::accepted_detection_error;
 use dmp_ibvs::closed_loop::Controller;

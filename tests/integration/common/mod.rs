@@ -1,5 +1,4 @@
 //! What the closed-loop tests share: load a scene, run it headless, watch every step.
-#![allow(dead_code)] // each test crate uses its own part of this module
 
 use dmp_ibvs::closed_loop::{Controller, Simulation, StepRecord};
 use dmp_ibvs::scene::{self, Scene};

@@ -1,6 +1,6 @@
 //! Experiment 1 headless: the real physics, the real supervisor, the real Rerun SDK.
 
-mod common;
+use crate::common;
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene::{self, FeatureSource};

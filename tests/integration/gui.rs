@@ -2,7 +2,7 @@
 //! writes its screenshot; without a display it says so.
 #![cfg(feature = "gui")]
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! image error; when it is snatched out of the field of view the supervisor hands over to the
 //! DMP; when it is put back, IBVS takes over again and converges.
 
-mod common;
+use crate::common;
 
 use dmp_ibvs::closed_loop::Controller;
 use dmp_ibvs::supervisor::Mode;

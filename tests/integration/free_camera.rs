@@ -1,7 +1,7 @@
 //! The free-flying camera plant (`robot.kind = "free_camera"`): Experiment 1 without the arm,
 //! the same supervisor, DMP, IBVS, features and telemetry.
 
-mod common;
+use crate::common;
 
 use dmp_ibvs::supervisor::Mode;
 

@@ -1,6 +1,6 @@
 //! Experiments 2 and 3 and the baselines, headless, with the claims the paper makes of them.
 
-mod common;
+use crate::common;
 
 use common::{load, run_trusting as run};
 use dmp_ibvs::closed_loop::Controller;

@@ -2,7 +2,7 @@
 //! features: each run converges or stops cleanly with its reason; never a NaN, never a silent
 //! divergence.
 
-mod common;
+use crate::common;
 
 use dmp_ibvs::closed_loop::Controller;
 use dmp_ibvs::faults::Fault;

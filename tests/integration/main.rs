@@ -1,0 +1,24 @@
+//! The integration tests, one binary: each module is one area of the workbench, run against the
+//! real physics, detector, Rerun SDK and (with the `gui` feature) window. One binary links the
+//! rerun + OpenCV stack once instead of once per file.
+
+mod common;
+
+mod cli;
+mod dmp_reproduction;
+mod experiment1;
+mod experiments_2_3;
+mod faults;
+mod free_camera;
+mod gui;
+mod kinematics;
+mod moving_marker;
+mod report;
+mod sweep;
+mod vision;
+mod walls;
+mod workbench;
+mod trust;
+mod command_noise;
+mod fuzz;
+mod estimator;
