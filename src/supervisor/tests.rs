@@ -184,3 +184,27 @@ fn counting_the_initial_activation_reproduces_the_papers_57_s() {
         "IBVS resumes at {resume} (paper: 57.08 s)"
     );
 }
+
+/// The case: N̄ = 2, N_0 = 3 built directly (a scene refuses it). Two fast switches give
+/// t_c = (2 − 3)·τ_a − t_e < 0, not (2³² − 1)·τ_a: no hold, IBVS resumes at once.
+#[test]
+fn compensation_with_n_0_above_n_bar_does_not_wrap() {
+    let mut s = supervisor(10.0, 2, 3);
+    s.decide(0.0, false);
+    s.decide(1.0, false);
+    s.decide(2.0, true);
+    s.decide(2.5, true);
+    let d = s.decide(3.0, false);
+    assert!(d.compensation_set);
+    assert!((s.t_c - (-10.0 - 2.5)).abs() < 1e-12, "t_c = {}", s.t_c);
+    assert_eq!(s.decide(3.1, true).mode, Mode::Ibvs);
+}
+
+#[test]
+fn switch_counts_need_n_0_at_least_1_and_below_n_bar() {
+    assert!(check_switch_counts(5, 2).is_ok());
+    for (n_bar, n_0) in [(2, 3), (3, 3), (5, 0)] {
+        let error = check_switch_counts(n_bar, n_0).expect_err("refused");
+        assert_eq!(error.key, "supervisor.n_0");
+    }
+}
