@@ -35,7 +35,7 @@ viewer:
 	  python3 -m pip install --quiet "rerun-sdk==$(RERUN_VERSION)"; \
 	fi
 
-build: deps
+build: gui-deps
 	cargo build --release --locked
 
 ## Experiment 1: writes exp1.rrd, and opens the viewer on it where a display is available.
@@ -47,18 +47,18 @@ demo: build viewer
 ## The interactive workbench on Experiment 1: the Rerun viewer and the control panel in one
 ## window (needs a display).
 gui: gui-deps
-	cargo build --release --locked --features gui
+	cargo build --release --locked
 	$(BIN) gui scenes/exp1.toml
 
 ## The README's picture of the window, made headless under Xvfb.
 screenshot: gui-deps
-	cargo build --release --locked --features gui
+	cargo build --release --locked
 	XDG_RUNTIME_DIR=$${XDG_RUNTIME_DIR:-$$(mktemp -d)} xvfb-run -a -s "-screen 0 1600x1000x24" \
 	  $(BIN) gui scenes/exp1.toml --screenshot-to docs/workbench.png --after 20
 
 ## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb).
 test: gui-deps viewer
-	cargo test --release --locked --features gui
+	cargo test --release --locked
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise
 ## reaches the commanded acceleration (README "Vision"), a sweep's throughput (README "Sweeps").
