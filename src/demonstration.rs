@@ -59,6 +59,56 @@ pub enum DemonstrationError {
     },
 }
 
+/// At most this many samples in a generated demonstration: 1 kHz over 100 s, 15 MB of samples
+/// (the shipped ones are 50 Hz over 10 s, 501 samples). A cap so that a typo in a rate cannot
+/// allocate without bound.
+pub const MAX_SAMPLES: usize = 100_000;
+
+/// Sampling parameters from which no usable demonstration can be generated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SamplingError {
+    /// The rate is not a positive finite number.
+    #[error("the sampling rate must be a positive number of Hz, got {0}")]
+    Rate(f64),
+    /// The duration is not a positive finite number.
+    #[error("the duration must be a positive number of seconds, got {0}")]
+    Duration(f64),
+    /// `duration · rate` gives fewer than 2 or more than [`MAX_SAMPLES`] samples.
+    #[error(
+        "{duration} s at {rate} Hz gives {samples} samples; a demonstration needs at least 2 and \
+         at most {MAX_SAMPLES}"
+    )]
+    Count {
+        /// The duration, s.
+        duration: f64,
+        /// The rate, Hz.
+        rate: f64,
+        /// `round(duration · rate) + 1`.
+        samples: f64,
+    },
+}
+
+/// The number of sampling intervals `round(duration · rate)` of a generated demonstration, or
+/// why the pair cannot give one (non-finite, non-positive, fewer than 2 or more than
+/// [`MAX_SAMPLES`] samples).
+pub fn sample_intervals(duration: f64, rate_hz: f64) -> Result<usize, SamplingError> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(SamplingError::Rate(rate_hz));
+    }
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(SamplingError::Duration(duration));
+    }
+    let intervals = (duration * rate_hz).round();
+    if !(1.0..MAX_SAMPLES as f64).contains(&intervals) {
+        return Err(SamplingError::Count {
+            duration,
+            rate: rate_hz,
+            samples: intervals + 1.0,
+        });
+    }
+    Ok(intervals as usize)
+}
+
 impl Demonstration {
     /// Number of samples.
     pub fn len(&self) -> usize {
@@ -178,12 +228,14 @@ impl Demonstration {
     ///   the goal (`q(s) = q₀ exp(s log(q₀⁻¹))`).
     ///
     /// Velocities and accelerations are the exact derivatives, so the samples are consistent.
+    /// Refuses what [`sample_intervals`] refuses.
     pub fn minimum_jerk(
         goal_from_start: &Isometry3<f64>,
         via_in_goal: &Vector3<f64>,
         duration: f64,
         rate_hz: f64,
-    ) -> Self {
+    ) -> Result<Self, SamplingError> {
+        let count = sample_intervals(duration, rate_hz)?;
         let p0 = goal_from_start.translation.vector;
         let p1 = *via_in_goal;
         let q0 = goal_from_start.rotation;
@@ -193,7 +245,6 @@ impl Demonstration {
         let c = 2.0 * p0 - 4.0 * p1;
         // Rotation axis-angle from q0 to identity, expressed in c*: q(s) = exp(−s r0 / 2) q0.
         let r0 = quaternion_log2(&q0);
-        let count = (duration * rate_hz).round() as usize;
         let samples = (0..=count)
             .map(|k| {
                 let t = k as f64 / rate_hz;
@@ -217,10 +268,37 @@ impl Demonstration {
                 }
             })
             .collect();
-        Self { samples }
+        Ok(Self { samples })
     }
 }
 
 fn stack(top: &Vector3<f64>, bottom: &Vector3<f64>) -> Vector6<f64> {
     Vector6::new(top.x, top.y, top.z, bottom.x, bottom.y, bottom.z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The issue's `--rate 0` and `--duration 0` wrote a CSV of NaN; a huge rate allocated
+    /// without bound. Each is refused, and a usable pair gives finite samples.
+    #[test]
+    fn minimum_jerk_refuses_sampling_that_cannot_give_a_demonstration() {
+        let start = Isometry3::translation(0.1, 0.0, 0.3);
+        let via = Vector3::new(0.05, 0.0, 0.1);
+        for (duration, rate) in [(10.0, 0.0), (0.0, 50.0), (10.0, f64::NAN), (-1.0, 50.0)] {
+            assert!(Demonstration::minimum_jerk(&start, &via, duration, rate).is_err());
+        }
+        assert!(matches!(
+            Demonstration::minimum_jerk(&start, &via, 10.0, 1e12),
+            Err(SamplingError::Count { .. })
+        ));
+        assert!(matches!(
+            Demonstration::minimum_jerk(&start, &via, 0.01, 1.0),
+            Err(SamplingError::Count { .. })
+        ));
+        let d = Demonstration::minimum_jerk(&start, &via, 10.0, 50.0).expect("usable");
+        assert_eq!(d.len(), 501);
+        assert!(d.samples.iter().all(|s| s.e_p.iter().chain(&s.xi).all(|v| v.is_finite())));
+    }
 }

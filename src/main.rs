@@ -355,6 +355,15 @@ fn demo(
 ) -> Result<()> {
     let scene = scene::load(&path)?;
     let duration = duration.unwrap_or(scene.dmp.tau);
+    if let Err(error) = dmp_ibvs::demonstration::sample_intervals(duration, rate) {
+        use dmp_ibvs::demonstration::SamplingError;
+        let flag = match error {
+            SamplingError::Rate(_) => "--rate",
+            SamplingError::Duration(_) => "--duration",
+            SamplingError::Count { .. } => "--duration × --rate",
+        };
+        bail!("{flag}: {error}");
+    }
     let demonstration = dmp_ibvs::closed_loop::demonstration_for(
         &scene,
         via.map(|v| Vector3::new(v[0], v[1], v[2])),

@@ -4,7 +4,7 @@
 use super::record::{Controller, Timings};
 use super::{Phase, Plant, Simulation, Vision};
 use crate::camera::{Marker, Pinhole};
-use crate::demonstration::{Demonstration, DemonstrationError};
+use crate::demonstration::{Demonstration, DemonstrationError, SamplingError};
 use crate::dmp::{self, FitError, Weights};
 use crate::faults::Faults;
 use crate::features;
@@ -32,6 +32,9 @@ pub enum SetupError {
     /// The demonstration could not be read.
     #[error(transparent)]
     Demonstration(#[from] DemonstrationError),
+    /// A demonstration cannot be generated at this duration and rate.
+    #[error(transparent)]
+    Sampling(#[from] SamplingError),
     /// The DMP could not be fitted.
     #[error("{file}: {source}")]
     Fit {
@@ -111,7 +114,7 @@ pub fn demonstration_for(
         &via,
         duration,
         rate_hz,
-    ))
+    )?)
 }
 
 impl Simulation {
