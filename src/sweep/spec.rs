@@ -88,6 +88,10 @@ pub enum SweepError {
 }
 
 /// Read and validate a sweep file and its base scene.
+///
+/// Every run's scene must pass the scene file's own checks: the scene is varied at the low and
+/// at the high end of every range and validated, and a violation names the sweep's key (read a
+/// second time so that the error carries the sweep file's line).
 pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
     let mut spec: SweepSpec =
         scene::load_toml(path, SweepSpec::validate).map_err(SweepError::File)?;
@@ -96,7 +100,28 @@ pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
         spec.scene = folder.join(&spec.scene);
     }
     let scene = scene::load(&spec.scene).map_err(SweepError::Scene)?;
+    scene::load_toml(path, |s: &SweepSpec| s.validate_ends(&scene)).map_err(SweepError::File)?;
     Ok((spec, scene))
+}
+
+/// At most this many runs in a sweep (each is a full simulation of seconds to minutes).
+pub const MAX_RUNS: usize = 10_000;
+/// At most this many occlusion windows in one run.
+pub const MAX_OCCLUSIONS: u32 = 100;
+
+/// The sweep key a base-scene key is varied by.
+fn sweep_key(scene_key: &str) -> &'static str {
+    match scene_key {
+        "vision.noise_sigma" => "vary.noise_sigma",
+        "vision.blur_sigma" => "vary.blur_sigma",
+        "ibvs.k_p" => "vary.k_p",
+        "ibvs.k_v" => "vary.k_v",
+        "robot.initial_q" => "vary.initial_q",
+        "duration" => "duration",
+        key if key.starts_with("occluders") => "vary.occlusions",
+        key if key.starts_with("marker") || key.starts_with("dmp") => "vary.marker_shift",
+        _ => "vary",
+    }
 }
 
 fn invalid(key: &str, message: impl Into<String>) -> Invalid {
@@ -121,8 +146,8 @@ impl SweepSpec {
         if self.controllers.is_empty() {
             return Err(invalid("controllers", "name at least one controller"));
         }
-        if self.runs == 0 {
-            return Err(invalid("runs", "must be at least 1"));
+        if !(1..=MAX_RUNS).contains(&self.runs) {
+            return Err(invalid("runs", format!("must lie in 1..={MAX_RUNS}")));
         }
         if let Some(d) = self.duration
             && !(d.is_finite() && d > 0.0)
@@ -161,10 +186,16 @@ impl SweepSpec {
             }
         }
         if let Some(o) = &v.occlusions {
-            if o.count[0] > o.count[1] {
-                return Err(invalid("vary.occlusions.count", "low must not exceed high"));
+            if o.count[0] > o.count[1] || o.count[1] > MAX_OCCLUSIONS {
+                return Err(invalid(
+                    "vary.occlusions.count",
+                    format!("must be [low, high] with low ≤ high ≤ {MAX_OCCLUSIONS}"),
+                ));
             }
             range(&Some(o.start), "vary.occlusions.start")?;
+            if o.start[0] < 0.0 {
+                return Err(invalid("vary.occlusions.start", "starts must be ≥ 0 s"));
+            }
             range(&Some(o.length), "vary.occlusions.length")?;
             if o.length[0] <= 0.0 {
                 return Err(invalid(
@@ -172,6 +203,21 @@ impl SweepSpec {
                     "lengths must be positive",
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// The base scene varied at the low end of every range, then at the high end, each checked
+    /// as a scene file is; a violation names the sweep's key and the end.
+    fn validate_ends(&self, base: &Scene) -> Result<(), Invalid> {
+        for (end, pick) in [("low", 0), ("high", 1)] {
+            let (scene, _) = self.vary_scene(base, |r| r[pick]);
+            scene.validate().map_err(|e| {
+                invalid(
+                    sweep_key(&e.key),
+                    format!("at the {end} end the scene's `{}` {}", e.key, e.message),
+                )
+            })?;
         }
         Ok(())
     }
@@ -207,11 +253,22 @@ impl SweepSpec {
         // Mixed twice, so that neighbouring seeds and runs give unrelated streams (a plain
         // `seed ^ k·γ` start would make run k + 1's stream run k's shifted by one draw).
         let mut rng = Rng::new(Rng::mix(Rng::mix(self.seed) ^ k as u64));
-        let mut scene = base.clone();
         // Every run gets its own pixel noise and faults.
-        scene.vision.seed = rng.next_u64();
-        scene.faults.seed = rng.next_u64();
-        let mut uniform = |[a, b]: [f64; 2]| a + (b - a) * rng.uniform();
+        let (vision_seed, faults_seed) = (rng.next_u64(), rng.next_u64());
+        let (mut scene, values) = self.vary_scene(base, |[a, b]| a + (b - a) * rng.uniform());
+        scene.vision.seed = vision_seed;
+        scene.faults.seed = faults_seed;
+        (scene, Sample { run: k, values })
+    }
+
+    /// The base scene with every varied value drawn by `uniform` from its range, and the drawn
+    /// values in the order of [`SweepSpec::columns`].
+    fn vary_scene(
+        &self,
+        base: &Scene,
+        mut uniform: impl FnMut([f64; 2]) -> f64,
+    ) -> (Scene, Vec<f64>) {
+        let mut scene = base.clone();
         if let Some(f) = self.features {
             scene.features = f;
         }
@@ -277,7 +334,7 @@ impl SweepSpec {
             scene.ibvs.k_v = uniform(r);
             values.push(scene.ibvs.k_v);
         }
-        (scene, Sample { run: k, values })
+        (scene, values)
     }
 }
 
@@ -298,7 +355,48 @@ fn union_length(windows: &[[f64; 2]]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::union_length;
+    use super::{SweepError, load, union_length};
+    use crate::scene::SceneError;
+
+    /// Write `text` as a sweep file next to the shipped ones' base scene and load it.
+    fn load_text(name: &str, text: &str) -> Result<(), SweepError> {
+        let folder = std::env::temp_dir().join(format!("dmp-ibvs-spec-{}", std::process::id()));
+        std::fs::create_dir_all(&folder).expect("temp folder");
+        let path = folder.join(name);
+        let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/exp2.toml");
+        std::fs::write(&path, format!("scene = \"{scene}\"\n{text}")).expect("write");
+        load(&path).map(|_| ())
+    }
+
+    /// Values that would make a sweep unbounded or meaningless are refused with the sweep
+    /// file's line and key.
+    #[test]
+    fn unbounded_or_meaningless_ranges_are_refused_with_line_and_key() {
+        let base = "controllers = [\"switched\"]\nruns = 2\n";
+        assert!(load_text("ok.toml", base).is_ok());
+        for (name, extra, key, line) in [
+            ("runs.toml", "controllers = [\"dmp\"]\nruns = 1000000000\n", "runs", 3),
+            (
+                "count.toml",
+                "controllers = [\"dmp\"]\nruns = 2\n[vary.occlusions]\ncount = [0, 4000000000]\nstart = [1.0, 2.0]\nlength = [0.1, 0.2]\n",
+                "vary.occlusions.count",
+                5,
+            ),
+            (
+                "start.toml",
+                "controllers = [\"dmp\"]\nruns = 2\n[vary.occlusions]\ncount = [0, 1]\nstart = [-1.0, 2.0]\nlength = [0.1, 0.2]\n",
+                "vary.occlusions.start",
+                6,
+            ),
+        ] {
+            match load_text(name, extra) {
+                Err(SweepError::File(SceneError::Invalid { key: k, line: l, .. })) => {
+                    assert_eq!((k.as_str(), l), (key, line), "{name}");
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+    }
 
     #[test]
     fn overlapping_windows_are_counted_once() {
