@@ -9,7 +9,7 @@ mod spec;
 mod validate;
 
 pub use spec::*;
-pub use validate::{ARUCO_DICTIONARIES, Invalid};
+pub use validate::{ARUCO_DICTIONARIES, Invalid, iota_lower_below_upper, positive};
 
 use std::path::{Path, PathBuf};
 

@@ -4,7 +4,7 @@
 use super::Simulation;
 use crate::demonstration::Demonstration;
 use crate::dmp::{self, Gains};
-use crate::scene::{DmpSpec, Occluder, Scene};
+use crate::scene::{self, DmpSpec, Invalid, Occluder, Scene};
 use crate::state;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use std::ops::RangeInclusive;
@@ -87,6 +87,40 @@ impl Gain {
         }
     }
 
+    /// Its key in a scene file (both ῑ components share `supervisor.iota_upper`).
+    pub fn scene_key(self) -> &'static str {
+        match self {
+            Gain::KP => "ibvs.k_p",
+            Gain::KV => "ibvs.k_v",
+            Gain::AlphaV => "dmp.alpha_v",
+            Gain::BetaV => "dmp.beta_v",
+            Gain::AlphaW => "dmp.alpha_w",
+            Gain::BetaW => "dmp.beta_w",
+            Gain::Tau => "dmp.tau",
+            Gain::IotaUpperX | Gain::IotaUpperY => "supervisor.iota_upper",
+            Gain::TauA => "supervisor.tau_a",
+        }
+    }
+
+    /// What scene validation demands of this value in `scene`, by the very checks it runs:
+    /// every gain is positive, and ῑ stays above ι̲ when the scene sets ι̲.
+    pub fn validate(self, value: f64, scene: &Scene) -> Result<(), Invalid> {
+        scene::positive(value, self.scene_key())?;
+        let component = match self {
+            Gain::IotaUpperX => 0,
+            Gain::IotaUpperY => 1,
+            _ => return Ok(()),
+        };
+        match scene.supervisor.iota_lower {
+            Some(lower) => {
+                let mut upper = scene.supervisor.iota_upper;
+                upper[component] = value;
+                scene::iota_lower_below_upper(lower, upper)
+            }
+            None => Ok(()),
+        }
+    }
+
     /// The slider's range.
     pub fn range(self) -> RangeInclusive<f64> {
         match self {
@@ -103,6 +137,9 @@ impl Gain {
 /// A gain that could not be applied.
 #[derive(Debug, thiserror::Error)]
 pub enum TuningError {
+    /// Refused by the check scene validation makes of the same key (the same message).
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
     /// Outside the slider's range, or not finite.
     #[error("{symbol} = {value} is outside [{lower}, {upper}]")]
     OutOfRange {
@@ -162,8 +199,11 @@ impl Simulation {
 
     /// Change a gain from the next step on. A DMP gain refits the weights to the scene's
     /// demonstration (eq:Optimization depends on the gains) and recomputes P_d of
-    /// (eq:DMP_Lyapunov); nothing changes when that fails.
+    /// (eq:DMP_Lyapunov); nothing changes when that fails. A value a scene file may not hold
+    /// is refused with scene validation's message ([`Gain::validate`]), then one outside the
+    /// slider's range.
     pub fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), TuningError> {
+        gain.validate(value, &self.scene)?;
         let range = gain.range();
         if !range.contains(&value) {
             return Err(TuningError::OutOfRange {
@@ -244,5 +284,98 @@ impl Simulation {
             .world_from_marker_at(self.world.time)
             .translation
             .vector
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    const EXP1: &str = "scenes/exp1.toml";
+
+    /// Experiment 1's scene text with `gain` set to `value` (the other ῑ component as `sim`
+    /// has it), and `extra` keys of `[supervisor]`.
+    fn scene_text(
+        sim: &Simulation,
+        gain: Gain,
+        value: f64,
+        extra: &[(&str, toml::Value)],
+    ) -> String {
+        let text = std::fs::read_to_string(EXP1).expect("exp1.toml");
+        let mut doc: toml::Table = text.parse().expect("exp1.toml is TOML");
+        let (section, key) = gain.scene_key().split_once('.').expect("section.key");
+        let entry = match gain {
+            Gain::IotaUpperX => toml::Value::from(vec![value, sim.gain(Gain::IotaUpperY)]),
+            Gain::IotaUpperY => toml::Value::from(vec![sim.gain(Gain::IotaUpperX), value]),
+            _ => toml::Value::from(value),
+        };
+        let table = doc
+            .entry(section)
+            .or_insert_with(|| toml::Table::new().into())
+            .as_table_mut()
+            .expect("a table");
+        table.insert(key.to_owned(), entry);
+        let supervisor = doc
+            .entry("supervisor")
+            .or_insert_with(|| toml::Table::new().into())
+            .as_table_mut()
+            .expect("a table");
+        for (k, v) in extra {
+            supervisor.insert((*k).to_owned(), v.clone());
+        }
+        toml::to_string(&doc).expect("serialisable")
+    }
+
+    /// The loader's message for `text`, and `set_gain`'s for the same value; they must agree.
+    fn both_refuse(sim: &mut Simulation, gain: Gain, value: f64, text: &str) {
+        let loaded = scene::parse(text, Path::new(EXP1))
+            .err()
+            .unwrap_or_else(|| panic!("{} = {value}: the scene loader accepts it", gain.symbol()));
+        let before = sim.gain(gain);
+        let refused = sim
+            .set_gain(gain, value)
+            .err()
+            .unwrap_or_else(|| panic!("{} = {value}: set_gain accepts it", gain.symbol()));
+        let (loaded, refused) = (loaded.to_string(), refused.to_string());
+        assert!(
+            loaded.ends_with(&format!(": {refused}")),
+            "{}: the loader says {loaded:?}, set_gain says {refused:?}",
+            gain.symbol()
+        );
+        assert_eq!(
+            sim.gain(gain).to_bits(),
+            before.to_bits(),
+            "nothing changed"
+        );
+    }
+
+    #[test]
+    fn set_gain_refuses_what_scene_validation_refuses_with_the_same_message() {
+        let scene = scene::load(Path::new(EXP1)).expect("exp1.toml");
+        let mut sim = Simulation::new(scene).expect("simulation");
+        for gain in Gain::ALL {
+            for value in [0.0, -1.0, f64::NAN] {
+                let text = scene_text(&sim, gain, value, &[]);
+                both_refuse(&mut sim, gain, value, &text);
+            }
+        }
+    }
+
+    #[test]
+    fn set_gain_keeps_the_upper_threshold_above_a_lower_one_as_validation_does() {
+        let lower = [0.02, 0.03];
+        let mut scene = scene::load(Path::new(EXP1)).expect("exp1.toml");
+        scene.supervisor.iota_lower = Some(lower);
+        let mut sim = Simulation::new(scene).expect("simulation");
+        let extra = [("iota_lower", toml::Value::from(lower.to_vec()))];
+        for (gain, value) in [(Gain::IotaUpperX, 0.015), (Gain::IotaUpperY, 0.03)] {
+            let text = scene_text(&sim, gain, value, &extra);
+            both_refuse(&mut sim, gain, value, &text);
+        }
+        assert!(
+            sim.set_gain(Gain::IotaUpperX, 0.05).is_ok(),
+            "above ι̲ is fine"
+        );
     }
 }

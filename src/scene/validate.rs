@@ -1,9 +1,12 @@
-//! Range checks that the schema alone cannot express.
+//! Range checks that the schema alone cannot express. The checks of the values the workbench
+//! changes while the loop runs ([`positive`], [`iota_lower_below_upper`]) are public, so that a
+//! gain change refuses what a scene file may not hold, in the same words.
 
 use super::spec::{MotionSpec, Scene};
 
 /// A range violation: the key and what is wrong.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("key `{key}`: {message}")]
 pub struct Invalid {
     /// Dotted key path.
     pub key: String,
@@ -22,7 +25,9 @@ fn check(ok: bool, key: impl Into<String>, message: impl Into<String>) -> Result
     }
 }
 
-fn positive(value: f64, key: &str) -> Result<(), Invalid> {
+/// `value` must be finite and above zero (every gain, time constant and threshold of the
+/// controllers).
+pub fn positive(value: f64, key: &str) -> Result<(), Invalid> {
     check(
         value.is_finite() && value > 0.0,
         key,
@@ -35,6 +40,15 @@ fn finite(values: &[f64], key: &str) -> Result<(), Invalid> {
         values.iter().all(|v| v.is_finite()),
         key,
         "must hold finite numbers",
+    )
+}
+
+/// ι̲ must lie below ῑ element-wise (Algorithm 1's band of usable image errors).
+pub fn iota_lower_below_upper(lower: [f64; 2], upper: [f64; 2]) -> Result<(), Invalid> {
+    check(
+        lower[0] < upper[0] && lower[1] < upper[1],
+        "supervisor.iota_lower",
+        "must be below supervisor.iota_upper element-wise",
     )
 }
 
@@ -296,11 +310,7 @@ impl Scene {
         positive(s.iota_upper[0], "supervisor.iota_upper")?;
         positive(s.iota_upper[1], "supervisor.iota_upper")?;
         if let Some(lower) = s.iota_lower {
-            check(
-                lower[0] < s.iota_upper[0] && lower[1] < s.iota_upper[1],
-                "supervisor.iota_lower",
-                "must be below supervisor.iota_upper element-wise",
-            )?;
+            iota_lower_below_upper(lower, s.iota_upper)?;
         }
         check(
             s.mu.is_finite() && s.mu >= 1.0,

@@ -135,7 +135,9 @@ fn a_gain_out_of_its_condition_shows_which_condition_fails() {
     assert_eq!(newly, ["(eq:DMP_gain_cond) α_v = 4β_v"]);
     let s = apply(&w, Command::Gain(Gain::KP, -1.0), |s| s.error.is_some());
     assert!(
-        s.error.as_deref().is_some_and(|e| e.contains("k_p = -1")),
+        s.error
+            .as_deref()
+            .is_some_and(|e| e == "key `ibvs.k_p`: must be a positive number, got -1"),
         "{s:#?}"
     );
 }
