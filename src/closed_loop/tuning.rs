@@ -6,6 +6,7 @@ use crate::demonstration::Demonstration;
 use crate::dmp::{self, Gains};
 use crate::scene::{self, DmpSpec, Invalid, Occluder, Scene};
 use crate::state;
+use crate::twist;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use std::ops::RangeInclusive;
 
@@ -273,9 +274,19 @@ impl Simulation {
     }
 
     /// Move the marker by `(dx, dy)` metres along world x, y and turn it by `yaw` radians about
-    /// its normal, from the next step on. The goal c* moves with it; the DMP is not told.
+    /// its normal, from the next step on. The goal c* moves and turns with it; the DMP is not
+    /// told. The loop's one state kept in c*, the integrated twist ξ_{c*} (see [`crate::twist`]),
+    /// is re-expressed in the new c*, so the camera's twist in world (and in the camera frame)
+    /// goes on where it was instead of turning with the marker.
     pub fn nudge_marker(&mut self, dx: f64, dy: f64, yaw: f64) {
+        let world_from_old_goal = self.world_from_goal;
         self.marker.nudge(dx, dy, yaw);
+        self.world_from_goal =
+            self.marker.world_from_marker_at(self.world.time) * self.marker_from_goal;
+        let new_goal_from_old_goal =
+            self.world_from_goal.rotation.inverse() * world_from_old_goal.rotation;
+        self.integrator.xi_goal =
+            twist::rotate_twist(&new_goal_from_old_goal, &self.integrator.xi_goal);
     }
 
     /// Where the marker is now, world frame, metres.

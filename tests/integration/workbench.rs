@@ -1,13 +1,14 @@
 //! The workbench without a window: commands over the channel to a real simulation thread, and
 //! the egui panel driven headless with egui_kittest (the viewer's egui version) on top of it.
 
-use dmp_ibvs::closed_loop::Gain;
+use dmp_ibvs::closed_loop::{Gain, Simulation, StepRecord};
 use dmp_ibvs::scene::FeatureSource;
 use dmp_ibvs::supervisor::Mode;
 use dmp_ibvs::workbench::panel::{COVER_LABEL, Panel};
 use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use nalgebra::Vector6;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -238,6 +239,97 @@ fn every_panel_action_is_in_the_recording() {
     assert_eq!(rows.get("signals/ui/k_v"), Some(&1));
     assert_eq!(rows.get("signals/ui/covered"), Some(&2));
     assert!(rows.contains_key("events/summary"), "the run was finished");
+}
+
+/// Experiment 1 with projected features, its marker movable as in the workbench.
+fn exp1_projected() -> Simulation {
+    let mut scene = common::load("exp1");
+    scene.features = FeatureSource::Projected;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    sim.marker.movable = true;
+    sim
+}
+
+/// The camera twist a step commands, in world: the Jacobian times the joint rates it sends.
+fn commanded_twist(r: &StepRecord) -> Vector6<f64> {
+    let twist = &r.arm.jacobian * r.qdot_command;
+    Vector6::from_column_slice(twist.as_slice())
+}
+
+/// `ξ` (world) turned by `yaw` about world z, both halves: what a twist kept in a goal frame
+/// that turns with the marker (whose normal is world z) becomes when it is not re-expressed.
+fn turned_about_z(xi: &Vector6<f64>, yaw: f64) -> Vector6<f64> {
+    let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw);
+    let (v, w) = (r * xi.fixed_rows::<3>(0), r * xi.fixed_rows::<3>(3));
+    Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
+#[test]
+fn a_yaw_nudge_does_not_make_the_commanded_twist_jump() {
+    // Two identical runs into IBVS (the switch is at 14.90 s); one has its marker turned 20°
+    // after the camera frame at 15.5 s. Until the next frame the controller sees the same
+    // features, so across the nudge the commanded twist must change as it does without it;
+    // the new image error then accelerates it, by a bounded acceleration, from the next frame.
+    let yaw = 20f64.to_radians();
+    let (mut nudged, mut plain) = (exp1_projected(), exp1_projected());
+    let mut last: Option<(Mode, bool, Vector6<f64>, Vector6<f64>)> = None;
+    while last.is_none_or(|(_, framed, _, _)| nudged.time() < 15.5 || !framed) {
+        let (r, p) = (nudged.step().expect("step"), plain.step().expect("step"));
+        let framed = r.frame.is_some();
+        last = Some((
+            r.decision.mode,
+            framed,
+            commanded_twist(&r),
+            commanded_twist(&p),
+        ));
+    }
+    let Some((mode, _, before, plain_before)) = last else {
+        panic!("no step before the nudge");
+    };
+    assert_eq!(mode, Mode::Ibvs);
+    nudged.nudge_marker(0.0, 0.0, yaw);
+    let (r, p) = (nudged.step().expect("step"), plain.step().expect("step"));
+    assert!(
+        r.frame.is_none(),
+        "no camera frame in the step after the nudge"
+    );
+    let (after, plain_after) = (commanded_twist(&r), commanded_twist(&p));
+    let jump = (after - before).norm();
+    let plain_change = (plain_after - plain_before).norm();
+    let turned = (turned_about_z(&before, yaw) - before).norm();
+    eprintln!(
+        "at the nudge (t = {:.4} s): ‖Δξ‖ = {jump:.3e}, without a nudge {plain_change:.3e}; \
+         ξ turned with the goal frame would jump by {turned:.3e} (‖ξ‖ = {:.3e})",
+        r.t,
+        before.norm()
+    );
+    assert!(
+        jump <= 2.0 * plain_change + 1e-9,
+        "the commanded twist jumps at the nudge: ‖Δξ‖ = {jump:.3e}, {:.1}× the step-to-step \
+         change without it ({plain_change:.3e})",
+        jump / plain_change
+    );
+    assert!(
+        turned > 10.0 * plain_change,
+        "the test could not tell a turned twist from a step ({turned:.3e})"
+    );
+    // From the next frame on, the new error accelerates the twist: report the changes.
+    let mut previous = (after, plain_after);
+    for k in 1..=8 {
+        let (r, p) = (nudged.step().expect("step"), plain.step().expect("step"));
+        let next = (commanded_twist(&r), commanded_twist(&p));
+        eprintln!(
+            "step {k} after the nudge{}: ‖Δξ‖ = {:.3e}, without a nudge {:.3e}",
+            if r.frame.is_some() {
+                " (camera frame)"
+            } else {
+                ""
+            },
+            (next.0 - previous.0).norm(),
+            (next.1 - previous.1).norm()
+        );
+        previous = next;
+    }
 }
 
 // ---- the panel, driven with egui_kittest ---------------------------------------------------
