@@ -11,6 +11,7 @@ use crate::closed_loop::{Controller, Gain};
 use crate::scene::FeatureSource;
 use crate::supervisor::Mode;
 use rerun::sink::LogSink;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Sender};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -97,7 +98,8 @@ pub enum RunState {
     Running,
     /// The run cannot go on (IBVS alone without features, or diverged); Reset starts again.
     Ended(String),
-    /// The loop failed (telemetry, vision); the recording holds what happened up to then.
+    /// The loop failed (telemetry, vision) or the simulation thread panicked; the recording
+    /// holds what happened up to then.
     Failed(String),
 }
 
@@ -246,9 +248,10 @@ impl Workbench {
         let session = session::Session::new(scene, options)?;
         let status = session.status_handle();
         let (commands, receiver) = mpsc::channel();
+        let published = Arc::clone(&status);
         let thread = std::thread::Builder::new()
             .name("simulation".to_owned())
-            .spawn(move || session.serve(&receiver))?;
+            .spawn(move || serve_guarded(move || session.serve(&receiver), &published))?;
         Ok(Self {
             handle: Handle { commands, status },
             thread: Some(thread),
@@ -300,11 +303,30 @@ impl Workbench {
 impl Drop for Workbench {
     fn drop(&mut self) {
         if let Some(thread) = self.thread.take() {
-            // As in `shutdown`; a panic on the thread was already reported by the panic hook.
+            // As in `shutdown`; a panic on the thread is in its status (`serve_guarded`).
             let _ended = self.send(Command::Quit);
             let _joined = thread.join();
         }
     }
+}
+
+/// The start of the message a panic on the simulation thread leaves in the status.
+const PANICKED: &str = "the simulation thread panicked";
+
+/// Run `serve` (the simulation thread's work); when it panics, publish
+/// `RunState::Failed("the simulation thread panicked: <message>")` in `status`, so that the
+/// panel shows the failure and the window ends non-zero instead of reporting a run that goes on.
+fn serve_guarded(serve: impl FnOnce(), status: &Mutex<Status>) {
+    let Err(panic) = std::panic::catch_unwind(AssertUnwindSafe(serve)) else {
+        return;
+    };
+    let message = panic
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".to_owned());
+    status.lock().unwrap_or_else(PoisonError::into_inner).state =
+        RunState::Failed(format!("{PANICKED}: {message}"));
 }
 
 /// The scene files in the folder of `scene` (itself included), sorted.
@@ -327,4 +349,50 @@ pub fn sibling_scenes(scene: &Path) -> Vec<PathBuf> {
     }
     scenes.sort();
     scenes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn running() -> Mutex<Status> {
+        Mutex::new(Status {
+            state: RunState::Running,
+            ..Status::default()
+        })
+    }
+
+    fn state(status: &Mutex<Status>) -> RunState {
+        status
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .state
+            .clone()
+    }
+
+    #[test]
+    fn a_panic_while_serving_is_published_as_a_failure_with_its_message() {
+        let status = running();
+        let step = 7;
+        serve_guarded(|| panic!("the physics blew up at step {step}"), &status);
+        assert_eq!(
+            state(&status),
+            RunState::Failed(
+                "the simulation thread panicked: the physics blew up at step 7".to_owned()
+            )
+        );
+        let status = running();
+        serve_guarded(|| panic!("a literal message"), &status);
+        assert_eq!(
+            state(&status),
+            RunState::Failed("the simulation thread panicked: a literal message".to_owned())
+        );
+    }
+
+    #[test]
+    fn serving_to_the_end_leaves_the_status_alone() {
+        let status = running();
+        serve_guarded(|| (), &status);
+        assert_eq!(state(&status), RunState::Running);
+    }
 }
