@@ -63,6 +63,25 @@ pub enum WindowError {
     /// The run failed; the recording holds what happened up to then.
     #[error("the run failed: {0}")]
     Run(String),
+    /// The run ended (or failed) before `--after`; the screenshot shows it where it ended.
+    #[error("the run ended at t = {t:.3} s before --after {after}: {reason}")]
+    EndedEarly {
+        /// Simulated time when it ended, seconds.
+        t: f64,
+        /// The `--after` asked for, seconds.
+        after: f64,
+        /// Why it ended.
+        reason: String,
+    },
+}
+
+/// Why the run has stopped for good, if it has.
+fn end_reason(state: &RunState) -> Option<String> {
+    match state {
+        RunState::Ended(why) => Some(why.clone()),
+        RunState::Failed(why) => Some(format!("it failed: {why}")),
+        RunState::Paused | RunState::Running => None,
+    }
 }
 
 /// The embedded viewer's end of the recording stream.
@@ -146,6 +165,21 @@ impl App {
                 file,
                 since: Instant::now(),
             }),
+            Shot::Waiting { file, after } => match end_reason(&status.state) {
+                // It will not reach `after`: the screenshot of what there is, then the error.
+                Some(reason) => {
+                    self.set_outcome(WindowError::EndedEarly {
+                        t: status.t,
+                        after,
+                        reason,
+                    });
+                    Some(Shot::Settling {
+                        file,
+                        since: Instant::now(),
+                    })
+                }
+                None => Some(Shot::Waiting { file, after }),
+            },
             Shot::Settling { file, since } if since.elapsed() >= SETTLE => {
                 ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::new(
                     WorkbenchScreenshot,
@@ -178,12 +212,8 @@ impl App {
                     None => Some(Shot::Requested { file }),
                 }
             }
-            waiting => Some(waiting),
+            settling => Some(settling),
         };
-        if let RunState::Failed(why) = &status.state {
-            self.set_outcome(WindowError::Run(why.clone()));
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-        }
     }
 
     fn set_outcome(&self, error: WindowError) {
@@ -302,16 +332,15 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     // Whatever closed the window, the run's summary and recording are finished here.
     let finished = workbench.shutdown();
     shown?;
-    let status = finished?;
-    if let RunState::Failed(why) = status.state {
-        return Err(WindowError::Run(why));
-    }
     let failed = outcome
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
         .take();
-    match failed {
-        Some(error) => Err(error),
-        None => Ok(()),
+    if let Some(error) = failed {
+        return Err(error);
     }
+    if let RunState::Failed(why) = finished?.state {
+        return Err(WindowError::Run(why));
+    }
+    Ok(())
 }

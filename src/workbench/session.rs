@@ -329,6 +329,9 @@ impl Session {
             self.fail(e.to_string());
             return;
         }
+        if self.ended() {
+            return;
+        }
         let t = self.active.sim.time();
         if self.until.is_some_and(|until| t + 1e-9 >= until) {
             self.state = RunState::Paused;

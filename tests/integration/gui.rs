@@ -4,8 +4,8 @@
 
 use crate::common;
 
-use std::path::Path;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 fn dmp_ibvs() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
@@ -20,23 +20,37 @@ fn png_facts(file: &Path) -> (u32, u32, usize) {
     (image.cols() as u32, image.rows() as u32, distinct.len())
 }
 
-#[test]
-fn the_window_starts_draws_and_writes_its_screenshot() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-gui-{}", std::process::id()));
+/// A scratch folder of the test's own.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dmp-ibvs-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// `dmp-ibvs gui SCENE --after AFTER --screenshot-to PNG --save RRD` under Xvfb.
+fn screenshot(dir: &Path, scene: &Path, after: &str) -> (Output, PathBuf, PathBuf) {
     let (png, rrd) = (dir.join("window.png"), dir.join("window.rrd"));
     let runtime = dir.join("xdg");
     private_dir(&runtime);
     let output = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1600x1000x24"])
         .arg(env!("CARGO_BIN_EXE_dmp-ibvs"))
-        .args(["gui", "scenes/exp1.toml", "--after", "2", "--screenshot-to"])
+        .arg("gui")
+        .arg(scene)
+        .args(["--after", after, "--screenshot-to"])
         .arg(&png)
         .arg("--save")
         .arg(&rrd)
         .env("XDG_RUNTIME_DIR", &runtime)
         .output()
         .expect("xvfb-run (make test installs it)");
+    (output, png, rrd)
+}
+
+#[test]
+fn the_window_starts_draws_and_writes_its_screenshot() {
+    let dir = scratch("gui");
+    let (output, png, rrd) = screenshot(&dir, Path::new("scenes/exp1.toml"), "2");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let (width, height, distinct) = png_facts(&png);
@@ -51,6 +65,38 @@ fn the_window_starts_draws_and_writes_its_screenshot() {
         rows.contains_key("events/summary"),
         "closing the window finished the recording"
     );
+}
+
+#[test]
+fn a_run_that_ends_before_the_screenshot_time_writes_it_and_says_why() {
+    // Experiment 1 with a divergence limit below its initial pose error: it ends at once.
+    let dir = scratch("gui-ended");
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).expect("scenes dir");
+    let assets = dir.join("assets");
+    if !assets.exists() {
+        let shipped = std::fs::canonicalize("assets").expect("assets");
+        std::os::unix::fs::symlink(shipped, &assets).expect("link assets");
+    }
+    let exp1 = std::fs::read_to_string("scenes/exp1.toml").expect("exp1.toml");
+    let scene = scenes.join("ends_at_once.toml");
+    std::fs::write(&scene, format!("{exp1}\n[limits]\nmax_pose_error = 0.01\n")).expect("write");
+    let (output, png, rrd) = screenshot(&dir, &scene, "20");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "an early end is an error: {stderr}"
+    );
+    assert!(
+        stderr.contains("the run ended at t = ")
+            && stderr.contains(" s before --after 20: diverged: ‖e_p‖ = "),
+        "{stderr}"
+    );
+    let (width, height, distinct) = png_facts(&png);
+    assert_eq!((width, height), (1600, 1000), "the whole window");
+    assert!(distinct > 20, "blank: {distinct} distinct values");
+    let rows = common::rows_per_entity(&rrd);
+    assert!(rows.contains_key("events/summary"), "{rows:#?}");
 }
 
 /// A folder only its owner may enter (what XDG_RUNTIME_DIR must be).
