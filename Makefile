@@ -11,7 +11,7 @@ DEB_PACKAGES := pkg-config libopencv-dev clang libclang-dev
 GUI_PACKAGES := libudev-dev xvfb xauth mesa-vulkan-drivers
 BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 
-.PHONY: demo test deps gui-deps install-debs viewer build gui screenshot bench assets report
+.PHONY: demo test deps gui-deps browser-deps install-debs viewer build gui screenshot web-screenshot bench assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -19,6 +19,13 @@ deps:
 
 gui-deps: deps
 	@$(MAKE) --no-print-directory install-debs PACKAGES="$(GUI_PACKAGES)"
+
+## Debian's chromium and Node's playwright-core, for the browser test of `run --serve-web`.
+browser-deps:
+	@command -v npm >/dev/null || $(MAKE) --no-print-directory install-debs PACKAGES="nodejs npm"
+	@$(MAKE) --no-print-directory install-debs PACKAGES="chromium"
+	@[ -d tests/browser/node_modules/playwright-core ] || \
+	  (cd tests/browser && npm ci --no-audit --no-fund --silent)
 
 install-debs:
 	@missing=""; for p in $(PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -54,10 +61,20 @@ gui: gui-deps
 screenshot: gui-deps
 	cargo build --release --locked
 	XDG_RUNTIME_DIR=$${XDG_RUNTIME_DIR:-$$(mktemp -d)} xvfb-run -a -s "-screen 0 1600x1000x24" \
-	  $(BIN) gui scenes/exp1.toml --screenshot-to docs/workbench.png --after 20
+	  $(BIN) gui scenes/exp1.toml --screenshot-to docs/workbench.png --after 21.9
 
-## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb).
-test: gui-deps viewer
+## The README's picture of the browser view: Experiment 1 served with --serve-web on loopback,
+## drawn by headless chromium.
+web-screenshot: build browser-deps
+	@$(BIN) run scenes/exp1.toml --serve-web --web-port 9190 --grpc-port 9977 > /tmp/dmp-ibvs-web.log & \
+	  pid=$$!; trap "kill -INT $$pid" EXIT; \
+	  until grep -q "serves its recording" /tmp/dmp-ibvs-web.log; do sleep 0.2; done; \
+	  url=$$(sed -n 's/^serving the web viewer: open //p' /tmp/dmp-ibvs-web.log); \
+	  node tests/browser/screenshot.mjs "$$url&renderer=webgl" docs/web_viewer.png 300 240
+
+## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb, the
+## web viewer in headless chromium).
+test: gui-deps browser-deps viewer
 	cargo test --release --locked
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise

@@ -1,10 +1,12 @@
-//! How many times faster than real time Experiment 1 runs headless while saving an `.rrd`.
-//! Run on one core: `taskset -c 0 cargo bench --bench realtime` (what `make bench` does). Issue
-//! 8's goal with detected features: ≥ 30× real time per core.
+//! How many times faster than real time Experiment 1 runs headless while saving an `.rrd`, with
+//! the telemetry batched (a file-only run) and delivered live (what a watching viewer gets:
+//! issue 15's every camera frame or 50 ms). Run on one core: `taskset -c 0 cargo bench --bench
+//! realtime` (what `make bench` does). Issue 8's goal with detected features: ≥ 30× real time
+//! per core.
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene::FeatureSource;
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs::telemetry::{Delivery, Sinks, Telemetry, file_sink};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -17,24 +19,34 @@ fn main() -> anyhow::Result<()> {
     for features in [FeatureSource::Detected, FeatureSource::Projected] {
         let mut scene = dmp_ibvs::scene::load(Path::new("scenes/exp1.toml"))?;
         scene.features = features;
-        bench(&scene)?;
+        for delivery in [Delivery::Batched, Delivery::Live] {
+            bench(&scene, delivery)?;
+        }
     }
     Ok(())
 }
 
-fn bench(scene: &dmp_ibvs::scene::Scene) -> anyhow::Result<()> {
+/// Telemetry writing `file`, delivered as asked.
+fn telemetry(file: &Path, delivery: Delivery) -> anyhow::Result<Telemetry> {
+    Ok(match delivery {
+        Delivery::Batched => Telemetry::open(
+            "bench",
+            &Sinks {
+                save: Some(file.to_path_buf()),
+                ..Sinks::default()
+            },
+        )?,
+        Delivery::Live => Telemetry::with_sinks("bench", vec![Box::new(file_sink(file)?)])?,
+    })
+}
+
+fn bench(scene: &dmp_ibvs::scene::Scene, delivery: Delivery) -> anyhow::Result<()> {
     let file = std::env::temp_dir().join(format!("dmp-ibvs-bench-{}.rrd", std::process::id()));
     let mut factors = Vec::with_capacity(RUNS);
     for _ in 0..RUNS {
         let mut sim = Simulation::new(scene.clone())?;
         let started = Instant::now();
-        let mut telemetry = Telemetry::open(
-            "bench",
-            &Sinks {
-                save: Some(file.clone()),
-                ..Sinks::default()
-            },
-        )?;
+        let mut telemetry = telemetry(&file, delivery)?;
         let summary = dmp_ibvs::run::run(
             &mut sim,
             scene.duration,
@@ -49,8 +61,8 @@ fn bench(scene: &dmp_ibvs::scene::Scene) -> anyhow::Result<()> {
     std::fs::remove_file(&file)?;
     factors.sort_by(f64::total_cmp);
     let median = factors[RUNS / 2];
-    let goal = match scene.features {
-        FeatureSource::Detected => format!(
+    let goal = match (scene.features, delivery) {
+        (FeatureSource::Detected, Delivery::Batched) => format!(
             " (goal ≥ {DETECTED_GOAL}×: {})",
             if median >= DETECTED_GOAL {
                 "met"
@@ -58,10 +70,10 @@ fn bench(scene: &dmp_ibvs::scene::Scene) -> anyhow::Result<()> {
                 "not met"
             }
         ),
-        FeatureSource::Projected => String::new(),
+        _ => String::new(),
     };
     println!(
-        "Experiment 1 ({} s simulated, --save, {:?} features): median {median:.1}× real time{goal} (min {:.1}×, max {:.1}×) over {RUNS} runs; .rrd {:.1} MB",
+        "Experiment 1 ({} s simulated, --save, {:?} features, {delivery:?} telemetry): median {median:.1}× real time{goal} (min {:.1}×, max {:.1}×) over {RUNS} runs; .rrd {:.1} MB",
         scene.duration,
         scene.features,
         factors[0],

@@ -6,7 +6,7 @@ use dmp_ibvs::closed_loop::{Controller, Simulation};
 use dmp_ibvs::demonstration::Demonstration;
 use dmp_ibvs::dmp;
 use dmp_ibvs::scene;
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs::telemetry::{Sinks, Telemetry, WebServe};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -25,6 +25,34 @@ struct Cli {
     command: Command,
 }
 
+/// `--serve-web` and where it listens.
+#[derive(clap::Args)]
+struct WebArgs {
+    /// Serve Rerun's web viewer and the live stream from this process; prints the URL to open.
+    /// After the run the recording stays served until Ctrl-C.
+    #[arg(long)]
+    serve_web: bool,
+    /// The web viewer's HTTP port.
+    #[arg(long, default_value_t = WebServe::default().web_port, requires = "serve_web")]
+    web_port: u16,
+    /// The stream's gRPC port (the page connects to it).
+    #[arg(long, default_value_t = WebServe::default().grpc_port, requires = "serve_web")]
+    grpc_port: u16,
+    /// The address both servers bind; 0.0.0.0 serves every interface.
+    #[arg(long, default_value_t = WebServe::default().bind, requires = "serve_web")]
+    web_bind: std::net::IpAddr,
+}
+
+impl WebArgs {
+    fn serve(&self) -> Option<WebServe> {
+        self.serve_web.then(|| WebServe {
+            bind: self.web_bind,
+            web_port: self.web_port,
+            grpc_port: self.grpc_port,
+        })
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scene's closed loop.
@@ -40,6 +68,8 @@ enum Command {
         /// Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
         #[arg(long)]
         connect: Option<String>,
+        #[command(flatten)]
+        web: WebArgs,
         /// Simulated duration in seconds (default: the scene's `duration`).
         #[arg(long)]
         duration: Option<f64>,
@@ -143,6 +173,7 @@ fn main() -> Result<()> {
             save,
             spawn,
             connect,
+            web,
             duration,
             summary_json,
             controller,
@@ -152,6 +183,7 @@ fn main() -> Result<()> {
                 save,
                 spawn,
                 connect,
+                serve_web: web.serve(),
             },
             duration,
             summary_json,
@@ -238,6 +270,10 @@ fn run(
     summary_json: Option<PathBuf>,
     controller: Controller,
 ) -> Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let handler_flag = stop.clone();
+    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     let scene = scene::load(&path)?;
     if let Some(d) = duration
         && !(d.is_finite() && d > 0.0)
@@ -257,13 +293,20 @@ fn run(
         }
     }
     let mut telemetry = Telemetry::open(&name, &sinks)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let handler_flag = stop.clone();
-    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
+    if let Some(url) = telemetry.web_url() {
+        println!("serving the web viewer: open {url}");
+    }
+    println!("running {} for {duration} s", path.display());
     let started = std::time::Instant::now();
     let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &stop)?;
     let wall = started.elapsed().as_secs_f64();
+    let interrupted = stop.load(Ordering::Relaxed);
+    if let Some(url) = telemetry.web_url().filter(|_| !interrupted) {
+        println!("the run has ended; {url} serves its recording until Ctrl-C");
+        while !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    }
     drop(telemetry);
     print!("{summary}");
     println!(
@@ -286,7 +329,7 @@ fn run(
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(&file, json).with_context(|| format!("writing {}", file.display()))?;
     }
-    if stop.load(Ordering::Relaxed) {
+    if interrupted {
         bail!(
             "interrupted at t = {:.3} s; the recording holds everything up to then",
             summary.duration

@@ -8,21 +8,51 @@ mod columns;
 mod sinks;
 mod static_scene;
 
-pub use sinks::{Sinks, TelemetryError, file_sink, has_display};
+pub use sinks::{Sinks, TelemetryError, WebServe, WebViewer, file_sink, has_display};
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;
 use nalgebra::{Isometry3, Point2};
 use rerun::RecordingStream;
+use std::time::{Duration, Instant};
 
 /// Timeline of simulated time.
 pub const SIM_TIME: &str = "sim_time";
 /// Timeline of control steps.
 pub const STEP: &str = "step";
 
+/// How soon what a step logs reaches the sinks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Delivery {
+    /// Nobody watches while it runs (a file only): per-step columns go out every
+    /// [`columns::FLUSH_ROWS`] steps, for throughput.
+    #[default]
+    Batched,
+    /// A viewer watches (the window, `--spawn`, `--connect`, `--serve-web`): the columns go out
+    /// at every camera frame, but not more often than a viewer draws ([`VIEWER_FRAME`]), and at
+    /// least every [`LIVE_PERIOD`] of wall time; the SDK's batcher ticks every 8 ms, and
+    /// [`Telemetry::send_now`] sends everything at once.
+    Live,
+}
+
+/// The longest wall time buffered rows wait for a live viewer.
+pub const LIVE_PERIOD: Duration = Duration::from_millis(50);
+
+/// One frame of a viewer drawing at 60 Hz: sends closer together than this cannot be seen, and
+/// each costs a chunk per entity (at 40× real time a send per camera frame made the run 3.4×
+/// slower and its `.rrd` 7× larger, and the web viewer fell minutes behind ingesting them).
+pub const VIEWER_FRAME: Duration = Duration::from_micros(16_667);
+
 /// A recording stream (or none) plus what it needs to remember between steps.
 pub struct Telemetry {
     rec: RecordingStream,
+    delivery: Delivery,
+    /// When the columns last went out.
+    sent: Instant,
+    /// The web viewer served beside the stream (`--serve-web`), kept alive with it.
+    web: Option<WebViewer>,
+    /// Simulated time and index of the last logged step.
+    last_step: Option<(f64, i64)>,
     present: Vec<bool>,
     /// `world/robot/<link>` of each arm link, in the arm's order (built at the first step).
     link_paths: Vec<String>,
@@ -57,6 +87,26 @@ fn transform(iso: &Isometry3<f64>) -> rerun::Transform3D {
     rerun::Transform3D::from_translation_rotation(translation, rotation)
 }
 
+/// Buffer the poses of the marker and of the goal c* that moves with it.
+fn buffer_marker(
+    columns: &mut columns::Columns,
+    sim: &Simulation,
+    world_from_marker: &Isometry3<f64>,
+    t: f64,
+    step: i64,
+) {
+    let (translation, rotation) = translation_rotation(world_from_marker);
+    columns.transform("world/marker", t, step, translation, rotation);
+    let (translation, rotation) = translation_rotation(&sim.world_from_goal);
+    columns.transform("world/goal_camera", t, step, translation, rotation);
+}
+
+/// log10 of a Lyapunov value for panel (d), where V_d (hundreds) and V_v (down to 1e-7) share
+/// one axis; a value of 0 is drawn at -300 rather than as -∞.
+fn log10(v: f64) -> f64 {
+    v.max(1e-300).log10()
+}
+
 fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
     points
         .into_iter()
@@ -66,21 +116,38 @@ fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
 
 impl Telemetry {
     /// Open the sinks and send the blueprint (nothing is sent when no sink is asked for).
+    /// Delivery is [`Delivery::Live`] when a viewer is among the sinks.
     pub fn open(name: &str, sinks: &Sinks) -> Result<Self, TelemetryError> {
-        Ok(Self::on_stream(sinks.open(name)?))
+        let (rec, web) = sinks.open(name)?;
+        let mut telemetry = Self::on_stream(rec, sinks.delivery());
+        telemetry.web = web;
+        Ok(telemetry)
     }
 
-    /// Stream to the given sinks (the workbench's viewer and file), with the default blueprint.
+    /// Stream to the given sinks (the workbench's viewer and file, and its web viewer if any),
+    /// with the default blueprint, delivered live.
     pub fn with_sinks(
         name: &str,
         sinks: Vec<Box<dyn rerun::sink::LogSink>>,
     ) -> Result<Self, TelemetryError> {
-        Ok(Self::on_stream(sinks::open_with(name, sinks)?))
+        Ok(Self::on_stream(
+            sinks::open_with(name, sinks, Delivery::Live)?,
+            Delivery::Live,
+        ))
     }
 
-    fn on_stream(rec: RecordingStream) -> Self {
+    /// The address to open in a browser, when a web viewer is served (`--serve-web`).
+    pub fn web_url(&self) -> Option<&str> {
+        self.web.as_ref().map(WebViewer::url)
+    }
+
+    fn on_stream(rec: RecordingStream, delivery: Delivery) -> Self {
         Self {
             rec,
+            delivery,
+            sent: Instant::now(),
+            web: None,
+            last_step: None,
             present: Vec::new(),
             link_paths: Vec::new(),
             columns: columns::Columns::default(),
@@ -96,13 +163,13 @@ impl Telemetry {
     }
 
     /// Log one control step, after [`Self::log_static`]: poses and signals go to column
-    /// buffers sent every [`columns::FLUSH_ROWS`] steps, camera frames and fixture changes are
-    /// logged at once.
+    /// buffers sent as [`Delivery`] says, camera frames and fixture changes are logged at once.
     pub fn log_step(&mut self, sim: &Simulation, r: &StepRecord) -> Result<(), TelemetryError> {
         if !self.rec.is_enabled() {
             return Ok(());
         }
         let (t, step) = (r.t, r.step as i64);
+        self.last_step = Some((t, step));
         let links = &sim.world.arm.links;
         if self.link_paths.len() != links.len() {
             self.link_paths = links
@@ -122,10 +189,7 @@ impl Telemetry {
         let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);
         c.transform("world/camera", t, step, translation, rotation);
         if sim.marker.moves() {
-            let (translation, rotation) = translation_rotation(&r.world_from_marker);
-            c.transform("world/marker", t, step, translation, rotation);
-            let (translation, rotation) = translation_rotation(&sim.world_from_goal);
-            c.transform("world/goal_camera", t, step, translation, rotation);
+            buffer_marker(c, sim, &r.world_from_marker, t, step);
         }
         c.scalars("signals/q", t, step, r.arm.q.iter().copied());
         c.scalars("signals/qdot", t, step, r.arm.qdot.iter().copied());
@@ -148,9 +212,11 @@ impl Telemetry {
         }
         if let Some(v_d) = r.v_d {
             c.scalars("signals/V_d", t, step, [v_d]);
+            c.scalars("signals/log10_V_d", t, step, [log10(v_d)]);
         }
         if let Some(v_v) = r.v_v {
             c.scalars("signals/V_v", t, step, [v_v]);
+            c.scalars("signals/log10_V_v", t, step, [log10(v_v)]);
         }
         c.scalars("signals/mode", t, step, [r.decision.mode.as_signal()]);
         c.scalars("signals/usable", t, step, [f64::from(u8::from(r.usable))]);
@@ -164,8 +230,13 @@ impl Telemetry {
         c.scalars("signals/compensation_left", t, step, [r.compensation_left]);
         c.scalars("signals/sigma_min", t, step, [r.sigma_min]);
         c.scalars("signals/phase", t, step, [r.phase.0, r.phase.1]);
-        if c.end_row() {
+        let full = c.end_row();
+        let since = self.sent.elapsed();
+        let live_due = self.delivery == Delivery::Live
+            && ((r.camera_frame.is_some() && since >= VIEWER_FRAME) || since >= LIVE_PERIOD);
+        if full || live_due {
             c.flush(&self.rec)?;
+            self.sent = Instant::now();
         }
 
         let rec = &self.rec;
@@ -305,6 +376,16 @@ impl Telemetry {
         Ok(())
     }
 
+    /// Log where the marker and the goal c* are now, at the last logged step, and send it: a
+    /// nudge between steps shows at once.
+    pub fn log_marker_moved(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
+        if let Some((t, step)) = self.last_step {
+            let world_from_marker = sim.marker.world_from_marker_at(sim.world.time);
+            buffer_marker(&mut self.columns, sim, &world_from_marker, t, step);
+        }
+        self.send_now()
+    }
+
     /// Log a switch (or a hold) with its reason on the event log and the mode lane.
     pub fn log_event(
         &self,
@@ -317,6 +398,12 @@ impl Telemetry {
             "events/switch",
             &rerun::TextLog::new(format!("t = {:.3} s: {text}", r.t)).with_level(level),
         )?;
+        if switched && let Some(v_sigma) = r.v_d.or(r.v_v) {
+            self.rec.log(
+                "signals/log10_V_switch",
+                &rerun::Scalars::single(log10(v_sigma)),
+            )?;
+        }
         if switched || r.step == 0 {
             let state = match r.decision.mode {
                 crate::supervisor::Mode::Dmp => "DMP",
@@ -353,6 +440,17 @@ impl Telemetry {
         self.rec
             .log(path, &rerun::TextLog::new(text).with_level(level))?;
         Ok(())
+    }
+
+    /// Send everything buffered towards the sinks now, without waiting for them: what a
+    /// viewer shows catches up with the last logged step (the workbench calls it after every
+    /// command and whenever time stops).
+    pub fn send_now(&mut self) -> Result<(), TelemetryError> {
+        self.columns.flush(&self.rec)?;
+        self.sent = Instant::now();
+        self.rec
+            .flush_async()
+            .map_err(|e| TelemetryError::Flush(e.to_string()))
     }
 
     /// Send the buffered columns and flush every sink; files get their footer when the stream

@@ -4,17 +4,77 @@
 //! newest data; the time, blueprint and selection panels start collapsed to leave room for the
 //! plots.
 
-use super::SIM_TIME;
-use rerun::blueprint::components::{PanelState, PlayState};
+use super::{SIM_TIME, TelemetryError};
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
+use rerun::blueprint::components::{LinkAxis, PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView,
-    Spatial3DView, StateTimelineView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
+    SelectionPanel, Spatial2DView, Spatial3DView, StateTimelineView, Tabs, TextLogView, TimePanel,
+    TimeSeriesView, Vertical,
 };
+use rerun::external::arrow::array::{Array as _, StringArray};
+use rerun::log::{Chunk, LogMsg, RowId};
+use rerun::{RecordingStreamBuilder, StoreKind};
 
 fn series(name: &str, contents: &[&str]) -> ContainerLike {
     TimeSeriesView::new(name)
         .with_contents(contents.iter().map(|c| c.to_string()))
         .into()
+}
+
+/// The blueprint as messages for `RecordingStream::send_blueprint`, made the recording's
+/// default and active (the web viewer otherwise keeps the layout it guessed before the
+/// blueprint was ingested), with the mode lane's time axis linked to the global one. The 0.36 Rust API has no
+/// setter for a state timeline's time axis; left alone, the lane keeps the range it auto-fitted
+/// when first drawn (the first seconds of a live run), while linked it spans the whole timeline
+/// so far, so σ at the time cursor is the σ of that step.
+pub fn default_blueprint_messages()
+-> Result<(Vec<LogMsg>, BlueprintActivationCommand), TelemetryError> {
+    let (memory, storage) = RecordingStreamBuilder::new("dmp-ibvs").memory()?;
+    let activation = BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    };
+    default_blueprint().send(&memory, activation)?;
+    memory
+        .flush_blocking()
+        .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+    let mut command = None;
+    let mut messages = Vec::new();
+    for message in storage.take() {
+        match message {
+            LogMsg::BlueprintActivationCommand(c) => command = Some(c),
+            m if m.store_id().kind() == StoreKind::Blueprint => messages.push(m),
+            _ => {}
+        }
+    }
+    let command = command.ok_or_else(|| {
+        TelemetryError::Flush("the SDK sent the blueprint without its activation".into())
+    })?;
+    if let Some(lane) = messages.iter().find_map(state_timeline_path) {
+        let time_axis = TimeAxis::new().with_link(LinkAxis::LinkToGlobal);
+        let timepoint = [(rerun::Timeline::new_sequence("blueprint"), 0)];
+        let chunk = Chunk::builder(format!("{lane}/TimeAxis"))
+            .with_archetype(RowId::new(), timepoint, &time_axis)
+            .build()
+            .and_then(|chunk| chunk.to_arrow_msg())
+            .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+        messages.push(LogMsg::ArrowMsg(command.blueprint_id.clone(), chunk));
+    }
+    Ok((messages, command))
+}
+
+/// The blueprint path of the state timeline view, if `message` logs it.
+fn state_timeline_path(message: &LogMsg) -> Option<String> {
+    let LogMsg::ArrowMsg(_, arrow) = message else {
+        return None;
+    };
+    let chunk = Chunk::from_arrow_msg(arrow).ok()?;
+    let class = chunk.raw_component_array(ViewBlueprint::descriptor_class_identifier().component)?;
+    let names = class.as_any().downcast_ref::<StringArray>()?;
+    let is_lane = (0..names.len()).any(|i| names.value(i) == "StateTimeline");
+    is_lane.then(|| chunk.entity_path().to_string())
 }
 
 /// The blueprint sent with every recording.
@@ -30,7 +90,14 @@ pub fn default_blueprint() -> Blueprint {
         series("(a) camera acceleration", &["signals/accel"]),
         series("(b) pose error e_p", &["signals/e_p"]),
         series("(c) image error e_i", &["signals/e_i"]),
-        series("(d) Lyapunov V_d, V_v", &["signals/V_d", "signals/V_v"]),
+        series(
+            "(d) Lyapunov log10 V_d, log10 V_v; ◆ switches",
+            &[
+                "signals/log10_V_d",
+                "signals/log10_V_v",
+                "signals/log10_V_switch",
+            ],
+        ),
     ]);
     let lane = StateTimelineView::new("mode σ and occluders")
         .with_contents(["events/mode".to_owned(), "events/occluders/**".to_owned()]);
@@ -50,10 +117,11 @@ pub fn default_blueprint() -> Blueprint {
                 "signals/mode",
             ],
         ),
+        series("Lyapunov V_d, V_v (linear)", &["signals/V_d", "signals/V_v"]),
         series("panel actions", &["signals/ui/**"]),
     ]);
     let plots = Vertical::new([figures.into(), lane.into(), more.into()])
-        .with_row_shares([0.64, 0.1, 0.26]);
+        .with_row_shares([0.58, 0.17, 0.25]);
     Blueprint::new(Horizontal::new([plots.into(), scene.into()]).with_column_shares([0.62, 0.38]))
         .with_time_panel(
             TimePanel::new()

@@ -6,7 +6,8 @@ use super::{SIM_TIME, STEP, TelemetryError};
 use rerun::RecordingStream;
 use std::collections::BTreeMap;
 
-/// Control steps buffered before the columns are sent (2 s of simulated time at 120 Hz).
+/// Control steps buffered before the columns are sent when nobody watches live (2 s of
+/// simulated time at 120 Hz): a file-only run.
 pub const FLUSH_ROWS: usize = 240;
 
 #[derive(Default)]
@@ -88,7 +89,7 @@ impl Columns {
         series.index.push(t, step);
     }
 
-    /// Count a finished step; true when it is time to flush.
+    /// Count a finished step; true when [`FLUSH_ROWS`] steps are buffered.
     pub fn end_row(&mut self) -> bool {
         self.rows += 1;
         self.rows >= FLUSH_ROWS

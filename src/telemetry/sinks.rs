@@ -1,10 +1,10 @@
-//! Where the recording goes: an `.rrd` file, a viewer spawned here, a running viewer, any mix of
-//! them, or nowhere.
+//! Where the recording goes: an `.rrd` file, a viewer spawned here, a running viewer, a web
+//! viewer served from this process, any mix of them, or nowhere.
 
-use super::blueprint;
+use super::{Delivery, blueprint};
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
-use std::net::{TcpStream, ToSocketAddrs};
+use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -17,6 +17,44 @@ pub struct Sinks {
     pub spawn: bool,
     /// `--connect URL`: stream to a running viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
     pub connect: Option<String>,
+    /// `--serve-web`: serve Rerun's web viewer and the live stream from this process.
+    pub serve_web: Option<WebServe>,
+}
+
+/// Where `--serve-web` listens: the web viewer's page over HTTP and the stream over gRPC, on
+/// one address.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WebServe {
+    /// `--web-bind`: the address both servers bind (127.0.0.1 unless told otherwise).
+    pub bind: IpAddr,
+    /// `--web-port`: the web viewer's HTTP port.
+    pub web_port: u16,
+    /// `--grpc-port`: the stream's gRPC port, which the page connects to.
+    pub grpc_port: u16,
+}
+
+impl Default for WebServe {
+    fn default() -> Self {
+        Self {
+            bind: IpAddr::from([127, 0, 0, 1]),
+            web_port: 9090,
+            grpc_port: rerun::DEFAULT_SERVER_PORT,
+        }
+    }
+}
+
+/// The web viewer being served (until dropped), and the address to open.
+pub struct WebViewer {
+    /// `http://…/?url=rerun%2Bhttp://…/proxy`: the page, told where the stream is.
+    url: String,
+    _server: re_web_viewer_server::WebViewerServer,
+}
+
+impl WebViewer {
+    /// The address to open in a browser.
+    pub fn url(&self) -> &str {
+        &self.url
+    }
 }
 
 /// Telemetry could not be set up or written.
@@ -62,6 +100,19 @@ pub enum TelemetryError {
     /// Flushing failed.
     #[error("rerun: flush failed: {0}")]
     Flush(String),
+    /// A `--serve-web` port cannot be bound.
+    #[error("--serve-web: cannot listen on {address} ({flag}): {message}")]
+    Listen {
+        /// The flag that names the port.
+        flag: &'static str,
+        /// The address.
+        address: SocketAddr,
+        /// Why.
+        message: String,
+    },
+    /// The web viewer could not be served.
+    #[error("--serve-web: cannot serve the web viewer: {0}")]
+    WebViewer(String),
 }
 
 /// A sink writing an `.rrd` file at `path`.
@@ -121,16 +172,82 @@ fn grpc_sink(url: &str) -> Result<GrpcSink, TelemetryError> {
     Ok(GrpcSink::new(uri))
 }
 
+/// Fail unless `address` can be listened on now (the servers bind on their own threads and
+/// only log a failure there).
+fn check_free(flag: &'static str, address: SocketAddr) -> Result<(), TelemetryError> {
+    TcpListener::bind(address)
+        .map(drop)
+        .map_err(|e| TelemetryError::Listen {
+            flag,
+            address,
+            message: e.to_string(),
+        })
+}
+
+impl WebServe {
+    /// The gRPC server sink that buffers the stream for every page that connects (late ones
+    /// get the whole recording), and the web viewer's page pointed at it.
+    pub fn open(&self) -> Result<(Box<dyn LogSink>, WebViewer), TelemetryError> {
+        let grpc = SocketAddr::new(self.bind, self.grpc_port);
+        check_free("--grpc-port", grpc)?;
+        check_free("--web-port", SocketAddr::new(self.bind, self.web_port))?;
+        let sink = rerun::grpc_server::GrpcServerSink::new(
+            &self.bind.to_string(),
+            self.grpc_port,
+            rerun::ServerOptions::default(),
+        )
+        .map_err(|e| TelemetryError::WebViewer(e.to_string()))?;
+        let stream = format!("rerun+http://{grpc}/proxy");
+        let server = rerun::web_viewer::WebViewerConfig {
+            bind_ip: self.bind.to_string(),
+            web_port: re_web_viewer_server::WebViewerServerPort(self.web_port),
+            connect_to: vec![stream.clone()],
+            open_browser: false,
+            ..Default::default()
+        }
+        .host_web_viewer()
+        .map_err(|e| TelemetryError::WebViewer(e.to_string()))?;
+        let encoded: String = stream
+            .bytes()
+            .map(|b| match b {
+                b'+' => "%2B".to_owned(),
+                _ => char::from(b).to_string(),
+            })
+            .collect();
+        let url = format!("{}/?url={encoded}", server.server_url());
+        Ok((
+            Box::new(sink),
+            WebViewer {
+                url,
+                _server: server,
+            },
+        ))
+    }
+}
+
 impl Sinks {
     /// Whether any sink is asked for.
     pub fn any(&self) -> bool {
-        self.save.is_some() || self.spawn || self.connect.is_some()
+        self.save.is_some() || self.spawn || self.connect.is_some() || self.serve_web.is_some()
     }
 
-    /// Open a recording stream on every requested sink, with the default blueprint.
-    pub fn open(&self, name: &str) -> Result<RecordingStream, TelemetryError> {
+    /// [`Delivery::Live`] when a viewer is among the sinks, [`Delivery::Batched`] otherwise.
+    pub fn delivery(&self) -> Delivery {
+        if self.spawn || self.connect.is_some() || self.serve_web.is_some() {
+            Delivery::Live
+        } else {
+            Delivery::Batched
+        }
+    }
+
+    /// Open a recording stream on every requested sink, with the default blueprint; the web
+    /// viewer too, when one is served (it serves until dropped).
+    pub(super) fn open(
+        &self,
+        name: &str,
+    ) -> Result<(RecordingStream, Option<WebViewer>), TelemetryError> {
         if !self.any() {
-            return Ok(RecordingStream::disabled());
+            return Ok((RecordingStream::disabled(), None));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = &self.save {
@@ -149,19 +266,34 @@ impl Sinks {
             check_reachable(url)?;
             sinks.push(Box::new(grpc_sink(url)?));
         }
-        open_with(name, sinks)
+        let web = match &self.serve_web {
+            Some(serve) => {
+                let (sink, web) = serve.open()?;
+                sinks.push(sink);
+                Some(web)
+            }
+            None => None,
+        };
+        Ok((open_with(name, sinks, self.delivery())?, web))
     }
 }
 
-/// A recording stream with the default blueprint on the given sinks.
+/// A recording stream with the default blueprint on the given sinks; a live one batches for
+/// 8 ms at most whatever the sinks would prefer (a file beside a viewer asks for 200 ms).
 pub(super) fn open_with(
     name: &str,
     sinks: Vec<Box<dyn LogSink>>,
+    delivery: Delivery,
 ) -> Result<RecordingStream, TelemetryError> {
-    Ok(RecordingStreamBuilder::new("dmp-ibvs")
-        .recording_name(name)
-        .with_default_blueprint(blueprint::default_blueprint())
-        .set_sinks(sinks)?)
+    let builder = RecordingStreamBuilder::new("dmp-ibvs").recording_name(name);
+    let builder = match delivery {
+        Delivery::Live => builder.batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY),
+        Delivery::Batched => builder,
+    };
+    let rec = builder.set_sinks(sinks)?;
+    let (messages, activation) = blueprint::default_blueprint_messages()?;
+    rec.send_blueprint(messages, activation);
+    Ok(rec)
 }
 
 #[cfg(test)]

@@ -126,6 +126,16 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     )?;
     named_series(rec, "signals/supervisor", &["N_sigma", "t_e", "t_c"])?;
     named_series(rec, "signals/phase", &["z_p", "z_o"])?;
+    named_series(rec, "signals/log10_V_d", &["log10 V_d"])?;
+    named_series(rec, "signals/log10_V_v", &["log10 V_v"])?;
+    rec.log_static(
+        "signals/log10_V_switch",
+        &rerun::SeriesPoints::new()
+            .with_names(["switch"])
+            .with_markers([rerun::components::MarkerShape::Diamond])
+            .with_marker_sizes([8.0])
+            .with_colors([[255, 255, 255]]),
+    )?;
     Ok(())
 }
 

@@ -1,6 +1,7 @@
 //! The `dmp-ibvs` binary: clear errors on bad input, `train`, and an interrupted run that still
 //! leaves a complete recording.
 
+use crate::common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -140,29 +141,17 @@ fn connect_to_no_viewer_fails_fast_with_a_clear_message() {
 fn an_interrupted_run_leaves_a_complete_recording() {
     let dir = scratch("interrupt");
     let file = dir.join("long.rrd");
-    let child = binary()
-        .args(["run", "scenes/exp1.toml", "--duration", "100000", "--save"])
-        .arg(&file)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("spawn");
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(status.success());
-    let output = child.wait_with_output().expect("wait");
-    assert!(
-        !output.status.success(),
-        "an interrupted run exits non-zero"
+    let mut run = common::Watched::spawn(
+        binary()
+            .args(["run", "scenes/exp1.toml", "--duration", "100000", "--save"])
+            .arg(&file),
     );
-    assert!(
-        stderr(&output).contains("interrupted at t ="),
-        "{}",
-        stderr(&output)
-    );
+    // The run prints this once the Ctrl-C handler is installed and the loop is about to start.
+    run.wait_for_line("running scenes/exp1.toml", std::time::Duration::from_secs(60));
+    run.interrupt();
+    let (status, _, stderr) = run.finish(std::time::Duration::from_secs(60));
+    assert!(!status.success(), "an interrupted run exits non-zero");
+    assert!(stderr.contains("interrupted at t ="), "{stderr}");
     // Every message decodes, and the file ends with its footer (the manifest it carries).
     use rerun::external::re_log_encoding::DecoderApp;
     let reader = std::io::BufReader::new(std::fs::File::open(&file).expect("rrd"));

@@ -85,3 +85,95 @@ pub fn rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize>
     }
     rows
 }
+
+/// A child process whose standard output is read line by line on a thread, so that a test
+/// waits for a sign from it instead of sleeping a fixed time.
+pub struct Watched {
+    /// The process.
+    pub child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    /// Every line read so far.
+    pub seen: Vec<String>,
+}
+
+impl Watched {
+    /// Start `command` with its standard output and error piped.
+    pub fn spawn(command: &mut std::process::Command) -> Self {
+        use std::io::BufRead as _;
+        use std::process::Stdio;
+        let mut child = command
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let (sender, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+                if sender.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            child,
+            lines,
+            seen: Vec::new(),
+        }
+    }
+
+    /// The first line (from now on) that contains `needle`; fails the test with what was read
+    /// when none comes within `timeout` or the output ends.
+    pub fn wait_for_line(&mut self, needle: &str, timeout: std::time::Duration) -> String {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    self.seen.push(line.clone());
+                    if line.contains(needle) {
+                        return line;
+                    }
+                }
+                Err(_) => panic!(
+                    "no line with `{needle}` within {timeout:?}; read:\n{}",
+                    self.seen.join("\n")
+                ),
+            }
+        }
+    }
+
+    /// Send SIGINT (what Ctrl-C sends).
+    pub fn interrupt(&self) {
+        let status = std::process::Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status()
+            .expect("kill");
+        assert!(status.success());
+    }
+
+    /// Wait for the process to end (killing it after `timeout`); its status, the rest of its
+    /// standard output, and its standard error.
+    pub fn finish(mut self, timeout: std::time::Duration) -> (std::process::ExitStatus, String, String) {
+        use std::io::Read as _;
+        let deadline = std::time::Instant::now() + timeout;
+        let status = loop {
+            if let Some(status) = self.child.try_wait().expect("try_wait") {
+                break status;
+            }
+            if std::time::Instant::now() >= deadline {
+                let _killed = self.child.kill();
+                panic!("still running after {timeout:?}; read:\n{}", self.seen.join("\n"));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        while let Ok(line) = self.lines.recv_timeout(std::time::Duration::from_millis(500)) {
+            self.seen.push(line);
+        }
+        let mut stderr = String::new();
+        if let Some(mut pipe) = self.child.stderr.take() {
+            let _read = pipe.read_to_string(&mut stderr);
+        }
+        (status, self.seen.join("\n"), stderr)
+    }
+}

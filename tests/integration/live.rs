@@ -1,0 +1,143 @@
+//! Live means live (issue 15): what reaches a viewer's sink is the step the loop is at. The
+//! workbench streams into an in-process sink (the real SDK's CallbackSink, as the window's
+//! viewer channel would), and after Pause, Step and a nudge the arm, camera and signals it
+//! holds reach the step the status reports, without another step being run.
+
+use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
+use rerun::log::{Chunk, LogMsg};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// The newest `step` index each entity of the recording has received.
+type Newest = Arc<Mutex<BTreeMap<String, i64>>>;
+
+/// The last translation logged for `world/marker`, world, m.
+type MarkerAt = Arc<Mutex<Option<[f32; 3]>>>;
+
+/// The last row's translation in a chunk of Transform3D columns.
+fn last_translation(chunk: &Chunk) -> Option<[f32; 3]> {
+    use rerun::external::arrow::array::{Array as _, FixedSizeListArray, Float32Array};
+    let component = rerun::Transform3D::descriptor_translation().component;
+    let column = chunk.raw_component_array(component)?;
+    let list = column.as_any().downcast_ref::<FixedSizeListArray>()?;
+    let last = list.value(list.len().checked_sub(1)?);
+    let values = last.as_any().downcast_ref::<Float32Array>()?;
+    Some([values.value(0), values.value(1), values.value(2)])
+}
+
+fn watching_sink(newest: &Newest, marker: &MarkerAt) -> Arc<dyn rerun::sink::LogSink> {
+    let newest = Arc::clone(newest);
+    let marker = Arc::clone(marker);
+    Arc::new(rerun::sink::CallbackSink::new(move |messages: &[LogMsg]| {
+        let mut newest = newest.lock().expect("not poisoned");
+        for message in messages {
+            let LogMsg::ArrowMsg(_, arrow) = message else {
+                continue;
+            };
+            let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
+                continue;
+            };
+            let Some(steps) = chunk.timelines().get(&"step".into()) else {
+                continue;
+            };
+            let path = chunk.entity_path().to_string();
+            if path == "/world/marker"
+                && let Some(at) = last_translation(&chunk)
+            {
+                *marker.lock().expect("not poisoned") = Some(at);
+            }
+            let step = steps.time_range().max().as_i64();
+            let entry = newest.entry(path.trim_start_matches('/').to_owned()).or_insert(step);
+            *entry = (*entry).max(step);
+        }
+    }))
+}
+
+/// The entities that must show the step the loop is at.
+const WATCHED: [&str; 5] = [
+    "world/camera",
+    "world/robot/right_lower_forearm",
+    "signals/e_p",
+    "signals/q",
+    "signals/accel",
+];
+
+/// Wait (bounded) until every watched entity has reached the status' step; the entities that
+/// lag and their newest step otherwise.
+fn lagging(newest: &Newest, status: &Status) -> Vec<(String, Option<i64>)> {
+    let step = status.steps as i64 - 1;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let behind: Vec<(String, Option<i64>)> = {
+            let newest = newest.lock().expect("not poisoned");
+            WATCHED
+                .iter()
+                .filter(|path| newest.get(**path).is_none_or(|s| *s < step))
+                .map(|path| (path.to_string(), newest.get(*path).copied()))
+                .collect()
+        };
+        if behind.is_empty() || Instant::now() >= deadline {
+            return behind;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn wait(w: &Workbench, what: &str, done: impl Fn(&Status) -> bool) -> Status {
+    let (reached, status) = w.wait_for(Duration::from_secs(120), done);
+    assert!(reached, "{what}: {status:#?}");
+    status
+}
+
+#[test]
+fn the_viewer_holds_the_step_the_loop_is_at_after_pause_step_and_nudge() {
+    let newest: Newest = Arc::default();
+    let marker: MarkerAt = Arc::default();
+    let w = Workbench::start(
+        Path::new("scenes/exp1.toml"),
+        Options {
+            sinks: vec![watching_sink(&newest, &marker)],
+            run: true,
+            speed: Speed::Fastest,
+        },
+    )
+    .expect("workbench");
+    wait(&w, "running", |s| s.t > 3.3);
+    w.send(Command::Pause).expect("running");
+    let paused = wait(&w, "paused", |s| s.state == RunState::Paused);
+    let behind = lagging(&newest, &paused);
+    assert!(behind.is_empty(), "after Pause at step {}: {behind:?}", paused.steps - 1);
+
+    let before = paused.steps;
+    w.send(Command::Step).expect("running");
+    let stepped = wait(&w, "stepped", |s| s.steps > before);
+    let behind = lagging(&newest, &stepped);
+    assert!(behind.is_empty(), "after Step at step {}: {behind:?}", stepped.steps - 1);
+
+    w.send(Command::NudgeMarker {
+        dx: 0.01,
+        dy: 0.0,
+        yaw: 0.0,
+    })
+    .expect("running");
+    let nudged = wait(&w, "nudged", |s| s.marker[0] != stepped.marker[0]);
+    assert_eq!(nudged.steps, stepped.steps, "a nudge runs no step");
+    let behind = lagging(&newest, &nudged);
+    assert!(behind.is_empty(), "after the nudge: {behind:?}");
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let drawn = loop {
+        let drawn = *marker.lock().expect("not poisoned");
+        let moved = drawn.is_some_and(|p| (f64::from(p[0]) - nudged.marker[0]).abs() < 1e-4);
+        if moved || Instant::now() >= deadline {
+            break drawn;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(
+        drawn.is_some_and(|p| (f64::from(p[0]) - nudged.marker[0]).abs() < 1e-4),
+        "the marker is drawn where the nudge put it ({:?}), not at {drawn:?}",
+        nudged.marker
+    );
+}
