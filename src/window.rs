@@ -4,6 +4,7 @@
 //! no second process; `--save` tees the same stream into a file.
 
 use dmp_ibvs::telemetry::{TelemetryError, file_sink, has_display};
+use dmp_ibvs::workbench::interrupt::{Interrupt, watch_stop};
 use dmp_ibvs::workbench::panel::Panel;
 use dmp_ibvs::workbench::{
     Command, Handle, Options, RunState, Speed, Status, Workbench, WorkbenchError,
@@ -19,6 +20,18 @@ use std::time::{Duration, Instant};
 /// How long the window waits, once the run has reached `--after`, for the viewer to draw the
 /// newest data before the screenshot.
 const SETTLE: Duration = Duration::from_millis(1500);
+
+/// The longest a flush waits for the embedded viewer to take in what was sent to it.
+const VIEWER_FLUSH: Duration = Duration::from_secs(1);
+
+/// How long the window has, after Ctrl-C, to close by itself before the process is ended.
+const CLOSE_GRACE: Duration = Duration::from_secs(2);
+
+/// How long an ended process waits for the simulation thread to finish the recording.
+const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The exit status of a process ended by Ctrl-C (128 + SIGINT).
+const INTERRUPTED: i32 = 130;
 
 /// What `dmp-ibvs gui` was asked for.
 #[derive(Debug, Clone)]
@@ -63,6 +76,12 @@ pub enum WindowError {
     /// The run failed; the recording holds what happened up to then.
     #[error("the run failed: {0}")]
     Run(String),
+    /// Ctrl-C closed the window.
+    #[error("interrupted at t = {t:.3} s; the recording holds everything up to then")]
+    Interrupted {
+        /// Simulated time then, seconds.
+        t: f64,
+    },
     /// The run ended (or failed) before `--after`; the screenshot shows it where it ended.
     #[error("the run ended at t = {t:.3} s before --after {after}: {reason}")]
     EndedEarly {
@@ -94,10 +113,12 @@ impl LogSink for ViewerSink {
     }
 
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
-        match self.0.flush_blocking(timeout) {
+        match self.0.flush_blocking(timeout.min(VIEWER_FLUSH)) {
             // The window closed first: nothing is left to show the data; the file has it.
             Ok(()) | Err(re_log_channel::FlushError::Closed) => Ok(()),
-            Err(e) => Err(SinkFlushError::failed(e.to_string())),
+            // Everything is in the channel; a viewer that is not redrawn (minimised) takes it
+            // when it is, and a finishing run does not wait for that.
+            Err(re_log_channel::FlushError::Timeout) => Ok(()),
         }
     }
 
@@ -123,7 +144,6 @@ struct App {
     viewer: re_viewer::App,
     panel: Panel,
     workbench: Handle,
-    stop: Arc<AtomicBool>,
     shot: Option<Shot>,
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
 }
@@ -245,15 +265,52 @@ impl eframe::App for App {
             });
         self.viewer.ui(ui, frame);
         self.advance_shot(ui.ctx(), &status);
-        if self.stop.load(Ordering::Relaxed) {
-            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
-        }
         ui.ctx().request_repaint_after(Duration::from_millis(50));
     }
 
     fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
         self.viewer.logic(ctx, frame);
     }
+}
+
+/// Start the thread that ends the window on Ctrl-C even when it is not redrawn (minimised):
+/// it asks the window to close and to redraw, and when the window is still there after
+/// [`CLOSE_GRACE`], finishes the run itself and ends the process with status 130.
+fn watch_ctrl_c(
+    ctx: egui::Context,
+    workbench: Handle,
+    stop: Arc<AtomicBool>,
+    closed: Arc<AtomicBool>,
+) -> std::io::Result<()> {
+    let close = move || {
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        ctx.request_repaint();
+    };
+    std::thread::Builder::new()
+        .name("ctrl-c".to_owned())
+        .spawn(move || {
+            let outcome = watch_stop(
+                &stop,
+                &closed,
+                &workbench,
+                &close,
+                CLOSE_GRACE,
+                FINISH_TIMEOUT,
+            );
+            if let Interrupt::Forced { finished } = outcome {
+                let recording = if finished {
+                    "the run and its recording are finished"
+                } else {
+                    "the simulation thread did not finish the recording in time"
+                };
+                eprintln!(
+                    "interrupted: the window did not close within {} s; {recording}",
+                    CLOSE_GRACE.as_secs_f64()
+                );
+                std::process::exit(INTERRUPTED);
+            }
+        })
+        .map(drop)
 }
 
 /// Open the window on a scene and run until it is closed (or Ctrl-C raises `stop`, or the
@@ -298,6 +355,9 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     let app_outcome = Arc::clone(&outcome);
     let shot = screenshot.map(|(file, after)| Shot::Waiting { file, after });
     let handle = workbench.handle();
+    let interrupted = Arc::clone(&stop);
+    let closed = Arc::new(AtomicBool::new(false));
+    let window_closed = Arc::clone(&closed);
     let startup = re_viewer::StartupOptions {
         persist_state: false,
         hide_welcome_screen: true,
@@ -308,6 +368,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
         native,
         Box::new(move |cc| {
             re_viewer::customize_eframe_and_setup_renderer(cc)?;
+            watch_ctrl_c(cc.egui_ctx.clone(), handle.clone(), stop, window_closed)?;
             let mut viewer = re_viewer::App::new(
                 main_thread,
                 re_viewer::build_info(),
@@ -322,13 +383,13 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
                 viewer,
                 panel: Panel::default(),
                 workbench: handle,
-                stop,
                 shot,
                 outcome: app_outcome,
             }))
         }),
     )
     .map_err(|e| WindowError::Window(e.to_string()));
+    closed.store(true, Ordering::Release);
     // Whatever closed the window, the run's summary and recording are finished here.
     let finished = workbench.shutdown();
     shown?;
@@ -339,8 +400,12 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     if let Some(error) = failed {
         return Err(error);
     }
-    if let RunState::Failed(why) = finished?.state {
+    let status = finished?;
+    if let RunState::Failed(why) = status.state {
         return Err(WindowError::Run(why));
+    }
+    if interrupted.load(Ordering::Relaxed) {
+        return Err(WindowError::Interrupted { t: status.t });
     }
     Ok(())
 }

@@ -5,6 +5,7 @@
 
 mod session;
 
+pub mod interrupt;
 pub mod panel;
 
 use crate::closed_loop::{Controller, Gain};
@@ -13,6 +14,7 @@ use crate::supervisor::Mode;
 use rerun::sink::LogSink;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Sender};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
@@ -223,6 +225,8 @@ pub struct Workbench {
 pub struct Handle {
     commands: Sender<Command>,
     status: Arc<Mutex<Status>>,
+    /// Raised when the simulation thread is done (its run finished, or it panicked).
+    finished: Arc<AtomicBool>,
 }
 
 impl Handle {
@@ -240,6 +244,12 @@ impl Handle {
             .unwrap_or_else(PoisonError::into_inner)
             .clone()
     }
+
+    /// Whether the simulation thread is done: the run's summary and recording finished (or
+    /// it panicked).
+    pub fn finished(&self) -> bool {
+        self.finished.load(Ordering::Acquire)
+    }
 }
 
 impl Workbench {
@@ -249,11 +259,20 @@ impl Workbench {
         let status = session.status_handle();
         let (commands, receiver) = mpsc::channel();
         let published = Arc::clone(&status);
+        let finished = Arc::new(AtomicBool::new(false));
+        let done = Arc::clone(&finished);
         let thread = std::thread::Builder::new()
             .name("simulation".to_owned())
-            .spawn(move || serve_guarded(move || session.serve(&receiver), &published))?;
+            .spawn(move || {
+                serve_guarded(move || session.serve(&receiver), &published);
+                done.store(true, Ordering::Release);
+            })?;
         Ok(Self {
-            handle: Handle { commands, status },
+            handle: Handle {
+                commands,
+                status,
+                finished,
+            },
             thread: Some(thread),
         })
     }
