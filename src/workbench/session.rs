@@ -151,9 +151,13 @@ impl Session {
                     break;
                 }
                 self.apply(command);
+                self.send_now();
             }
             if self.state == RunState::Running {
                 self.advance();
+                if self.state != RunState::Running {
+                    self.send_now();
+                }
             }
             // While time runs, the status goes out at most every PUBLISH (a step can be far
             // shorter); after a command, or when time stops, at once.
@@ -204,17 +208,21 @@ impl Session {
             Command::NudgeMarker { dx, dy, yaw } => {
                 self.active.sim.nudge_marker(*dx, *dy, *yaw);
                 let p = self.active.sim.marker_position();
-                self.log_ui(
-                    t,
-                    &format!(
-                        "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
-                        yaw.to_degrees(),
-                        p.x,
-                        p.y,
-                        p.z
-                    ),
-                    None,
-                )
+                let a = &mut self.active;
+                let drawn = a.telemetry.log_marker_moved(&a.sim).map_err(RunError::from);
+                drawn.and_then(|()| {
+                    self.log_ui(
+                        t,
+                        &format!(
+                            "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
+                            yaw.to_degrees(),
+                            p.x,
+                            p.y,
+                            p.z
+                        ),
+                        None,
+                    )
+                })
             }
             Command::Scene(path) => self.restart(path.clone()),
             Command::Quit => Ok(()),
@@ -394,6 +402,16 @@ impl Session {
 
     fn fail(&mut self, message: String) {
         self.state = RunState::Failed(message);
+    }
+
+    /// Push what the recording has buffered to the viewer now (after a command, and when time
+    /// stops), so that it shows the state the panel does. A failure already shown stays.
+    fn send_now(&mut self) {
+        if let Err(e) = self.active.telemetry.send_now()
+            && !matches!(self.state, RunState::Failed(_))
+        {
+            self.fail(e.to_string());
+        }
     }
 
     fn log_ui(&self, t: f64, text: &str, value: Option<(&str, f64)>) -> Result<(), RunError> {
