@@ -5,6 +5,7 @@
 mod common;
 
 mod cli;
+mod docs;
 mod dmp_reproduction;
 mod experiment1;
 mod experiments_2_3;
