@@ -9,7 +9,9 @@ mod spec;
 mod validate;
 
 pub use spec::*;
-pub use validate::{ARUCO_DICTIONARIES, Invalid, iota_lower_below_upper, positive};
+pub use validate::{
+    ARUCO_DICTIONARIES, Invalid, check_switch_counts, iota_lower_below_upper, positive,
+};
 
 use std::path::{Path, PathBuf};
 

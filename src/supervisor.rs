@@ -1,7 +1,7 @@
 //! Algorithm 1: switching between IBVS and the DMP on feature visibility, keeping the
 //! average-dwell-time condition (eq:Dwell_time_condition) with the compensation time `t_c`.
 
-use crate::scene::{Invalid, SupervisorReading, SupervisorSpec};
+use crate::scene::{SupervisorReading, SupervisorSpec};
 
 /// The active subsystem σ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -67,24 +67,6 @@ pub fn average_dwell_time(mu: f64, beta: f64, epsilon: f64) -> f64 {
     mu.ln() / (beta - epsilon)
 }
 
-/// Algorithm 1's counts as the paper sets them: N_0 ≥ 1 (line 1) and N̄ > N_0. With N_0 ≥ N̄ the
-/// compensation `(N_σ − N_0)·τ_a − t_e` set at `N_σ ≥ N̄` (line 20) is never positive, so the
-/// supervisor would never hold the DMP and the dwell-time condition would not be enforced; the
-/// paper's N̄ = 5, N_0 = 2 allow 3·τ_a over N̄ switches. The error names `supervisor.n_0`.
-pub fn check_switch_counts(n_bar: u32, n_0: u32) -> Result<(), Invalid> {
-    if n_0 >= 1 && n_0 < n_bar {
-        Ok(())
-    } else {
-        Err(Invalid {
-            key: "supervisor.n_0".into(),
-            message: format!(
-                "N_0 must be at least 1 and below N̄ (the paper: N̄ = 5, N_0 = 2), got N̄ = {n_bar}, \
-                 N_0 = {n_0}: with N_0 ≥ N̄ the compensation (N_σ − N_0)·τ_a − t_e is never positive"
-            ),
-        })
-    }
-}
-
 impl Supervisor {
     /// Lines 1–5 of Algorithm 1. τ_a is the scene's value when set, else `ln μ / (β̲ − ε)`.
     pub fn new(spec: &SupervisorSpec) -> Self {
@@ -137,7 +119,7 @@ impl Supervisor {
                 self.accumulate(self.t_v - self.t_d);
                 if self.n_sigma >= self.n_bar {
                     // (N_σ − N_0) in f64: it cannot wrap whatever the counts
-                    // (check_switch_counts refuses N_0 ≥ N̄ in a scene).
+                    // (scene::check_switch_counts refuses N_0 ≥ N̄ in a scene).
                     let excess = f64::from(self.n_sigma) - f64::from(self.n_0);
                     self.t_c = excess * self.tau_a - self.t_e;
                     self.t_e = 0.0;

@@ -43,6 +43,24 @@ fn finite(values: &[f64], key: &str) -> Result<(), Invalid> {
     )
 }
 
+/// Algorithm 1's counts as the paper sets them: N_0 ≥ 1 (line 1) and N̄ > N_0. With N_0 ≥ N̄ the
+/// compensation `(N_σ − N_0)·τ_a − t_e` set at `N_σ ≥ N̄` (line 20) is never positive, so the
+/// supervisor would never hold the DMP and the dwell-time condition would not be enforced; the
+/// paper's N̄ = 5, N_0 = 2 allow 3·τ_a over N̄ switches. The error names `supervisor.n_0`.
+pub fn check_switch_counts(n_bar: u32, n_0: u32) -> Result<(), Invalid> {
+    if n_0 >= 1 && n_0 < n_bar {
+        Ok(())
+    } else {
+        Err(Invalid {
+            key: "supervisor.n_0".into(),
+            message: format!(
+                "N_0 must be at least 1 and below N̄ (the paper: N̄ = 5, N_0 = 2), got N̄ = {n_bar}, \
+                 N_0 = {n_0}: with N_0 ≥ N̄ the compensation (N_σ − N_0)·τ_a − t_e is never positive"
+            ),
+        })
+    }
+}
+
 /// ι̲ must lie below ῑ element-wise (Algorithm 1's band of usable image errors).
 pub fn iota_lower_below_upper(lower: [f64; 2], upper: [f64; 2]) -> Result<(), Invalid> {
     check(
@@ -324,7 +342,7 @@ impl Scene {
             "ε/β̲ must lie in (0, 1) so that 0 < ε < β̲",
         )?;
         check(s.n_bar >= 1, "supervisor.n_bar", "N̄ must be at least 1")?;
-        check(s.n_0 >= 1, "supervisor.n_0", "N_0 must be at least 1")?;
+        check_switch_counts(s.n_bar, s.n_0)?;
         if let Some(tau_a) = s.tau_a {
             positive(tau_a, "supervisor.tau_a")?;
         }

@@ -1,4 +1,5 @@
 use super::*;
+use crate::scene::check_switch_counts;
 
 fn supervisor(tau_a: f64, n_bar: u32, n_0: u32) -> Supervisor {
     Supervisor::new(&SupervisorSpec {
