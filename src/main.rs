@@ -146,6 +146,8 @@ enum Command {
         /// Simulated time of the screenshot, seconds.
         #[arg(long, requires = "screenshot_to")]
         after: Option<f64>,
+        #[command(flatten)]
+        web: WebArgs,
     },
     /// Generate the minimum-jerk demonstration from a scene's start pose to its goal.
     Demo {
@@ -236,7 +238,8 @@ fn main() -> Result<()> {
             save,
             screenshot_to,
             after,
-        } => gui(scene, save, screenshot_to.zip(after)),
+            web,
+        } => gui(scene, save, screenshot_to.zip(after), web.serve()),
         Command::SweepMerge { shards, output } => {
             let rows = dmp_ibvs::sweep::merge(&shards, &output)?;
             print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));
@@ -342,7 +345,12 @@ fn run(
 }
 
 #[cfg(feature = "gui")]
-fn gui(scene: PathBuf, save: Option<PathBuf>, screenshot: Option<(PathBuf, f64)>) -> Result<()> {
+fn gui(
+    scene: PathBuf,
+    save: Option<PathBuf>,
+    screenshot: Option<(PathBuf, f64)>,
+    web: Option<WebServe>,
+) -> Result<()> {
     if let Some((_, after)) = &screenshot
         && !(after.is_finite() && *after >= 0.0)
     {
@@ -356,15 +364,21 @@ fn gui(scene: PathBuf, save: Option<PathBuf>, screenshot: Option<(PathBuf, f64)>
         scene,
         save,
         screenshot,
+        web,
     };
     window::run(options, stop)?;
     Ok(())
 }
 
 #[cfg(not(feature = "gui"))]
-fn gui(_scene: PathBuf, _save: Option<PathBuf>, _screenshot: Option<(PathBuf, f64)>) -> Result<()> {
+fn gui(
+    _scene: PathBuf,
+    _save: Option<PathBuf>,
+    _screenshot: Option<(PathBuf, f64)>,
+    _web: Option<WebServe>,
+) -> Result<()> {
     bail!(
-        "this dmp-ibvs was built without the `gui` feature; `make gui` builds it with the window (cargo build --release --features gui)"
+        "this dmp-ibvs was built without the `gui` feature (cargo build --no-default-features); `make gui` builds it with the window"
     )
 }
 

@@ -3,7 +3,7 @@
 //! panel. The simulation thread logs into the viewer through a `re_log_channel`, with no port and
 //! no second process; `--save` tees the same stream into a file.
 
-use dmp_ibvs::telemetry::{TelemetryError, file_sink, has_display};
+use dmp_ibvs::telemetry::{TelemetryError, WebServe, file_sink, has_display};
 use dmp_ibvs::workbench::interrupt::{Interrupt, watch_stop};
 use dmp_ibvs::workbench::panel::Panel;
 use dmp_ibvs::workbench::{
@@ -17,9 +17,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// How long the window waits, once the run has reached `--after`, for the viewer to draw the
-/// newest data before the screenshot.
+/// How long the window waits, once the viewer has taken in everything sent to it, for it to
+/// draw the newest data before the screenshot.
 const SETTLE: Duration = Duration::from_millis(1500);
+
+/// The longest the screenshot waits for the viewer to take in what was sent (a software
+/// renderer ingests a fast run's backlog over seconds).
+const INGEST: Duration = Duration::from_secs(120);
 
 /// The longest a flush waits for the embedded viewer to take in what was sent to it.
 const VIEWER_FLUSH: Duration = Duration::from_secs(1);
@@ -43,6 +47,8 @@ pub struct WindowOptions {
     /// Run to this simulated time as fast as it goes, write a screenshot of the window there
     /// and close.
     pub screenshot: Option<(PathBuf, f64)>,
+    /// Also serve Rerun's web viewer and the stream (`--serve-web`).
+    pub web: Option<WebServe>,
 }
 
 /// The window could not open or finish.
@@ -134,7 +140,12 @@ struct WorkbenchScreenshot;
 enum Shot {
     /// Waiting for the run to reach the time.
     Waiting { file: PathBuf, after: f64 },
-    /// The time is reached; waiting for the viewer to draw it.
+    /// The time is reached; waiting for the viewer to take in everything sent to it.
+    Ingesting {
+        file: PathBuf,
+        ingested: Arc<AtomicBool>,
+    },
+    /// Taken in; waiting for the viewer to draw it.
     Settling { file: PathBuf, since: Instant },
     /// Asked for; waiting for the image.
     Requested { file: PathBuf },
@@ -145,6 +156,8 @@ struct App {
     panel: Panel,
     workbench: Handle,
     shot: Option<Shot>,
+    /// The viewer's end of the recording stream, to learn when it has taken in everything.
+    viewer_sender: LogSender,
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
 }
 
@@ -176,15 +189,42 @@ fn write_png(file: &Path, image: &egui::ColorImage) -> Result<(), WindowError> {
 
 impl App {
     /// The screenshot's next stage, given the status and this frame's input.
+    /// Start waiting until the viewer has taken in what was sent to it: flushes of its channel
+    /// (each returns once everything sent before it is received) until one finds nothing
+    /// pending, or [`INGEST`] passes.
+    fn ingesting(&self, file: PathBuf) -> Shot {
+        let ingested = Arc::new(AtomicBool::new(false));
+        let done = Arc::clone(&ingested);
+        let sender = self.viewer_sender.clone();
+        let waited = std::thread::Builder::new()
+            .name("screenshot ingest".to_owned())
+            .spawn(move || {
+                let deadline = Instant::now() + INGEST;
+                while Instant::now() < deadline {
+                    let started = Instant::now();
+                    let flushed = sender.flush_blocking(deadline - started);
+                    if flushed.is_err() || started.elapsed() < Duration::from_millis(20) {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                done.store(true, Ordering::Release);
+            });
+        if waited.is_err() {
+            // No thread to wait with: fall back to the fixed settling time.
+            ingested.store(true, Ordering::Release);
+        }
+        Shot::Ingesting { file, ingested }
+    }
+
     fn advance_shot(&mut self, ctx: &egui::Context, status: &Status) {
         let Some(shot) = self.shot.take() else {
             return;
         };
         self.shot = match shot {
-            Shot::Waiting { file, after } if status.t + 1e-9 >= after => Some(Shot::Settling {
-                file,
-                since: Instant::now(),
-            }),
+            Shot::Waiting { file, after } if status.t + 1e-9 >= after => {
+                Some(self.ingesting(file))
+            }
             Shot::Waiting { file, after } => match end_reason(&status.state) {
                 // It will not reach `after`: the screenshot of what there is, then the error.
                 Some(reason) => {
@@ -193,13 +233,16 @@ impl App {
                         after,
                         reason,
                     });
-                    Some(Shot::Settling {
-                        file,
-                        since: Instant::now(),
-                    })
+                    Some(self.ingesting(file))
                 }
                 None => Some(Shot::Waiting { file, after }),
             },
+            Shot::Ingesting { file, ingested } if ingested.load(Ordering::Acquire) => {
+                Some(Shot::Settling {
+                    file,
+                    since: Instant::now(),
+                })
+            }
             Shot::Settling { file, since } if since.elapsed() >= SETTLE => {
                 ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::new(
                     WorkbenchScreenshot,
@@ -320,10 +363,21 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
         return Err(WindowError::NoDisplay);
     }
     let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
+    let viewer_sender = sender.clone();
     let mut sinks: Vec<Arc<dyn LogSink>> = vec![Arc::new(ViewerSink(sender))];
     if let Some(file) = &options.save {
         sinks.push(Arc::new(file_sink(file)?));
     }
+    // Served until the window's run is finished (dropped at the end of this function).
+    let _web = match &options.web {
+        Some(serve) => {
+            let (sink, web) = serve.open()?;
+            sinks.push(Arc::from(sink));
+            println!("serving the web viewer: open {}", web.url());
+            Some(web)
+        }
+        None => None,
+    };
     let screenshot = options.screenshot.clone();
     let workbench = Workbench::start(
         &options.scene,
@@ -384,6 +438,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
                 panel: Panel::default(),
                 workbench: handle,
                 shot,
+                viewer_sender,
                 outcome: app_outcome,
             }))
         }),
