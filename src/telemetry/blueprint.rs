@@ -5,8 +5,6 @@
 //! plots.
 
 use super::{SIM_TIME, TelemetryError};
-use rerun::external::re_log_types::BlueprintActivationCommand;
-use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
 use rerun::blueprint::components::{LinkAxis, PanelState, PlayState};
 use rerun::blueprint::{
     Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
@@ -14,6 +12,8 @@ use rerun::blueprint::{
     TimeSeriesView, Vertical,
 };
 use rerun::external::arrow::array::{Array as _, StringArray};
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
 use rerun::log::{Chunk, LogMsg, RowId};
 use rerun::{RecordingStreamBuilder, StoreKind};
 
@@ -71,7 +71,8 @@ fn state_timeline_path(message: &LogMsg) -> Option<String> {
         return None;
     };
     let chunk = Chunk::from_arrow_msg(arrow).ok()?;
-    let class = chunk.raw_component_array(ViewBlueprint::descriptor_class_identifier().component)?;
+    let class =
+        chunk.raw_component_array(ViewBlueprint::descriptor_class_identifier().component)?;
     let names = class.as_any().downcast_ref::<StringArray>()?;
     let is_lane = (0..names.len()).any(|i| names.value(i) == "StateTimeline");
     is_lane.then(|| chunk.entity_path().to_string())
@@ -117,7 +118,10 @@ pub fn default_blueprint() -> Blueprint {
                 "signals/mode",
             ],
         ),
-        series("Lyapunov V_d, V_v (linear)", &["signals/V_d", "signals/V_v"]),
+        series(
+            "Lyapunov V_d, V_v (linear)",
+            &["signals/V_d", "signals/V_v"],
+        ),
         series("panel actions", &["signals/ui/**"]),
     ]);
     let plots = Vertical::new([figures.into(), lane.into(), more.into()])

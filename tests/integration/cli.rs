@@ -147,7 +147,10 @@ fn an_interrupted_run_leaves_a_complete_recording() {
             .arg(&file),
     );
     // The run prints this once the Ctrl-C handler is installed and the loop is about to start.
-    run.wait_for_line("running scenes/exp1.toml", std::time::Duration::from_secs(60));
+    run.wait_for_line(
+        "running scenes/exp1.toml",
+        std::time::Duration::from_secs(60),
+    );
     run.interrupt();
     let (status, _, stderr) = run.finish(std::time::Duration::from_secs(60));
     assert!(!status.success(), "an interrupted run exits non-zero");

@@ -29,7 +29,11 @@ fn table_rows(page: &str, first: &str) -> Vec<Vec<String>> {
 
 /// The `code` spans of a cell, in order.
 fn spans(cell: &str) -> Vec<String> {
-    cell.split('`').skip(1).step_by(2).map(str::to_owned).collect()
+    cell.split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_owned)
+        .collect()
 }
 
 /// What the scene parser says of a one-table text that puts an unknown key in `table`: the
@@ -76,7 +80,9 @@ fn documented_keys(rows: &[Vec<String>]) -> BTreeSet<String> {
                 continue;
             }
             if i == 0 || name.contains('.') {
-                prefix = name.rsplit_once('.').map_or(String::new(), |(p, _)| format!("{p}."));
+                prefix = name
+                    .rsplit_once('.')
+                    .map_or(String::new(), |(p, _)| format!("{p}."));
                 keys.insert(name.clone());
             } else {
                 keys.insert(format!("{prefix}{name}"));
@@ -97,7 +103,11 @@ fn every_scene_key_is_in_the_guide_and_every_documented_key_is_parsed() {
         undocumented.is_empty() && unknown.is_empty(),
         "docs/scenes.md misses {undocumented:?} and names keys the parser does not know: {unknown:?}"
     );
-    assert!(parsed.len() > 80, "{} keys: the probe found too few", parsed.len());
+    assert!(
+        parsed.len() > 80,
+        "{} keys: the probe found too few",
+        parsed.len()
+    );
 }
 
 /// The long flags `dmp-ibvs SUBCOMMAND --help` lists (without `--help`), and each short flag's
@@ -111,7 +121,12 @@ fn flags_of(subcommand: &str) -> (BTreeSet<String>, Vec<(String, String)>) {
     let help = String::from_utf8_lossy(&output.stdout).into_owned();
     let long = |word: &str| {
         word.strip_prefix("--")
-            .map(|flag| flag.split(['=', '<', '[', ',', '.']).next().unwrap_or_default().to_owned())
+            .map(|flag| {
+                flag.split(['=', '<', '[', ',', '.'])
+                    .next()
+                    .unwrap_or_default()
+                    .to_owned()
+            })
             .filter(|flag| !flag.is_empty() && flag != "help")
     };
     let flags = help.split_whitespace().filter_map(long).collect();
@@ -119,7 +134,11 @@ fn flags_of(subcommand: &str) -> (BTreeSet<String>, Vec<(String, String)>) {
         .lines()
         .filter_map(|line| {
             let mut words = line.split_whitespace();
-            let short = words.next()?.strip_suffix(',')?.strip_prefix('-')?.to_owned();
+            let short = words
+                .next()?
+                .strip_suffix(',')?
+                .strip_prefix('-')?
+                .to_owned();
             Some((short, long(words.next()?)?))
         })
         .collect();
@@ -165,7 +184,9 @@ fn documented_paths() -> Vec<String> {
             match span.strip_prefix('/') {
                 Some(leaf) => paths.push(format!("{base}/{leaf}")),
                 None => {
-                    base = span.rsplit_once('/').map_or(String::new(), |(b, _)| b.to_owned());
+                    base = span
+                        .rsplit_once('/')
+                        .map_or(String::new(), |(b, _)| b.to_owned());
                     paths.push(span);
                 }
             }
@@ -176,9 +197,16 @@ fn documented_paths() -> Vec<String> {
 
 /// Whether `path` is the blueprint's own (the recording carries the layout beside the data).
 fn is_blueprint(path: &str) -> bool {
-    ["container/", "view/", "viewport", "blueprint_panel", "selection_panel", "time_panel"]
-        .iter()
-        .any(|root| path.starts_with(root))
+    [
+        "container/",
+        "view/",
+        "viewport",
+        "blueprint_panel",
+        "selection_panel",
+        "time_panel",
+    ]
+    .iter()
+    .any(|root| path.starts_with(root))
 }
 
 /// Whether `path` is an instance of the documented `pattern` (`<x>` stands for one segment).
@@ -196,7 +224,13 @@ fn every_logged_entity_is_in_the_guide_and_every_documented_one_is_logged() {
     for scene in ["exp2", "exp3"] {
         let file = dir.join(format!("{scene}.rrd"));
         let status = Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
-            .args(["run", &format!("scenes/{scene}.toml"), "--duration", "20", "--save"])
+            .args([
+                "run",
+                &format!("scenes/{scene}.toml"),
+                "--duration",
+                "20",
+                "--save",
+            ])
             .arg(&file)
             .output()
             .expect("the binary");
@@ -209,7 +243,10 @@ fn every_logged_entity_is_in_the_guide_and_every_documented_one_is_logged() {
         .filter(|path| !is_blueprint(path))
         .filter(|path| !documented.iter().any(|pattern| matches(pattern, path)))
         .collect();
-    assert!(undocumented.is_empty(), "docs/telemetry.md misses {undocumented:?}");
+    assert!(
+        undocumented.is_empty(),
+        "docs/telemetry.md misses {undocumented:?}"
+    );
     // What two runs do not log (the panel's actions, faults) is checked against the code: the
     // fixed part of each documented path is a string in src/telemetry.
     let code: String = ["src/telemetry.rs", "src/telemetry/static_scene.rs"]

@@ -30,29 +30,33 @@ fn last_translation(chunk: &Chunk) -> Option<[f32; 3]> {
 fn watching_sink(newest: &Newest, marker: &MarkerAt) -> Arc<dyn rerun::sink::LogSink> {
     let newest = Arc::clone(newest);
     let marker = Arc::clone(marker);
-    Arc::new(rerun::sink::CallbackSink::new(move |messages: &[LogMsg]| {
-        let mut newest = newest.lock().expect("not poisoned");
-        for message in messages {
-            let LogMsg::ArrowMsg(_, arrow) = message else {
-                continue;
-            };
-            let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
-                continue;
-            };
-            let Some(steps) = chunk.timelines().get(&"step".into()) else {
-                continue;
-            };
-            let path = chunk.entity_path().to_string();
-            if path == "/world/marker"
-                && let Some(at) = last_translation(&chunk)
-            {
-                *marker.lock().expect("not poisoned") = Some(at);
+    Arc::new(rerun::sink::CallbackSink::new(
+        move |messages: &[LogMsg]| {
+            let mut newest = newest.lock().expect("not poisoned");
+            for message in messages {
+                let LogMsg::ArrowMsg(_, arrow) = message else {
+                    continue;
+                };
+                let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
+                    continue;
+                };
+                let Some(steps) = chunk.timelines().get(&"step".into()) else {
+                    continue;
+                };
+                let path = chunk.entity_path().to_string();
+                if path == "/world/marker"
+                    && let Some(at) = last_translation(&chunk)
+                {
+                    *marker.lock().expect("not poisoned") = Some(at);
+                }
+                let step = steps.time_range().max().as_i64();
+                let entry = newest
+                    .entry(path.trim_start_matches('/').to_owned())
+                    .or_insert(step);
+                *entry = (*entry).max(step);
             }
-            let step = steps.time_range().max().as_i64();
-            let entry = newest.entry(path.trim_start_matches('/').to_owned()).or_insert(step);
-            *entry = (*entry).max(step);
-        }
-    }))
+        },
+    ))
 }
 
 /// The entities that must show the step the loop is at.
@@ -108,13 +112,21 @@ fn the_viewer_holds_the_step_the_loop_is_at_after_pause_step_and_nudge() {
     w.send(Command::Pause).expect("running");
     let paused = wait(&w, "paused", |s| s.state == RunState::Paused);
     let behind = lagging(&newest, &paused);
-    assert!(behind.is_empty(), "after Pause at step {}: {behind:?}", paused.steps - 1);
+    assert!(
+        behind.is_empty(),
+        "after Pause at step {}: {behind:?}",
+        paused.steps - 1
+    );
 
     let before = paused.steps;
     w.send(Command::Step).expect("running");
     let stepped = wait(&w, "stepped", |s| s.steps > before);
     let behind = lagging(&newest, &stepped);
-    assert!(behind.is_empty(), "after Step at step {}: {behind:?}", stepped.steps - 1);
+    assert!(
+        behind.is_empty(),
+        "after Step at step {}: {behind:?}",
+        stepped.steps - 1
+    );
 
     w.send(Command::NudgeMarker {
         dx: 0.01,

@@ -109,7 +109,10 @@ impl Watched {
         let stdout = child.stdout.take().expect("piped stdout");
         let (sender, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+            for line in std::io::BufReader::new(stdout)
+                .lines()
+                .map_while(Result::ok)
+            {
                 if sender.send(line).is_err() {
                     break;
                 }
@@ -154,7 +157,10 @@ impl Watched {
 
     /// Wait for the process to end (killing it after `timeout`); its status, the rest of its
     /// standard output, and its standard error.
-    pub fn finish(mut self, timeout: std::time::Duration) -> (std::process::ExitStatus, String, String) {
+    pub fn finish(
+        mut self,
+        timeout: std::time::Duration,
+    ) -> (std::process::ExitStatus, String, String) {
         use std::io::Read as _;
         let deadline = std::time::Instant::now() + timeout;
         let status = loop {
@@ -163,11 +169,17 @@ impl Watched {
             }
             if std::time::Instant::now() >= deadline {
                 let _killed = self.child.kill();
-                panic!("still running after {timeout:?}; read:\n{}", self.seen.join("\n"));
+                panic!(
+                    "still running after {timeout:?}; read:\n{}",
+                    self.seen.join("\n")
+                );
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
         };
-        while let Ok(line) = self.lines.recv_timeout(std::time::Duration::from_millis(500)) {
+        while let Ok(line) = self
+            .lines
+            .recv_timeout(std::time::Duration::from_millis(500))
+        {
             self.seen.push(line);
         }
         let mut stderr = String::new();
