@@ -136,3 +136,22 @@ pub fn default_blueprint() -> Blueprint {
         .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_blueprint_links_the_mode_lane_to_the_global_time_axis() {
+        let (messages, activation) = default_blueprint_messages().expect("blueprint");
+        assert!(activation.make_active && activation.make_default);
+        let lanes: Vec<String> = messages.iter().filter_map(state_timeline_path).collect();
+        assert_eq!(lanes.len(), 1, "one state timeline view");
+        let linked = messages.iter().any(|message| match message {
+            LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow)
+                .is_ok_and(|c| c.entity_path().to_string() == format!("{}/TimeAxis", lanes[0])),
+            _ => false,
+        });
+        assert!(linked, "the lane {} has its TimeAxis property", lanes[0]);
+    }
+}
