@@ -11,6 +11,7 @@ mod experiment1;
 mod experiments_2_3;
 mod faults;
 mod free_camera;
+mod gain_condition;
 mod gui;
 mod kinematics;
 mod live;
