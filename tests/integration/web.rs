@@ -73,7 +73,10 @@ fn the_browser_view_draws_the_live_run() {
         "served on loopback: {url}"
     );
     assert!(url.contains(&grpc_port.to_string()), "{url}");
-    run.wait_for_line("serves its recording until Ctrl-C", Duration::from_secs(120));
+    run.wait_for_line(
+        "serves its recording until Ctrl-C",
+        Duration::from_secs(120),
+    );
     let (with_data, empty) = (dir.join("web.png"), dir.join("empty.png"));
     screenshot(&format!("{url}&renderer=webgl"), &with_data);
     screenshot(
