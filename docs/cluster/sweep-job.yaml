@@ -1,8 +1,10 @@
 # A sweep as a Kubernetes Indexed Job: pod i runs shard i of `completions`, writing to a shared
 # volume; merge afterwards with
 #   dmp-ibvs sweep-merge /results/exp1_starts/shard* -o /results/exp1_starts/merged
-# The image is one built from this repository with `dmp-ibvs` on its PATH (see README, "Sweeps").
-# Keep SHARDS equal to `completions`.
+# The image (none is shipped) has `dmp-ibvs` on its PATH and this repository's scenes/ and sweeps/
+# in its working directory. Keep SHARDS equal to `completions`.
+# Checked against the Kubernetes API schema of 1.30 and 1.37 (`kubernetes-validate --strict`, from
+# PyPI); not run on a cluster (docs/sweeps.md, "Beyond one machine").
 apiVersion: batch/v1
 kind: Job
 metadata:
