@@ -11,7 +11,7 @@ DEB_PACKAGES := pkg-config libopencv-dev clang libclang-dev
 GUI_PACKAGES := libudev-dev xvfb xauth mesa-vulkan-drivers
 BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 
-.PHONY: demo test deps gui-deps browser-deps install-debs viewer build gui screenshot web-screenshot bench assets report
+.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -26,6 +26,11 @@ browser-deps:
 	@$(MAKE) --no-print-directory install-debs PACKAGES="chromium"
 	@[ -d tests/browser/node_modules/playwright-core ] || \
 	  (cd tests/browser && npm ci --no-audit --no-fund --silent)
+
+## Debian's Slurm and munge, for the test that submits docs/cluster/slurm_sweep.sh to a one-node
+## Slurm (tests/slurm/cluster.sh starts and stops its daemons; `ip` sets up its loopback).
+slurm-deps:
+	@$(MAKE) --no-print-directory install-debs PACKAGES="slurm-wlm munge iproute2"
 
 install-debs:
 	@missing=""; for p in $(PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -73,8 +78,8 @@ web-screenshot: build browser-deps
 	  node tests/browser/screenshot.mjs "$$url&renderer=webgl" docs/web_viewer.png 300 240
 
 ## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb, the
-## web viewer in headless chromium).
-test: gui-deps browser-deps viewer
+## web viewer in headless chromium, the Slurm job array on a one-node Slurm).
+test: gui-deps browser-deps slurm-deps viewer
 	cargo test --release --locked
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise

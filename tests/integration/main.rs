@@ -26,3 +26,4 @@ mod trust;
 mod command_noise;
 mod fuzz;
 mod estimator;
+mod slurm;
