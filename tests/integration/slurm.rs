@@ -30,7 +30,9 @@ impl Cluster {
             .args(["-c", "for t in munged slurmctld slurmd sbatch sinfo; do command -v $t >/dev/null || echo $t; done"])
             .output()
             .expect("sh");
-        let missing = String::from_utf8_lossy(&missing.stdout).trim().replace('\n', ", ");
+        let missing = String::from_utf8_lossy(&missing.stdout)
+            .trim()
+            .replace('\n', ", ");
         assert!(missing.is_empty(), "{missing} not found: {INSTALL}");
         // The guard exists before the daemons do, so that a failed start is cleaned up too.
         let cluster = Self {
@@ -62,7 +64,10 @@ impl Cluster {
 
     fn stop(&mut self) {
         if !std::mem::replace(&mut self.stopped, true) {
-            let status = Command::new(&self.script).arg("stop").arg(&self.dir).status();
+            let status = Command::new(&self.script)
+                .arg("stop")
+                .arg(&self.dir)
+                .status();
             assert!(
                 matches!(status, Ok(s) if s.success()) || std::thread::panicking(),
                 "cluster.sh stop {}: {status:?}",
@@ -125,8 +130,19 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         Duration::from_secs(240),
     );
     let array_time = submitted.elapsed();
-    let id = id.lines().last().unwrap_or("").split(';').next().unwrap_or("").trim().to_owned();
-    assert!(id.parse::<u64>().is_ok(), "sbatch --parsable printed `{id}`");
+    let id = id
+        .lines()
+        .last()
+        .unwrap_or("")
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_owned();
+    assert!(
+        id.parse::<u64>().is_ok(),
+        "sbatch --parsable printed `{id}`"
+    );
     for task in 0..4 {
         let log = dir.join(format!("slurm-{id}_{task}.log"));
         let text = std::fs::read_to_string(&log)
@@ -134,7 +150,12 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         assert!(text.contains("wrote"), "task {task}'s log:\n{text}");
         let shard = std::fs::read_to_string(out.join(format!("shard{task}/runs.csv")))
             .unwrap_or_else(|e| panic!("shard{task}/runs.csv: {e}\ntask {task}'s log:\n{text}"));
-        assert_eq!(shard.lines().count(), 3, "header + runs {task} and {}:\n{shard}", task + 4);
+        assert_eq!(
+            shard.lines().count(),
+            3,
+            "header + runs {task} and {}:\n{shard}",
+            task + 4
+        );
     }
 
     // The merge as the script's header shows it: a job that depends on the array.
@@ -166,14 +187,21 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         .arg(dir.join("unsharded"))
         .output()
         .expect("sweep");
-    assert!(unsharded.status.success(), "{}", String::from_utf8_lossy(&unsharded.stderr));
+    assert!(
+        unsharded.status.success(),
+        "{}",
+        String::from_utf8_lossy(&unsharded.stderr)
+    );
     let expected = std::fs::read_to_string(dir.join("unsharded/runs.csv")).expect("runs.csv");
     let merged = std::fs::read_to_string(out.join("merged/runs.csv")).unwrap_or_else(|e| {
         let log = std::fs::read_to_string(dir.join("merge.log")).unwrap_or_default();
         panic!("merged/runs.csv: {e}\nmerge.log:\n{log}")
     });
     assert_eq!(expected.lines().count(), 9, "header + 8 runs:\n{expected}");
-    assert_eq!(merged, expected, "the merged shards differ from the unsharded sweep");
+    assert_eq!(
+        merged, expected,
+        "the merged shards differ from the unsharded sweep"
+    );
     eprintln!(
         "slurm: cluster start {:.1} s, array of 4 (sbatch --wait) {:.1} s, merge job {:.1} s, \
          stop {:.1} s, whole test {:.1} s",
