@@ -8,10 +8,15 @@ use super::record::{CameraFrame, Sensed};
 use crate::faults::Frame;
 use crate::features::{self, CornerStatus, Measurement};
 use crate::ibvs;
-use crate::vision::VisionError;
+use crate::vision::{Track, VisionError};
 use nalgebra::{Isometry3, Point3, Vector6};
 
 impl Simulation {
+    /// The detector's track of the marker (detected features with `vision.search = "track"`).
+    pub fn track(&self) -> Option<&Track> {
+        self.vision.as_ref()?.track.as_ref()
+    }
+
     /// Take a camera frame if one is due at `t` and update the held features and ė̂_i.
     pub(super) fn sense(
         &mut self,
@@ -118,7 +123,7 @@ impl Simulation {
                 .renderer
                 .render(world_from_camera, world_from_marker, &table, &objects)?;
         let rendered = std::time::Instant::now();
-        let detection = match &mut vision.track {
+        let detection = match &vision.track {
             Some(track) => vision.detector.detect_tracked(&image, track)?,
             None => vision.detector.detect(&image)?,
         };
@@ -131,6 +136,10 @@ impl Simulation {
                 rejection = Some((reason, ideal));
                 corners = None;
             }
+        }
+        // The track follows accepted corners only: a dropped or rejected detection is lost.
+        if let Some(track) = &mut vision.track {
+            track.update(corners.as_ref());
         }
         let absent = match (&rejection, fault) {
             (Some(_), _) => CornerStatus::Rejected,

@@ -137,11 +137,12 @@ impl Detector {
     }
 
     /// Run the detector in the region `track` predicts, then on the whole frame (see
-    /// [`Self::find`]) when the marker is not found there, and follow what it found. A marker
-    /// followed so close that its region would cover most of the frame is looked for in the
-    /// whole frame at full resolution. Candidates and other markers are those of the area
-    /// searched last.
-    pub fn detect_tracked(&self, frame: &Mat, track: &mut Track) -> Result<Detection, VisionError> {
+    /// [`Self::find`]) when the marker is not found there. A marker followed so close that its
+    /// region would cover most of the frame is looked for in the whole frame at full resolution.
+    /// Candidates and other markers are those of the area searched last. The track is not
+    /// moved: the caller follows the corners it accepts ([`Track::update`]), so that a
+    /// detection the trust gates reject does not steer the next search.
+    pub fn detect_tracked(&self, frame: &Mat, track: &Track) -> Result<Detection, VisionError> {
         let size = frame.size()?;
         let region = track.region(size.width.unsigned_abs(), size.height.unsigned_abs());
         let mut detection = None;
@@ -156,7 +157,6 @@ impl Detector {
             }
             None => self.find(frame, track.find_scale())?,
         };
-        track.update(detection.corners.as_ref());
         Ok(detection)
     }
 

@@ -1,7 +1,8 @@
 //! Where the detector looks in the next frame (`vision.search = "track"`): a region around the
 //! corners it found in the last frame, moved on by their last frame-to-frame motion; the whole
 //! frame, scaled by `vision.find_scale`, when there is no track or the marker is not in its
-//! region. Only the detector's own output feeds the track, never the scene's marker pose.
+//! region. Only the detector's own output feeds the track, never the scene's marker pose, and
+//! only what the trust gates accepted of it.
 
 use crate::features::POINTS;
 use nalgebra::{Point2, Vector2};

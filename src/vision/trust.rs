@@ -55,6 +55,19 @@ pub enum Rejection {
         /// The worst sample's distance from its band's level, as a fraction of the contrast.
         worst: f64,
     },
+    /// At the fitted pose, fewer than half of the quiet zone's samples or of the black
+    /// samples fall inside the frame: the appearance cannot be checked, so the detection is
+    /// not trusted (the gate fails closed).
+    Unsampled {
+        /// Quiet-zone samples inside the frame, of `quiet_total`.
+        quiet: usize,
+        /// Quiet-zone samples in the template.
+        quiet_total: usize,
+        /// Black samples inside the frame, of `black_total`.
+        black: usize,
+        /// Black samples in the template.
+        black_total: usize,
+    },
 }
 
 impl fmt::Display for Rejection {
@@ -83,6 +96,16 @@ impl fmt::Display for Rejection {
                 f,
                 "part of the marker is covered (quiet zone or black border {:.0} % off its level)",
                 100.0 * worst
+            ),
+            Rejection::Unsampled {
+                quiet,
+                quiet_total,
+                black,
+                black_total,
+            } => write!(
+                f,
+                "the marker's appearance cannot be checked: {quiet} of {quiet_total} quiet-zone \
+                 and {black} of {black_total} black samples lie in the frame"
             ),
         }
     }

@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Controller;
+use dmp_ibvs::closed_loop::{Controller, Simulation};
 use dmp_ibvs::faults::Fault;
 use dmp_ibvs::scene::Scene;
 use dmp_ibvs::summary::Summary;
@@ -99,4 +99,28 @@ fn the_published_lens_distortion_in_the_loop_still_converges() {
     });
     assert_eq!(summary.switches.len(), 1, "{summary}");
     assert_converged(&summary);
+}
+
+/// The track follows accepted detections only: after a detection the gates reject (here a
+/// spiked one), the next frame is searched whole instead of around what was rejected.
+#[test]
+fn a_rejected_detection_does_not_steer_the_next_search() {
+    let mut scene = common::load("exp1");
+    scene.faults.spike_probability = 0.1;
+    scene.faults.spike_px = 15.0;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let mut rejected = 0;
+    while sim.time() < 40.0 && rejected < 10 {
+        let record = sim.step().expect("step");
+        if record.rejection.is_some() {
+            rejected += 1;
+            let track = sim.track().expect("the scene tracks the marker");
+            assert!(
+                !track.is_following(),
+                "t = {}: the track follows a rejected detection",
+                record.t
+            );
+        }
+    }
+    assert_eq!(rejected, 10, "spiked detections rejected by 40 s");
 }

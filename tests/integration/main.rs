@@ -18,6 +18,7 @@ mod live;
 mod moving_marker;
 mod report;
 mod sweep;
+mod trust;
 mod vision;
 mod walls;
 mod web;

@@ -40,7 +40,7 @@ fn table() -> Surface {
 
 /// A camera at `distance` from the marker centre, its optical axis through the centre, tilted by
 /// `tilt` from the marker normal towards azimuth `azimuth`, and rolled by `roll`.
-fn camera(distance: f64, tilt: f64, azimuth: f64, roll: f64) -> Isometry3<f64> {
+pub(crate) fn camera(distance: f64, tilt: f64, azimuth: f64, roll: f64) -> Isometry3<f64> {
     let direction = Vector3::new(
         tilt.sin() * azimuth.cos(),
         tilt.sin() * azimuth.sin(),
@@ -62,22 +62,22 @@ fn camera(distance: f64, tilt: f64, azimuth: f64, roll: f64) -> Isometry3<f64> {
 }
 
 /// Distance at which the marker's black square covers `fraction` of the frame (head-on).
-fn distance_for(fraction: f64) -> f64 {
+pub(crate) fn distance_for(fraction: f64) -> f64 {
     let p = pinhole();
     let side_px = (fraction * f64::from(p.width * p.height)).sqrt();
     p.fx * 0.1 / side_px
 }
 
 /// A rendered frame, what the detector found in it, and the projection of the corners.
-struct Seen {
-    frame: opencv::core::Mat,
-    detector: Detector,
-    gates: TrustGates,
-    corners: Option<[Point2<f64>; POINTS]>,
-    reference: Measurement,
+pub(crate) struct Seen {
+    pub(crate) frame: opencv::core::Mat,
+    pub(crate) detector: Detector,
+    pub(crate) gates: TrustGates,
+    pub(crate) corners: Option<[Point2<f64>; POINTS]>,
+    pub(crate) reference: Measurement,
 }
 
-fn see(
+pub(crate) fn see(
     world_from_camera: &Isometry3<f64>,
     degradation: Degradation,
     occluders: &[Surface],
@@ -128,7 +128,7 @@ fn see(
 
 impl Seen {
     /// The trust gates' verdict on `recorded` corners in this frame.
-    fn verdict(&self, recorded: &[Point2<f64>; POINTS]) -> Result<(), Rejection> {
+    pub(crate) fn verdict(&self, recorded: &[Point2<f64>; POINTS]) -> Result<(), Rejection> {
         let ideal = self.detector.ideal_pixels(recorded).expect("undistort");
         self.gates
             .check(&self.frame, recorded, &ideal)
@@ -416,7 +416,7 @@ fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() 
 }
 
 /// The largest distance between corresponding corners of two detections, px.
-fn farthest_apart(a: &[Point2<f64>; POINTS], b: &[Point2<f64>; POINTS]) -> f64 {
+pub(crate) fn farthest_apart(a: &[Point2<f64>; POINTS], b: &[Point2<f64>; POINTS]) -> f64 {
     a.iter()
         .zip(b)
         .map(|(p, q)| (p - q).norm())
@@ -456,14 +456,15 @@ fn a_tracked_detection_finds_the_corners_the_whole_frame_search_finds() {
     for (name, pose) in &poses {
         // Prime the track on this pose, then look again after the camera moved 3 mm sideways.
         let mut track = Track::new(0.5);
-        detector
-            .detect_tracked(&frame_from(pose), &mut track)
+        let primed = detector
+            .detect_tracked(&frame_from(pose), &track)
             .expect("detect");
+        track.update(primed.corners.as_ref());
         let moved = pose * Isometry3::translation(0.003, -0.002, 0.0);
         let frame = frame_from(&moved);
         let region = track.region(pinhole.width, pinhole.height);
         searched_regions += usize::from(region.is_some());
-        let tracked = detector.detect_tracked(&frame, &mut track).expect("detect");
+        let tracked = detector.detect_tracked(&frame, &track).expect("detect");
         let whole = detector.detect(&frame).expect("detect");
         let (Some(tracked), Some(whole)) = (tracked.corners, whole.corners) else {
             panic!("{name}: tracked {tracked:?}, whole frame {whole:?}");
@@ -499,14 +500,16 @@ fn a_lost_track_falls_back_to_the_whole_frame_in_the_same_frame() {
     let detector = subpix_detector(&pinhole);
     let mut track = Track::new(0.5);
     let near = camera(distance_for(0.05), 0.0, 0.0, 0.0);
-    detector
-        .detect_tracked(&frame_from(&near), &mut track)
+    let primed = detector
+        .detect_tracked(&frame_from(&near), &track)
         .expect("detect");
+    track.update(primed.corners.as_ref());
     assert!(track.region(pinhole.width, pinhole.height).is_some());
     // The camera swings so that the marker lands in another part of the frame.
     let swung = near * Isometry3::rotation(Vector3::new(0.12, 0.15, 0.0));
     let frame = frame_from(&swung);
-    let found = detector.detect_tracked(&frame, &mut track).expect("detect");
+    let found = detector.detect_tracked(&frame, &track).expect("detect");
+    track.update(found.corners.as_ref());
     let reference = project(&pinhole, &swung.inverse(), &marker(7).corners_in_world());
     let corners = found.corners.expect("found by the whole-frame search");
     for (c, r) in corners.iter().zip(&reference.pixels) {
@@ -535,7 +538,7 @@ fn a_marker_found_at_half_resolution_is_measured_at_full_resolution() {
     for (name, pose) in &poses {
         let frame = frame_from(pose);
         let found = detector
-            .detect_tracked(&frame, &mut Track::new(0.5))
+            .detect_tracked(&frame, &Track::new(0.5))
             .expect("detect");
         let whole = detector.detect(&frame).expect("detect");
         let (Some(found), Some(whole)) = (found.corners, whole.corners) else {
@@ -574,7 +577,7 @@ fn the_half_resolution_search_finds_markers_down_to_32_pixels() {
             let frame = frame_from(&pose);
             let whole = detector.detect(&frame).expect("detect").corners;
             let found = detector
-                .detect_tracked(&frame, &mut Track::new(0.5))
+                .detect_tracked(&frame, &Track::new(0.5))
                 .expect("detect")
                 .corners;
             assert!(

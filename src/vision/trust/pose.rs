@@ -48,6 +48,7 @@ pub(super) fn template(
     aruco::draw_marker(dictionary, marker.id as i32, cells, &mut bits, 1)?;
     let mut points: Vec<(Point3<f64>, bool)> =
         ring(marker, 0.5).into_iter().map(|p| (p, true)).collect();
+    let quiet = points.len();
     let (half, cell) = (marker.side / 2.0, marker.side / f64::from(cells));
     for row in 0..cells {
         for col in 0..cells {
@@ -59,13 +60,15 @@ pub(super) fn template(
             }
         }
     }
-    Ok(Template { points })
+    Ok(Template { points, quiet })
 }
 
 /// Sample points of the marker's appearance, in the marker frame, each with whether it is
-/// white.
+/// white: first the quiet zone's, then the cells'.
 pub(super) struct Template {
     points: Vec<(Point3<f64>, bool)>,
+    /// How many of the points, from the first, are the quiet zone's.
+    quiet: usize,
 }
 
 /// Normalised coordinates as a plumb-bob lens `[k1, k2, p1, p2, k3]` records them.
@@ -170,15 +173,18 @@ impl TrustGates {
     /// and `lo` the median gray of the samples that must be white and black, every sample must
     /// lie within `contrast_tolerance · (hi − lo)` of its own level. A quad that is not the
     /// marker's square (part of it covered, a corner taken at an occluder's edge) puts the
-    /// quiet zone or the cell grid out of place.
+    /// quiet zone or the cell grid out of place. Fewer than a quarter of the quiet zone's or
+    /// half of the black samples inside the frame is a rejection too
+    /// ([`Rejection::Unsampled`]): what cannot be checked is not trusted.
     pub(super) fn contrast(
         &self,
         frame: &Mat,
         camera_from_marker: &Isometry3<f64>,
     ) -> Result<Result<(), Rejection>, VisionError> {
-        let (mut white, mut black) = (Vec::new(), Vec::new());
-        for (point, is_white) in &self.template.points {
+        let (mut white, mut black, mut quiet) = (Vec::new(), Vec::new(), 0);
+        for (k, (point, is_white)) in self.template.points.iter().enumerate() {
             if let Some(gray) = self.sample(frame, camera_from_marker, point)? {
+                quiet += usize::from(k < self.template.quiet);
                 if *is_white {
                     white.push(gray)
                 } else {
@@ -186,8 +192,21 @@ impl TrustGates {
                 }
             }
         }
+        let black_total =
+            self.template.points.len() - self.template.points.iter().filter(|(_, w)| *w).count();
+        let unsampled = Rejection::Unsampled {
+            quiet,
+            quiet_total: self.template.quiet,
+            black: black.len(),
+            black_total,
+        };
+        // A marker filling the frame keeps at least the quiet zone along its sides (12 of 28
+        // samples for a black square 385 of 420 rows high, a view the pose set trusts).
+        if 4 * quiet < self.template.quiet || 2 * black.len() < black_total {
+            return Ok(Err(unsampled));
+        }
         let (Some(hi), Some(lo)) = (median(&white), median(&black)) else {
-            return Ok(Ok(()));
+            return Ok(Err(unsampled));
         };
         let range = (hi - lo).max(1.0);
         let worst = white
@@ -211,6 +230,48 @@ fn median(values: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The appearance gate fails closed: at a pose that puts the marker outside the frame
+    /// there are no samples to compare, and the detection is rejected (it used to pass).
+    #[test]
+    fn the_appearance_gate_rejects_what_it_cannot_sample() -> Result<(), VisionError> {
+        use crate::scene::{Camera, CornerRefinement, TrustSpec};
+        let pinhole = Pinhole::from(&Camera::default());
+        let marker = Marker {
+            world_from_marker: Isometry3::identity(),
+            motion: None,
+            movable: false,
+            side: 0.1,
+            dictionary: "DICT_4X4_50".into(),
+            id: 7,
+        };
+        let detector =
+            crate::vision::Detector::new(&pinhole, &marker, None, CornerRefinement::Subpix)?;
+        let gates = TrustGates::new(
+            &TrustSpec::default(),
+            &pinhole,
+            &marker,
+            detector.dictionary(),
+            None,
+            None,
+        )?;
+        let frame = Mat::new_rows_cols_with_default(
+            pinhole.height as i32,
+            pinhole.width as i32,
+            core::CV_8UC1,
+            core::Scalar::all(128.0),
+        )?;
+        let aside = Isometry3::translation(5.0, 0.0, 1.0);
+        assert!(matches!(
+            gates.contrast(&frame, &aside)?,
+            Err(Rejection::Unsampled {
+                quiet: 0,
+                black: 0,
+                ..
+            })
+        ));
+        Ok(())
+    }
 
     /// The published coefficients (radial and tangential) against OpenCV's own projection.
     #[test]
