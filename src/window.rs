@@ -222,9 +222,7 @@ impl App {
             return;
         };
         self.shot = match shot {
-            Shot::Waiting { file, after } if status.t + 1e-9 >= after => {
-                Some(self.ingesting(file))
-            }
+            Shot::Waiting { file, after } if status.t + 1e-9 >= after => Some(self.ingesting(file)),
             Shot::Waiting { file, after } => match end_reason(&status.state) {
                 // It will not reach `after`: the screenshot of what there is, then the error.
                 Some(reason) => {
