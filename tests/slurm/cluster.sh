@@ -34,17 +34,22 @@ ours() {
   [ -n "$pid" ] && [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$name" ] && echo "$pid"
 }
 
-# Stop the daemon of FILE (TERM, then KILL after 10 s) and wait until it is gone.
-stop_daemon() {
-  local file=$1 name=$2 pid i
-  pid=$(ours "$file" "$name") || return 0
-  kill -TERM "$pid" 2>/dev/null || true
+# Stop the daemons of the pid FILE NAME pairs given: TERM to all at once (each takes 1-2 s to
+# shut down), then KILL to any still running after 10 s.
+stop_daemons() {
+  local pids=() pid i
+  while [ $# -ge 2 ]; do
+    pid=$(ours "$1" "$2") && { kill -TERM "$pid" 2>/dev/null || true; pids+=("$pid"); }
+    shift 2
+  done
   for ((i = 0; i < 100; i++)); do
-    [ -d "/proc/$pid" ] || return 0
+    local running=()
+    for pid in ${pids[@]+"${pids[@]}"}; do [ -d "/proc/$pid" ] && running+=("$pid"); done
+    [ ${#running[@]} -eq 0 ] && return 0
     sleep 0.1
   done
-  echo "$name ($pid) still running after 10 s: killing it" >&2
-  kill -KILL "$pid" 2>/dev/null || true
+  echo "still running after 10 s, killed: ${running[*]}" >&2
+  kill -KILL "${running[@]}" 2>/dev/null || true
 }
 
 # A command inside the cluster's network namespace.
@@ -61,9 +66,8 @@ stop() {
       sleep 0.25
     done
   fi
-  stop_daemon "$dir/slurmd.pid" slurmd
-  stop_daemon "$dir/slurmctld.pid" slurmctld
-  stop_daemon "$dir/munge/munged.pid" munged
+  stop_daemons "$dir/slurmd.pid" slurmd "$dir/slurmctld.pid" slurmctld \
+    "$dir/munge/munged.pid" munged
   if grep -qs " $dir/netns " /proc/self/mountinfo; then
     umount "$dir/netns"
   fi
