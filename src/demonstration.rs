@@ -64,6 +64,11 @@ pub enum DemonstrationError {
 /// allocate without bound.
 pub const MAX_SAMPLES: usize = 100_000;
 
+/// The largest magnitude a demonstration value may have (SI units: metres, radians, per
+/// second, per second squared): a value like 1e308 is finite but made the fit's weights NaN
+/// (found by the parsers' fuzz, `tests/integration/fuzz.rs`).
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
 /// Sampling parameters from which no usable demonstration can be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SamplingError {
@@ -161,16 +166,17 @@ impl Demonstration {
                 ));
             }
             let mut values = [0.0; 19];
+            // A value beyond ±MAX_MAGNITUDE is finite but squares past f64 in the fit.
             for (column, (field, value)) in fields.iter().zip(values.iter_mut()).enumerate() {
                 *value = field
                     .parse::<f64>()
                     .ok()
-                    .filter(|v| v.is_finite())
+                    .filter(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
                     .ok_or_else(|| {
                         error(
                             number,
                             format!(
-                                "column `{}`: `{field}` is not a finite number",
+                                "column `{}`: `{field}` is not a number within ±{MAX_MAGNITUDE:e}",
                                 HEADER[column]
                             ),
                         )
@@ -299,6 +305,10 @@ mod tests {
         ));
         let d = Demonstration::minimum_jerk(&start, &via, 10.0, 50.0).expect("usable");
         assert_eq!(d.len(), 501);
-        assert!(d.samples.iter().all(|s| s.e_p.iter().chain(&s.xi).all(|v| v.is_finite())));
+        assert!(
+            d.samples
+                .iter()
+                .all(|s| s.e_p.iter().chain(&s.xi).all(|v| v.is_finite()))
+        );
     }
 }

@@ -5,12 +5,15 @@
 mod common;
 
 mod cli;
-mod docs;
+mod command_noise;
 mod dmp_reproduction;
+mod docs;
+mod estimator;
 mod experiment1;
 mod experiments_2_3;
 mod faults;
 mod free_camera;
+mod fuzz;
 mod gain_condition;
 mod gui;
 mod kinematics;
@@ -23,8 +26,4 @@ mod vision;
 mod walls;
 mod web;
 mod workbench;
-mod trust;
-mod command_noise;
-mod fuzz;
-mod estimator;
 mod slurm;
