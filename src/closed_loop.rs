@@ -68,6 +68,7 @@ struct Command {
     accel: Vector6<f64>,
     v_d: Option<f64>,
     v_v: Option<f64>,
+    v_v_measured: Option<f64>,
 }
 
 /// The closed-loop simulation of one scene.
@@ -184,6 +185,7 @@ impl Simulation {
             accel,
             v_d: command.v_d,
             v_v: command.v_v,
+            v_v_measured: command.v_v_measured,
             qdot_command: actuation.qdot_command,
             sigma_min: actuation.sigma_min,
             phase: (self.phase.z_p, self.phase.z_o),
@@ -283,15 +285,23 @@ impl Simulation {
                     accel: twist::rotate_twist(&dmp_from_goal.inverse(), &accel_dmp),
                     v_d: Some(state::dmp_lyapunov(&self.p_d, &x_dmp)),
                     v_v: None,
+                    v_v_measured: None,
                 }
             }
             Mode::Ibvs => {
                 let rate = image.e_i_rate.unwrap_or_default();
-                let s = match (self.scene.ibvs.filtered_error, self.rate_estimator.error()) {
-                    (true, Some(e)) => e + self.ibvs.s_star,
-                    _ => self.measurement.s,
+                let filtered = match (self.scene.ibvs.filtered_error, self.rate_estimator.error()) {
+                    (true, Some(e)) => Some(e + self.ibvs.s_star),
+                    _ => None,
                 };
+                let s = filtered.unwrap_or(self.measurement.s);
                 let (xi_c_dot, v_v) = self.ibvs.law(&s, &rate);
+                // V_v of the measured features too, so that "V_v falls" is checked on the
+                // plant and not on the filter's ê_i (the same value without the filter).
+                let v_v_measured = match filtered {
+                    Some(_) => self.ibvs.lyapunov(&self.measurement.s, &rate),
+                    None => v_v,
+                };
                 Command {
                     accel: twist::goal_acceleration_from_camera(
                         &pose.goal_from_camera.rotation,
@@ -300,6 +310,7 @@ impl Simulation {
                     ),
                     v_d: None,
                     v_v: Some(v_v),
+                    v_v_measured: Some(v_v_measured),
                 }
             }
         }

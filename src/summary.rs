@@ -38,6 +38,9 @@ pub struct Interval {
     pub e_p_start: f64,
     /// ‖e_p‖ at the end.
     pub e_p_end: f64,
+    /// V_v of the measured e_i at the start and the end (IBVS intervals; see
+    /// [`StepRecord::v_v_measured`]).
+    pub v_measured: Option<[f64; 2]>,
 }
 
 /// Final norms, mean of the last [`FINAL_SAMPLES`] camera-frame samples.
@@ -163,6 +166,9 @@ impl SummaryBuilder {
                 last.end = r.t;
                 last.v_end = v;
                 last.e_p_end = e_p;
+                if let (Some(ends), Some(now)) = (&mut last.v_measured, r.v_v_measured) {
+                    ends[1] = now;
+                }
             }
             _ => self.intervals.push(Interval {
                 mode: r.decision.mode,
@@ -172,6 +178,7 @@ impl SummaryBuilder {
                 v_end: v,
                 e_p_start: e_p,
                 e_p_end: e_p,
+                v_measured: r.v_v_measured.map(|v| [v, v]),
             }),
         }
         let finite = r.x.iter().all(|v| v.is_finite())

@@ -114,8 +114,12 @@ pub struct StepRecord {
     pub accel: Vector6<f64>,
     /// V_d, while the DMP is active.
     pub v_d: Option<f64>,
-    /// V_v, while IBVS is active.
+    /// V_v, while IBVS is active, of the e_i the law is fed (the filter's ê_i with
+    /// `ibvs.filtered_error`).
     pub v_v: Option<f64>,
+    /// V_v of the measured e_i (and the same ė̂_i), while IBVS is active: what the plant does,
+    /// whatever the filter says.
+    pub v_v_measured: Option<f64>,
     /// Commanded joint velocities after clamping, rad/s.
     pub qdot_command: JointVector,
     /// Smallest singular value of the camera Jacobian.

@@ -179,6 +179,75 @@ mod tests {
         assert_eq!(estimator.update(1.0, &e1, &model), model);
     }
 
+    /// What the estimator is claimed to do, on a synthetic IBVS-like convergence: every
+    /// coordinate `e(t) = e₀ exp(−t/T)` (T = 2 s, e₀ = 0.1, about 40 px) with its exact rate
+    /// `ė = −e/T`, seen at 30 Hz with the detector's corner noise (`sigma_px` over a 407 px focal
+    /// length), and a model rate `L̂ξ = κ ė` wrong by the factor κ = Z/Z* of a marker at
+    /// `kappa` of the goal depth. Returns, over 1–8 s: the RMSE of ė̂ and of the raw finite
+    /// difference against ė, and the RMSE of the bias b̂ = ė̂ − L̂ξ against the model's error
+    /// `ė − L̂ξ` over that error's RMS.
+    fn synthetic(spec: &IbvsSpec, sigma_px: f64, kappa: f64) -> (f64, f64, f64) {
+        let (focal, dt, time_constant, e0) = (407.1, 1.0 / 30.0, 2.0, 0.1);
+        let mut estimator = FeatureRateEstimator::new(spec, focal);
+        let mut rng = crate::rng::Rng::new(7);
+        let mut previous: Option<FeatureVector> = None;
+        let (mut rate_sq, mut difference_sq, mut bias_sq, mut error_sq, mut n) =
+            (0.0, 0.0, 0.0, 0.0, 0.0);
+        for k in 0..240 {
+            let t = f64::from(k) * dt;
+            let truth = e0 * (-t / time_constant).exp();
+            let true_rate = -truth / time_constant;
+            let model = FeatureVector::from_element(kappa * true_rate);
+            let e = FeatureVector::from_fn(|_, _| truth + sigma_px / focal * rng.normal());
+            let rate = estimator.update(t, &e, &model);
+            if let Some(before) = previous
+                && t >= 1.0
+            {
+                let difference = (e - before) / dt;
+                let model_error = true_rate - kappa * true_rate;
+                for i in 0..8 {
+                    rate_sq += (rate[i] - true_rate).powi(2);
+                    difference_sq += (difference[i] - true_rate).powi(2);
+                    bias_sq += (rate[i] - model[i] - model_error).powi(2);
+                    error_sq += model_error.powi(2);
+                    n += 1.0;
+                }
+            }
+            previous = Some(e);
+        }
+        (
+            (rate_sq / n).sqrt(),
+            (difference_sq / n).sqrt(),
+            (bias_sq / error_sq).sqrt(),
+        )
+    }
+
+    /// What the Kalman estimator does, with the detector's measured corner noise (0.132 px,
+    /// `tests/integration/estimator.rs`): ė̂_i is about six times closer to ė than the
+    /// raw finite difference. With the defaults (R for 3 px, bias walk 0.0003) the bias does
+    /// not absorb Z ≠ Z*: b̂ misses the model's error by ≥ 80 % of it, so ė̂_i ≈ L̂_i ξ_c. With R
+    /// set to the detector's noise and a 10× faster bias walk it absorbs more than half of it.
+    #[test]
+    fn kalman_on_a_synthetic_convergence_filters_noise_and_absorbs_z_only_when_tuned() {
+        let measured_px = 0.132;
+        let tuned = IbvsSpec {
+            kalman_measurement_px: measured_px,
+            kalman_rate_noise: 0.003,
+            ..spec(FeatureRate::Kalman)
+        };
+        for kappa in [0.8, 1.25] {
+            let (rate, difference, bias) = synthetic(&spec(FeatureRate::Kalman), measured_px, kappa);
+            let (_, _, tuned_bias) = synthetic(&tuned, measured_px, kappa);
+            eprintln!(
+                "κ {kappa}: ė̂ RMSE {rate:.5} against the finite difference's {difference:.5}; \
+                 bias error {bias:.3} of the model's (tuned: {tuned_bias:.3})"
+            );
+            assert!(rate < difference / 4.0, "κ {kappa}: {rate} vs {difference}");
+            assert!(bias > 0.8, "κ {kappa}: the default bias absorbs {bias}");
+            assert!(tuned_bias < 0.5, "κ {kappa}: the tuned bias misses {tuned_bias}");
+        }
+    }
+
     /// A small deterministic pseudo-random sequence in [-1, 1] (no dependency for a test).
     fn jitter(k: u64) -> f64 {
         let x = k
