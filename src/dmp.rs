@@ -267,3 +267,34 @@ pub fn rollout(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Basis;
+
+    /// The centres `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`,
+    /// `h_N = h_{N−1}`, evaluated by hand for N = 3, α_z = 2; the paper asks c_i, h_i > 0.
+    #[test]
+    fn the_basis_centres_and_widths_are_the_documented_ones() {
+        let basis = Basis::new(3, 2.0);
+        let e = std::f64::consts::E;
+        let centres = [1.0, 1.0 / e, 1.0 / (e * e)];
+        let widths = [
+            1.0 / (1.0 / e - 1.0).powi(2),
+            1.0 / (1.0 / (e * e) - 1.0 / e).powi(2),
+            1.0 / (1.0 / (e * e) - 1.0 / e).powi(2),
+        ];
+        for i in 0..3 {
+            assert!((basis.centers[i] - centres[i]).abs() < 1e-15, "c_{i}");
+            assert!(
+                (basis.widths[i] - widths[i]).abs() < 1e-9 * widths[i],
+                "h_{i}"
+            );
+        }
+        let paper = Basis::new(30, 1.0);
+        assert!(paper.centers.iter().chain(&paper.widths).all(|v| *v > 0.0));
+        // Ψ(z) z: the normalised activations sum to 1, times z.
+        let z = 0.6;
+        assert!((paper.weighted(z).sum() - z).abs() < 1e-12);
+    }
+}

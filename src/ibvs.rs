@@ -261,6 +261,80 @@ mod tests {
         assert!(ibvs.lyapunov(&s, &rate) > 0.0);
     }
 
+    /// (eq:IBVS_Lyapunov) evaluated independently: ρ = [e_i; ė_i] ∈ R¹⁶ and the 16×16
+    /// Q = [[½M, ε₁/4 M], [ε₁/4 M, ½M]] built block by block with M = (L̂⁺)ᵀL̂⁺ from the SVD
+    /// pseudo-inverse; V_v = ρᵀQρ against [`Ibvs::lyapunov`].
+    #[test]
+    fn v_v_is_rho_transpose_q_rho() {
+        let (s_star, z_star) = features(&Isometry3::translation(0.0, 0.0, -0.3));
+        let spec = IbvsSpec {
+            epsilon_1: 0.7,
+            ..IbvsSpec::default()
+        };
+        let ibvs = Ibvs::new(&spec, s_star, z_star);
+        let (s, _) = features(&tilted_camera());
+        let rate = FeatureVector::from_fn(|i, _| 0.01 * (i as f64 - 3.5));
+        let l_pinv = ibvs
+            .interaction_estimate(&s)
+            .pseudo_inverse(1e-12)
+            .expect("svd");
+        let m = l_pinv.transpose() * l_pinv;
+        let mut q = SMatrix::<f64, 16, 16>::zeros();
+        q.view_mut((0, 0), (8, 8)).copy_from(&(m * 0.5));
+        q.view_mut((0, 8), (8, 8)).copy_from(&(m * (0.7 / 4.0)));
+        q.view_mut((8, 0), (8, 8)).copy_from(&(m * (0.7 / 4.0)));
+        q.view_mut((8, 8), (8, 8)).copy_from(&(m * 0.5));
+        let mut rho = SVector::<f64, 16>::zeros();
+        rho.fixed_rows_mut::<8>(0).copy_from(&(s - s_star));
+        rho.fixed_rows_mut::<8>(8).copy_from(&rate);
+        let expected = rho.dot(&(q * rho));
+        let v_v = ibvs.lyapunov(&s, &rate);
+        assert!(expected > 0.0);
+        assert!(
+            (v_v - expected).abs() < 1e-9 * expected,
+            "{v_v} vs ρᵀQρ {expected}"
+        );
+    }
+
+    /// (eq:IBVS_gain_cond) at the goal, evaluated independently: there L = L̂, so
+    /// sym{(L̂⁺)ᵀL̂⁺ L L̂⁺} = M = (L̂⁺)ᵀL̂⁺ and k̲, k̄, l̄ are the extreme non-zero eigenvalues of
+    /// M, i.e. 1/σ² of L̂'s singular values; λ_v the smaller eigenvalue of the 2×2 matrix of the
+    /// condition, by nalgebra's eigen solver.
+    #[test]
+    fn the_ibvs_gain_check_is_the_papers_condition_at_the_goal() {
+        let (s_star, z_star) = features(&tilted_camera());
+        let ibvs = Ibvs::new(&IbvsSpec::default(), s_star, z_star);
+        let check = gain_check(&ibvs);
+        let sigma = ibvs.interaction_estimate(&s_star).singular_values();
+        let (sigma_min, sigma_max) = (sigma.min(), sigma.max());
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-8 * a.abs().max(b.abs());
+        assert!(
+            close(check.k_upper, 1.0 / (sigma_min * sigma_min)),
+            "{check:?}"
+        );
+        assert!(close(check.l_bar, check.k_upper), "{check:?}");
+        assert!(
+            close(check.k_lower, 1.0 / (sigma_max * sigma_max)),
+            "{check:?}"
+        );
+        let (k_p, k_v, e1) = (ibvs.k_p, ibvs.k_v, ibvs.epsilon_1);
+        let (k_lo, k_hi, l_bar) = (check.k_lower, check.k_upper, check.l_bar);
+        let off = -l_bar / 2.0 - k_hi / 2.0 * (k_p + e1 * k_v / 2.0);
+        let matrix = nalgebra::Matrix2::new(
+            e1 * k_p * k_lo / 2.0,
+            off,
+            off,
+            k_v * k_lo - e1 * l_bar / 2.0,
+        );
+        let lambda = matrix.symmetric_eigenvalues().min();
+        assert!(
+            close(check.lambda_v, lambda),
+            "{} vs {lambda}",
+            check.lambda_v
+        );
+        assert!(check.best_lambda_v >= check.lambda_v);
+    }
+
     #[test]
     fn the_pseudo_inverse_is_the_svd_one_with_full_rank_and_without() {
         let (s, z) = features(&tilted_camera());

@@ -91,3 +91,71 @@ impl DmpGainCheck {
             && self.p_d_positive_definite
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gains(beta_v: f64, beta_w: f64, tau: f64) -> Gains {
+        Gains {
+            alpha_v: 4.0 * beta_v,
+            beta_v,
+            alpha_w: 4.0 * beta_w,
+            beta_w,
+            alpha_zp: 1.0,
+            alpha_zo: 1.0,
+            tau,
+        }
+    }
+
+    /// P_d entry by entry as (eq:DMP_Lyapunov) prints it, and V_d = xᵀ P_d x on a hand-made x.
+    #[test]
+    fn p_d_is_the_papers_block_matrix_and_v_d_its_quadratic_form() {
+        let g = gains(2.0, 3.0, 1.5);
+        let p = dmp_lyapunov_matrix(&g, 0.4);
+        for i in 0..12 {
+            for j in 0..12 {
+                let expected = match (i < 6, j < 6) {
+                    (true, true) if i == j => 0.5 * if i < 3 { 8.0 * 2.0 } else { 12.0 * 3.0 },
+                    (true, false) | (false, true) if i % 6 == j % 6 => 0.1,
+                    (false, false) if i == j => 1.125,
+                    _ => 0.0,
+                };
+                assert_eq!(p[(i, j)], expected, "P_d[{i}, {j}]");
+            }
+        }
+        // x = e_0 + e_6: V_d = ½Γ_0 + 2·ε₂/4 + τ²/2 = 8 + 0.2 + 1.125.
+        let mut x = CommonState::zeros();
+        x[0] = 1.0;
+        x[6] = 1.0;
+        assert!((dmp_lyapunov(&p, &x) - 9.325).abs() < 1e-12);
+    }
+
+    /// (eq:DMP_gain_cond) holds for the paper's gains and fails term by term when each of its
+    /// conditions is broken.
+    #[test]
+    fn the_dmp_gain_check_fails_the_term_that_is_broken() {
+        // The paper's Experiment 1: α_v = 140, β_v = 35, α_ω = 4, β_ω = 1, τ = 25, ε₂ = 1.
+        let paper = Gains {
+            alpha_v: 140.0,
+            alpha_w: 4.0,
+            ..gains(35.0, 1.0, 25.0)
+        };
+        let check = DmpGainCheck::new(&paper, 1.0);
+        assert!(check.holds(), "{check:?}");
+        let g = gains(2.0, 3.0, 1.5);
+        // ε₂ bound: √(4 τ² λ_min(Γ)) = √(4 · 2.25 · 16) = 12.
+        assert!((DmpGainCheck::new(&g, 1.0).epsilon_2_bound - 12.0).abs() < 1e-12);
+        assert!(DmpGainCheck::new(&g, 1.0).holds());
+        assert!(!DmpGainCheck::new(&g, 12.5).epsilon_2_in_range);
+        // β_v > 3ε₂/(8τ) = 0.25 ε₂: ε₂ = 10 needs β > 2.5.
+        let check = DmpGainCheck::new(&g, 10.0);
+        assert!(
+            !check.beta_v_large_enough && check.beta_w_large_enough && check.epsilon_2_in_range
+        );
+        let mut not_damped = g.clone();
+        not_damped.alpha_w = 3.0 * not_damped.beta_w;
+        let check = DmpGainCheck::new(&not_damped, 1.0);
+        assert!(check.critically_damped_v && !check.critically_damped_w && !check.holds());
+    }
+}

@@ -54,8 +54,10 @@ fn check_experiment_1(summary: &Summary) {
     assert_eq!(summary.switches.len(), 1, "{:#?}", summary.switches);
     assert_eq!(summary.switches[0].to, Mode::Ibvs);
     assert!(!summary.nan && !summary.diverged);
+    // Measured 9.2e-4 m detected (2.8e-5 projected); the bound is about 2× the detected value:
+    // the run is deterministic, the factor absorbs other machines' rounding, not a regression.
     assert!(
-        summary.final_norms.e_p <= 0.02,
+        summary.final_norms.e_p <= 2e-3,
         "final ‖e_p‖ = {} (paper's hardware: 0.0658)",
         summary.final_norms.e_p
     );
@@ -73,6 +75,12 @@ fn check_experiment_1(summary: &Summary) {
         "V_v at the end {} ≤ 1 % of V_v at the switch {}",
         ibvs.v_end,
         ibvs.v_start
+    );
+    // The same of the measured e_i: the plant converges, not only the filter's estimate.
+    let [measured_start, measured_end] = ibvs.v_measured.expect("V_v of the measured e_i");
+    assert!(
+        measured_end <= 0.01 * measured_start,
+        "measured V_v {measured_start} → {measured_end}"
     );
     assert!(summary.final_norms.rho.is_some() && summary.final_norms.e_i.is_some());
 }

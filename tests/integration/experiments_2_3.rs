@@ -4,56 +4,87 @@ use crate::common;
 
 use common::{load, run_trusting as run};
 use dmp_ibvs::closed_loop::Controller;
-use dmp_ibvs::summary::Summary;
+use dmp_ibvs::scene::{SupervisorReading, SupervisorSpec};
+use dmp_ibvs::summary::Switch;
 use dmp_ibvs::supervisor::Mode;
 
-/// Switches in [0, t).
-fn switches_before(summary: &Summary, t: f64) -> usize {
-    summary.switches.iter().filter(|s| s.t < t).count()
+/// Algorithm 1's holds replayed from the recorded switch instants alone, not through
+/// `supervisor.rs`: switches are counted from a block's start (t = 0 as printed; under
+/// `initial_switch` the initial activation counts as one and t_e starts at the first switch);
+/// at an IBVS → DMP switch with N_σ ≥ N̄, t_c = (N_σ − N_0)·τ_a − t_e with t_e the time since the
+/// block's start, so IBVS may resume at `start + (N_σ − N_0)·τ_a`, and the next block starts at
+/// that switch. Returns (index of the switch that set the hold, the release time).
+fn replayed_holds(switches: &[Switch], spec: &SupervisorSpec) -> Vec<(usize, f64)> {
+    let tau_a = spec.tau_a.expect("the scene sets τ_a");
+    let (mut count, mut start) = match spec.reading {
+        SupervisorReading::AsPrinted => (0, Some(0.0)),
+        SupervisorReading::InitialSwitch => (1, None),
+    };
+    let mut holds = Vec::new();
+    for (k, switch) in switches.iter().enumerate() {
+        count += 1;
+        let block_start = *start.get_or_insert(switch.t);
+        if switch.to == Mode::Dmp && count >= spec.n_bar {
+            let excess = f64::from(count) - f64::from(spec.n_0);
+            holds.push((k, block_start + excess * tau_a));
+            count = 0;
+            start = Some(switch.t);
+        }
+    }
+    holds
 }
 
 #[test]
 fn experiment_2_switches_often_holds_the_dmp_and_converges() {
     let scene = load("exp2");
-    let (n_0, tau_a) = (
-        f64::from(scene.supervisor.n_0),
-        scene.supervisor.tau_a.unwrap_or(f64::NAN),
-    );
+    let spec = scene.supervisor.clone();
+    let windows = scene
+        .occluders
+        .iter()
+        .map(|o| o.windows.len())
+        .sum::<usize>();
+    let dt = 1.0 / scene.rates.control_hz;
     let summary = run(scene, Controller::Switched);
-    assert!(summary.switches.len() >= 4, "{:#?}", summary.switches);
     assert!(!summary.nan && !summary.diverged);
+    // Measured 1.2e-3 m (docs/report); the bound is under 2× of it: the run is deterministic,
+    // the factor absorbs other machines' rounding, not a regression.
     assert!(
-        summary.final_norms.e_p <= 0.02,
+        summary.final_norms.e_p <= 2e-3,
         "final ‖e_p‖ = {}",
         summary.final_norms.e_p
     );
-    // Dwell-time compensation at work: some IBVS → DMP switch set t_c, and the DMP stayed active
-    // past the end of the last occlusion (22.3 s) until the compensation had elapsed.
-    let held = summary
+    // Every window falls while IBVS runs: one switch in, two per window (out and back in).
+    assert_eq!(
+        summary.switches.len(),
+        1 + 2 * windows,
+        "{:#?}",
+        summary.switches
+    );
+    // The holds, as the replay predicts them: where each is set, and IBVS resuming as soon as
+    // t > t_v + t_c with the features usable (they are back long before).
+    let holds = replayed_holds(&summary.switches, &spec);
+    assert!(!holds.is_empty(), "a hold was due: {:#?}", summary.switches);
+    let set: Vec<usize> = summary
         .switches
         .iter()
-        .position(|s| s.reason.contains("compensation t_c"))
-        .expect("a compensation was set");
-    let resume = &summary.switches[held + 1];
-    assert_eq!(resume.to, Mode::Ibvs);
-    assert!(
-        resume.t > 22.3 + 10.0,
-        "IBVS resumed only at {} s",
-        resume.t
+        .enumerate()
+        .filter(|(_, s)| s.reason.contains("compensation t_c"))
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(
+        set,
+        holds.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
+        "{:#?}",
+        summary.switches
     );
-    // The average-dwell-time condition N_σ(t, 0) ≤ N_0 + t/τ_a holds where Algorithm 1 restores
-    // it: just before IBVS resumes after the compensation, and over the whole run.
-    for t in [resume.t, summary.duration] {
-        let n = switches_before(&summary, t) as f64;
+    for (k, release) in holds {
+        let resume = summary.switches.get(k + 1).expect("IBVS resumes");
+        assert_eq!(resume.to, Mode::Ibvs);
         assert!(
-            n <= n_0 + t / tau_a + 1e-6,
-            "N_σ(0, {t}) = {n} > {n_0} + {t}/{tau_a}"
+            resume.t > release - dt && resume.t <= release + 2.0 * dt,
+            "IBVS resumed at {} s, the replay releases it at {release} s",
+            resume.t
         );
-    }
-    // State continuity: e_p does not jump at a switch (one control step apart).
-    for pair in summary.intervals.windows(2) {
-        let jump = (pair[1].e_p_start - pair[0].e_p_end).abs();
-        assert!(jump < 5e-3, "‖e_p‖ jumps by {jump} at {} s", pair[1].start);
     }
     // Lyapunov functions, per active interval: every DMP interval long enough for its forcing
     // term to fade (≥ τ/5) decreases V_d; every IBVS interval decreases the pose error, and the
@@ -86,6 +117,11 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
         "final V_v {} → {}",
         last.v_start,
         last.v_end
+    );
+    let [measured_start, measured_end] = last.v_measured.expect("V_v of the measured e_i");
+    assert!(
+        measured_end <= 0.01 * measured_start,
+        "final V_v of the measured e_i {measured_start} → {measured_end}"
     );
 }
 

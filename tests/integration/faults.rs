@@ -50,9 +50,15 @@ fn without_a_hold_dropouts_make_algorithm_1_hold_the_dmp_and_the_run_says_so() {
             .any(|s| s.reason.contains("compensation t_c")),
         "{summary}"
     );
-    if !summary.converged {
-        assert!(summary.verdict().contains("limits.converged_pose_error"));
-    }
+    // Measured: IBVS gets bursts of a few frames between holds, and the run ends 0.23 m from
+    // the goal. It must end so and say why (a converged run would mean the faults did not
+    // reach Algorithm 1).
+    assert!(!summary.converged, "{summary}");
+    assert!(
+        summary.verdict().contains("limits.converged_pose_error"),
+        "{}",
+        summary.verdict()
+    );
 }
 
 #[test]

@@ -25,8 +25,9 @@ fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
         modes_while_sliding.iter().all(|m| *m == Mode::Ibvs),
         "IBVS tracks throughout the slide"
     );
+    // Measured 0.007 (issue 16); bounded by 1.5× of it.
     assert!(
-        worst_tracking_error < 0.02,
+        worst_tracking_error < 0.0105,
         "‖e_i‖ while tracking at 1 cm/s: {worst_tracking_error}"
     );
     let lost = summary
