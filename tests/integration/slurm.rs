@@ -115,21 +115,22 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
     let start_time = started.elapsed();
 
     // The script as shipped, its #SBATCH lines included; only --cpus-per-task is lowered to fit
-    // this 2-core node (4 would never be scheduled), and DMP_IBVS points it at this build.
+    // this 2-core node (4 would never be scheduled), and DMP_IBVS points it at this build. Then the
+    // merge as the script's header shows it, a job that depends on the array, submitted at once
+    // (as a user would) and waited for; it is cancelled if a task fails (--kill-on-invalid-dep).
     let submitted = Instant::now();
     let id = bounded(
         cluster
             .command("sbatch")
-            .args(["--wait", "--parsable", "--cpus-per-task=1", "--array=0-3"])
+            .args(["--parsable", "--cpus-per-task=1", "--array=0-3"])
             .arg(&job)
             .arg(&sweep)
             .arg(&out)
             .env("DMP_IBVS", binary)
             .current_dir(&dir),
-        "sbatch --wait --array=0-3 slurm_sweep.sh",
-        Duration::from_secs(240),
+        "sbatch --array=0-3 slurm_sweep.sh",
+        Duration::from_secs(30),
     );
-    let array_time = submitted.elapsed();
     let id = id
         .lines()
         .last()
@@ -143,10 +144,40 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         id.parse::<u64>().is_ok(),
         "sbatch --parsable printed `{id}`"
     );
+    let task_log = |task: usize| dir.join(format!("slurm-{id}_{task}.log"));
+    let (status, stdout, stderr) = Watched::spawn(
+        cluster
+            .command("sbatch")
+            .arg("--wait")
+            .arg(format!("--dependency=afterok:{id}"))
+            .arg("--kill-on-invalid-dep=yes")
+            .arg("--output=merge.log")
+            .arg("--wrap")
+            .arg(format!(
+                "{binary} sweep-merge {0}/shard* -o {0}/merged",
+                out.display()
+            ))
+            .current_dir(&dir),
+    )
+    .finish(Duration::from_secs(240));
+    let jobs_time = submitted.elapsed();
+    // A merge job cancelled for its dependency still ends sbatch --wait with status 0.
+    if !status.success() || !out.join("merged/runs.csv").is_file() {
+        let logs: String = (0..4)
+            .map(|task| {
+                let text = std::fs::read_to_string(task_log(task)).unwrap_or_default();
+                format!("--- task {task}:\n{text}\n")
+            })
+            .collect();
+        let merge = std::fs::read_to_string(dir.join("merge.log")).unwrap_or_default();
+        panic!(
+            "the merge job after array {id} ({status}) wrote no merged/runs.csv\n{stdout}\n{stderr}\n{logs}--- merge:\n{merge}"
+        );
+    }
     for task in 0..4 {
-        let log = dir.join(format!("slurm-{id}_{task}.log"));
-        let text = std::fs::read_to_string(&log)
-            .unwrap_or_else(|e| panic!("{} (the script's --output): {e}", log.display()));
+        let text = std::fs::read_to_string(task_log(task)).unwrap_or_else(|e| {
+            panic!("{} (the script's --output): {e}", task_log(task).display())
+        });
         assert!(text.contains("wrote"), "task {task}'s log:\n{text}");
         let shard = std::fs::read_to_string(out.join(format!("shard{task}/runs.csv")))
             .unwrap_or_else(|e| panic!("shard{task}/runs.csv: {e}\ntask {task}'s log:\n{text}"));
@@ -157,25 +188,6 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
             task + 4
         );
     }
-
-    // The merge as the script's header shows it: a job that depends on the array.
-    let merging = Instant::now();
-    bounded(
-        cluster
-            .command("sbatch")
-            .arg("--wait")
-            .arg(format!("--dependency=afterok:{id}"))
-            .arg("--output=merge.log")
-            .arg("--wrap")
-            .arg(format!(
-                "{binary} sweep-merge {0}/shard* -o {0}/merged",
-                out.display()
-            ))
-            .current_dir(&dir),
-        "sbatch --dependency=afterok --wrap 'dmp-ibvs sweep-merge ...'",
-        Duration::from_secs(120),
-    );
-    let merge_time = merging.elapsed();
     let stopping = Instant::now();
     cluster.stop();
     let stop_time = stopping.elapsed();
@@ -203,11 +215,10 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         "the merged shards differ from the unsharded sweep"
     );
     eprintln!(
-        "slurm: cluster start {:.1} s, array of 4 (sbatch --wait) {:.1} s, merge job {:.1} s, \
+        "slurm: cluster start {:.1} s, array of 4 and merge job (submitted to merged) {:.1} s, \
          stop {:.1} s, whole test {:.1} s",
         start_time.as_secs_f64(),
-        array_time.as_secs_f64(),
-        merge_time.as_secs_f64(),
+        jobs_time.as_secs_f64(),
         stop_time.as_secs_f64(),
         whole.elapsed().as_secs_f64()
     );
