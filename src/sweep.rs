@@ -71,7 +71,7 @@ fn run_one(
     let mut sim = match Simulation::with_weights(scene.clone(), weights.clone()) {
         Ok(sim) => sim,
         Err(error) => {
-            row.reason = format!("set-up: {error}");
+            row.set_up_failed(&error);
             return (row, Vec::new());
         }
     };
@@ -175,7 +175,7 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
                         .iter()
                         .map(|&c| {
                             let mut row = Row::new(&sample, c, &columns);
-                            row.reason = format!("set-up: {error}");
+                            row.set_up_failed(&error);
                             (row, Vec::new())
                         })
                         .collect(),

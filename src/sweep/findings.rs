@@ -41,16 +41,27 @@ fn reason_kind(reason: &str) -> String {
 }
 
 /// `summary.md`: per controller, the success rate with its 95 % Wilson interval, the median and
-/// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons.
+/// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons. Runs
+/// that could not be set up ([`Row::is_set_up_failure`]) are counted in their own column with
+/// their reasons, and are not in the rate's n: they say nothing about the controller.
 pub fn summary_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| controller | runs | converged | success rate (95 % Wilson) | time to converge median / p90 [s] | switches min / median / p90 / max |\n|---|---|---|---|---|---|\n",
+        "| controller | runs | set-up failures | converged | success rate (95 % Wilson) | time to converge median / p90 [s] | switches min / median / p90 / max |\n|---|---|---|---|---|---|---|\n",
     );
     let mut reasons = String::new();
+    let mut set_up = String::new();
     for controller in [Controller::Switched, Controller::Dmp, Controller::Ibvs] {
-        let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-        if mine.is_empty() {
+        let all: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
+        if all.is_empty() {
             continue;
+        }
+        let (failed, mine): (Vec<&Row>, Vec<&Row>) =
+            all.iter().partition(|r| r.is_set_up_failure());
+        for (kind, c) in count_kinds(&failed) {
+            set_up.push_str(&format!(
+                "- {}: {c} × {kind}\n",
+                controller_name(controller)
+            ));
         }
         let n = mine.len();
         let k = mine.iter().filter(|r| r.converged).count();
@@ -62,9 +73,10 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         let show = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.2}"));
         let count = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.0}"));
         out.push_str(&format!(
-            "| {} | {n} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
+            "| {} | {n} | {} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
             controller_name(controller),
-            100.0 * k as f64 / n as f64,
+            failed.len(),
+            100.0 * k as f64 / n.max(1) as f64,
             100.0 * low,
             100.0 * high,
             show(quantile(&times, 0.5)),
@@ -74,15 +86,8 @@ pub fn summary_markdown(rows: &[Row]) -> String {
             count(quantile(&switches, 0.9)),
             count(quantile(&switches, 1.0)),
         ));
-        let mut kinds: Vec<(String, usize)> = Vec::new();
-        for r in mine.iter().filter(|r| !r.converged) {
-            let kind = reason_kind(&r.reason);
-            match kinds.iter_mut().find(|(k, _)| *k == kind) {
-                Some((_, c)) => *c += 1,
-                None => kinds.push((kind, 1)),
-            }
-        }
-        for (kind, c) in kinds {
+        let unconverged: Vec<&Row> = mine.iter().copied().filter(|r| !r.converged).collect();
+        for (kind, c) in count_kinds(&unconverged) {
             reasons.push_str(&format!(
                 "- {}: {c} × {kind}\n",
                 controller_name(controller)
@@ -93,7 +98,24 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         out.push_str("\nRuns that did not converge, by reason:\n\n");
         out.push_str(&reasons);
     }
+    if !set_up.is_empty() {
+        out.push_str("\nRuns that could not be set up (not in the rates), by reason:\n\n");
+        out.push_str(&set_up);
+    }
     out
+}
+
+/// The rows' reasons by kind ([`reason_kind`]), in order of first appearance, with counts.
+fn count_kinds(rows: &[&Row]) -> Vec<(String, usize)> {
+    let mut kinds: Vec<(String, usize)> = Vec::new();
+    for r in rows {
+        let kind = reason_kind(&r.reason);
+        match kinds.iter_mut().find(|(k, _)| *k == kind) {
+            Some((_, c)) => *c += 1,
+            None => kinds.push((kind, 1)),
+        }
+    }
+    kinds
 }
 
 /// The two columns that vary most (largest spread relative to their mean magnitude), if any.
@@ -228,4 +250,47 @@ pub(super) fn recording(
         message: e.to_string(),
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::Sample;
+
+    fn row(run: usize, converged: bool, reason: &str) -> Row {
+        let mut row = Row::new(
+            &Sample {
+                run,
+                values: Vec::new(),
+            },
+            Controller::Switched,
+            &[],
+        );
+        row.converged = converged;
+        row.reason = reason.to_owned();
+        row
+    }
+
+    /// A start outside the joint limits is a set-up failure: its own count and reason, not a
+    /// failure of the controller in the rate (it used to give 1 of 3, 33.3 %).
+    #[test]
+    fn set_up_failures_are_counted_apart_from_the_rate() {
+        let mut outside = row(2, false, "");
+        outside.set_up_failed(&"key `robot.initial_q`: joint right_e1 lies outside its limits");
+        let rows = [
+            row(0, true, "converged"),
+            row(1, false, "diverged"),
+            outside,
+        ];
+        let summary = summary_markdown(&rows);
+        assert!(
+            summary.contains("| switched | 2 | 1 | 1 | 50.0 % ["),
+            "{summary}"
+        );
+        assert!(summary.contains("could not be set up"), "{summary}");
+        assert!(
+            summary.contains("1 × set-up: key `robot.initial_q`"),
+            "{summary}"
+        );
+    }
 }

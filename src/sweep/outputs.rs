@@ -30,6 +30,9 @@ pub struct Row {
     pub reason: String,
 }
 
+/// The start of the reason of a run that could not be set up.
+pub const SET_UP_PREFIX: &str = "set-up: ";
+
 impl Row {
     /// An empty row for a run (filled by [`Row::fill`], or left with a set-up failure).
     pub fn new(sample: &Sample, controller: Controller, columns: &[String]) -> Self {
@@ -59,6 +62,19 @@ impl Row {
         } else {
             summary.verdict()
         };
+    }
+
+    /// Mark this row as a run that could not be set up (a start outside the joint limits, a
+    /// demonstration that cannot be generated or fitted): not a controller outcome.
+    pub fn set_up_failed(&mut self, error: &impl std::fmt::Display) {
+        self.converged = false;
+        self.reason = format!("{SET_UP_PREFIX}{error}");
+    }
+
+    /// Whether the run could not be set up (its reason starts with [`SET_UP_PREFIX`]); such a
+    /// row is counted apart from the controllers' outcomes.
+    pub fn is_set_up_failure(&self) -> bool {
+        self.reason.starts_with(SET_UP_PREFIX)
     }
 
     /// The controller as the sweep file names it.

@@ -3,7 +3,7 @@
 
 use crate::closed_loop::Controller;
 use crate::rng::Rng;
-use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError};
+use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError, SupervisorReading};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -24,6 +24,9 @@ pub struct SweepSpec {
     pub features: Option<FeatureSource>,
     /// Simulated duration of every run, s (default: the scene's).
     pub duration: Option<f64>,
+    /// How Algorithm 1 counts switches in every run (default: the scene's
+    /// `supervisor.reading`).
+    pub reading: Option<SupervisorReading>,
     /// Generate the demonstration from each run's start (the scene's recipe) instead of the
     /// scene's demonstration file.
     #[serde(default)]
@@ -74,6 +77,10 @@ pub struct Occlusions {
     pub start: [f64; 2],
     /// Range of each window's length, s.
     pub length: [f64; 2],
+    /// Remove the base scene's occluders first, so that the sweep's windows are the only
+    /// occlusions (Experiment 2's own windows would otherwise decide every run).
+    #[serde(default)]
+    pub without_scene_occluders: bool,
 }
 
 /// A sweep file that cannot be used.
@@ -275,6 +282,9 @@ impl SweepSpec {
         if let Some(d) = self.duration {
             scene.duration = d;
         }
+        if let Some(reading) = self.reading {
+            scene.supervisor.reading = reading;
+        }
         let mut values = Vec::new();
         let v = &self.vary;
         if let Some(half) = v.initial_q {
@@ -297,6 +307,9 @@ impl SweepSpec {
             values.extend([dx, dy]);
         }
         if let Some(o) = &v.occlusions {
+            if o.without_scene_occluders {
+                scene.occluders.clear();
+            }
             let count = uniform([f64::from(o.count[0]), f64::from(o.count[1]) + 1.0])
                 .floor()
                 .min(f64::from(o.count[1])) as u32;
@@ -375,7 +388,12 @@ mod tests {
         let base = "controllers = [\"switched\"]\nruns = 2\n";
         assert!(load_text("ok.toml", base).is_ok());
         for (name, extra, key, line) in [
-            ("runs.toml", "controllers = [\"dmp\"]\nruns = 1000000000\n", "runs", 3),
+            (
+                "runs.toml",
+                "controllers = [\"dmp\"]\nruns = 1000000000\n",
+                "runs",
+                3,
+            ),
             (
                 "count.toml",
                 "controllers = [\"dmp\"]\nruns = 2\n[vary.occlusions]\ncount = [0, 4000000000]\nstart = [1.0, 2.0]\nlength = [0.1, 0.2]\n",
@@ -390,7 +408,9 @@ mod tests {
             ),
         ] {
             match load_text(name, extra) {
-                Err(SweepError::File(SceneError::Invalid { key: k, line: l, .. })) => {
+                Err(SweepError::File(SceneError::Invalid {
+                    key: k, line: l, ..
+                })) => {
                     assert_eq!((k.as_str(), l), (key, line), "{name}");
                 }
                 other => panic!("{name}: {other:?}"),

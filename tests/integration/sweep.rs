@@ -93,7 +93,7 @@ fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
     );
     let csv = sweep(&file, &dir.join("out"), &[]);
     let summary = std::fs::read_to_string(dir.join("out/summary.md")).expect("summary");
-    assert!(summary.contains("| ibvs | 4 | 0 | 0.0 %"), "{summary}");
+    assert!(summary.contains("| ibvs | 4 | 0 | 0 | 0.0 %"), "{summary}");
     assert!(
         csv.lines()
             .skip(1)
