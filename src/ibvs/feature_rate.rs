@@ -236,7 +236,8 @@ mod tests {
             ..spec(FeatureRate::Kalman)
         };
         for kappa in [0.8, 1.25] {
-            let (rate, difference, bias) = synthetic(&spec(FeatureRate::Kalman), measured_px, kappa);
+            let (rate, difference, bias) =
+                synthetic(&spec(FeatureRate::Kalman), measured_px, kappa);
             let (_, _, tuned_bias) = synthetic(&tuned, measured_px, kappa);
             eprintln!(
                 "κ {kappa}: ė̂ RMSE {rate:.5} against the finite difference's {difference:.5}; \
@@ -244,7 +245,10 @@ mod tests {
             );
             assert!(rate < difference / 4.0, "κ {kappa}: {rate} vs {difference}");
             assert!(bias > 0.8, "κ {kappa}: the default bias absorbs {bias}");
-            assert!(tuned_bias < 0.5, "κ {kappa}: the tuned bias misses {tuned_bias}");
+            assert!(
+                tuned_bias < 0.5,
+                "κ {kappa}: the tuned bias misses {tuned_bias}"
+            );
         }
     }
 
