@@ -158,3 +158,15 @@ fn a_find_scale_outside_its_range_is_named_with_its_line() {
         }
     }
 }
+
+#[test]
+fn a_camera_too_large_to_render_is_refused_at_its_key() {
+    let text = format!("{MINIMAL}\n[camera]\nwidth = 100000\n");
+    let message = parse_text(&text).expect_err("too wide").to_string();
+    assert!(
+        message.contains("key `camera.width`: must lie in [1, 8192] pixels"),
+        "{message}"
+    );
+    let text = format!("{MINIMAL}\n[camera]\nwidth = 8192\nheight = 8192\ncx = 4096\ncy = 4096\n");
+    assert!(parse_text(&text).is_ok());
+}

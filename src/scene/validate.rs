@@ -14,6 +14,10 @@ pub struct Invalid {
     pub message: String,
 }
 
+/// The largest image side a scene may ask for: every camera frame is rendered and searched,
+/// so an unbounded resolution allocates without bound (8192 × 8192 is 64 MB a frame).
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
 fn check(ok: bool, key: impl Into<String>, message: impl Into<String>) -> Result<(), Invalid> {
     if ok {
         Ok(())
@@ -232,8 +236,10 @@ impl Scene {
         let c = &self.camera;
         positive(c.fx, "camera.fx")?;
         positive(c.fy, "camera.fy")?;
-        check(c.width > 0, "camera.width", "must be at least 1 pixel")?;
-        check(c.height > 0, "camera.height", "must be at least 1 pixel")?;
+        let pixels = |side: u32| (1..=MAX_IMAGE_SIDE).contains(&side);
+        let side = format!("must lie in [1, {MAX_IMAGE_SIDE}] pixels");
+        check(pixels(c.width), "camera.width", side.clone())?;
+        check(pixels(c.height), "camera.height", side)?;
         check(
             (0.0..=f64::from(c.width)).contains(&c.cx),
             "camera.cx",
