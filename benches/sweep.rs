@@ -70,6 +70,7 @@ fn bench(plant: &str, goal_per_core: f64) -> anyhow::Result<()> {
             jobs: Some(jobs),
             shard: None,
             progress_bar: false,
+            resume: false,
         };
         let started = Instant::now();
         let rows = sweep::run(&file, &options)?;

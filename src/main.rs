@@ -121,6 +121,10 @@ enum Command {
         /// Run only the I-th of N slices (0 ≤ I < N), e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
         #[arg(long, value_parser = parse_shard)]
         shard: Option<(usize, usize)>,
+        /// Go on with the sweep the output folder holds: runs its journal finished are not run
+        /// again (refused when the folder holds another sweep).
+        #[arg(long)]
+        resume: bool,
     },
     /// Merge the output folders of a sweep's shards into the outputs of the whole sweep.
     SweepMerge {
@@ -219,6 +223,7 @@ fn main() -> Result<()> {
             runs,
             jobs,
             shard,
+            resume,
         } => {
             use std::io::IsTerminal as _;
             let options = dmp_ibvs::sweep::Options {
@@ -227,6 +232,7 @@ fn main() -> Result<()> {
                 jobs,
                 shard,
                 progress_bar: std::io::stdout().is_terminal(),
+                resume,
             };
             let rows = dmp_ibvs::sweep::run(&sweep, &options)?;
             print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));

@@ -3,6 +3,7 @@
 //! (run k depends only on the seed and k, whatever `--jobs` and `--shard`).
 
 mod findings;
+mod journal;
 mod outputs;
 pub mod spec;
 
@@ -32,6 +33,8 @@ pub struct Options {
     pub shard: Option<(usize, usize)>,
     /// Show a progress bar (else plain progress lines).
     pub progress_bar: bool,
+    /// Keep the runs the output folder's journal already holds (a killed sweep goes on).
+    pub resume: bool,
 }
 
 /// A sweep that could not be run.
@@ -147,7 +150,22 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
     let shared = Simulation::new(base.clone())?.weights;
     let columns = spec.columns();
     let (shard, shards) = options.shard.unwrap_or((0, 1));
-    let indices: Vec<usize> = (0..spec.runs).filter(|k| k % shards == shard).collect();
+    let identity = journal::Identity::new(path, spec.seed, spec.runs, (shard, shards))?;
+    let header = outputs::runs_header(&columns);
+    let (journal, finished) = journal::open(
+        &options.out,
+        &identity,
+        &header,
+        spec.controllers.len(),
+        options.resume,
+    )?;
+    let done: std::collections::BTreeSet<usize> = finished
+        .iter()
+        .filter_map(|run| run.first().map(|(row, _)| row.run))
+        .collect();
+    let indices: Vec<usize> = (0..spec.runs)
+        .filter(|k| k % shards == shard && !done.contains(k))
+        .collect();
     let jobs = options.jobs.unwrap_or_else(rayon::current_num_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -159,7 +177,7 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
     let bar = progress(indices.len(), options.progress_bar);
     let (done, converged) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let started = std::time::Instant::now();
-    let results: Vec<Vec<(Row, Vec<[f32; 3]>)>> = pool.install(|| {
+    let results: Result<Vec<journal::Finished>, outputs::OutputError> = pool.install(|| {
         indices
             .par_iter()
             .map(|&k| {
@@ -193,13 +211,17 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
                         indices.len()
                     );
                 }
-                out
+                journal.record(&out)?;
+                Ok(out)
             })
             .collect()
     });
     bar.finish();
-    let (rows, paths): (Vec<Row>, Vec<Vec<[f32; 3]>>) = results.into_iter().flatten().unzip();
-    std::fs::create_dir_all(&options.out).map_err(outputs::io(&options.out))?;
+    let mut runs: Vec<journal::Finished> = finished;
+    runs.extend(results?);
+    // Stable: a run's rows stay in the sweep file's controller order.
+    runs.sort_by_key(|run| run.first().map_or(0, |(row, _)| row.run));
+    let (rows, paths): (Vec<Row>, Vec<Vec<[f32; 3]>>) = runs.into_iter().flatten().unzip();
     write_rows(&options.out, &columns, &rows, &paths)?;
     outputs::write_base_scene(&options.out, &spec.scene)?;
     record_failures(&spec, &base, &shared, &rows, &options.out)?;

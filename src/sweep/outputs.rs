@@ -159,39 +159,68 @@ pub fn write_rows(
     rows: &[Row],
     paths: &[Vec<[f32; 3]>],
 ) -> Result<(), OutputError> {
-    let mut csv = format!(
-        "run,controller,{}converged,x,rho,e_i,e_p,switches,time_to_converge,stop_reason\n",
-        columns.iter().map(|c| format!("{c},")).collect::<String>()
-    );
+    let mut csv = runs_header(columns);
     let mut path_csv = String::from("run,controller,points\n");
     for (row, path) in rows.iter().zip(paths) {
-        let values: String = row.values.iter().map(|v| format!("{v},")).collect();
-        let [x, rho, e_i, e_p] = row.norms.map(cell);
-        csv.push_str(&format!(
-            "{},{},{values}{},{x},{rho},{e_i},{e_p},{},{},\"{}\"\n",
-            row.run,
-            row.controller_name(),
-            row.converged,
-            row.switches,
-            cell(row.time_to_converge),
-            row.reason.replace('"', "'").replace(['\r', '\n'], " ")
-        ));
-        let points: Vec<String> = path
-            .iter()
-            .map(|p| format!("{:.4} {:.4} {:.4}", p[0], p[1], p[2]))
-            .collect();
-        path_csv.push_str(&format!(
-            "{},{},{}\n",
-            row.run,
-            row.controller_name(),
-            points.join(";")
-        ));
+        csv.push_str(&row_line(row));
+        path_csv.push_str(&path_line(row, path));
     }
     for (name, text) in [("runs.csv", csv), ("paths.csv", path_csv)] {
-        let file = out.join(name);
-        std::fs::write(&file, text).map_err(io(&file))?;
+        write_whole(&out.join(name), &text)?;
     }
     Ok(())
+}
+
+/// Write `file` so that a kill leaves either the old file or the whole new one: the text goes
+/// to a temporary file beside it, which is then renamed over it.
+pub fn write_whole(file: &Path, text: &str) -> Result<(), OutputError> {
+    let mut temporary = file.as_os_str().to_owned();
+    temporary.push(".partial");
+    let temporary = PathBuf::from(temporary);
+    std::fs::write(&temporary, text).map_err(io(&temporary))?;
+    std::fs::rename(&temporary, file).map_err(io(file))
+}
+
+/// The header of `runs.csv` for the sweep's varied columns.
+pub fn runs_header(columns: &[String]) -> String {
+    format!(
+        "run,controller,{}converged,x,rho,e_i,e_p,switches,time_to_converge,stop_reason\n",
+        columns.iter().map(|c| format!("{c},")).collect::<String>()
+    )
+}
+
+/// A row's line of `runs.csv`.
+pub fn row_line(row: &Row) -> String {
+    let values: String = row.values.iter().map(|v| format!("{v},")).collect();
+    let [x, rho, e_i, e_p] = row.norms.map(cell);
+    format!(
+        "{},{},{values}{},{x},{rho},{e_i},{e_p},{},{},\"{}\"\n",
+        row.run,
+        row.controller_name(),
+        row.converged,
+        row.switches,
+        cell(row.time_to_converge),
+        row.reason.replace('"', "'").replace(['\r', '\n'], " ")
+    )
+}
+
+/// A row's line of `paths.csv`: its camera path.
+pub fn path_line(row: &Row, path: &[[f32; 3]]) -> String {
+    let points: Vec<String> = path
+        .iter()
+        .map(|p| format!("{:.4} {:.4} {:.4}", p[0], p[1], p[2]))
+        .collect();
+    format!(
+        "{},{},{}\n",
+        row.run,
+        row.controller_name(),
+        points.join(";")
+    )
+}
+
+/// How many fields a CSV line has.
+pub fn fields_in(line: &str) -> usize {
+    fields(line.trim_end_matches('\n')).len()
 }
 
 /// Split a CSV line at commas outside double quotes.
@@ -228,49 +257,73 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<String>, Vec<Row>, Vec<Vec<[f32; 3]>
     let columns: Vec<String> = header[2..header.len() - 8].to_vec();
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
-        let f = fields(line);
-        let n = i + 2;
-        if f.len() != header.len() {
-            return Err(bad(
-                n,
-                format!("{} fields, the header has {}", f.len(), header.len()),
-            ));
-        }
-        let number = |s: &str| -> Result<Option<f64>, OutputError> {
-            if s.is_empty() {
-                return Ok(None);
-            }
-            s.parse()
-                .map(Some)
-                .map_err(|_| bad(n, format!("`{s}` is not a number")))
-        };
-        let c = columns.len();
-        let values = f[2..2 + c]
-            .iter()
-            .map(|s| number(s)?.ok_or_else(|| bad(n, "a varied value is empty".into())))
-            .collect::<Result<Vec<f64>, _>>()?;
-        let rest = &f[2 + c..];
-        rows.push(Row {
-            run: f[0].parse().map_err(|_| bad(n, "bad run index".into()))?,
-            controller: controller_from(&f[1])
-                .ok_or_else(|| bad(n, format!("unknown controller `{}`", f[1])))?,
-            values,
-            converged: rest[0] == "true",
-            norms: [
-                number(&rest[1])?,
-                number(&rest[2])?,
-                number(&rest[3])?,
-                number(&rest[4])?,
-            ],
-            switches: rest[5]
-                .parse()
-                .map_err(|_| bad(n, "bad switch count".into()))?,
-            time_to_converge: number(&rest[6])?,
-            reason: rest[7].clone(),
-        });
+        rows.push(parse_row(line, header.len(), columns.len()).map_err(|m| bad(i + 2, m))?);
     }
     let paths = read_paths(dir, &rows)?;
     Ok((columns, rows, paths))
+}
+
+/// A line of `runs.csv` with `width` fields, `columns` of them varied values.
+pub fn parse_row(line: &str, width: usize, columns: usize) -> Result<Row, String> {
+    let f = fields(line);
+    if f.len() != width {
+        return Err(format!("{} fields, the header has {width}", f.len()));
+    }
+    let number = |s: &str| -> Result<Option<f64>, String> {
+        if s.is_empty() {
+            return Ok(None);
+        }
+        s.parse()
+            .map(Some)
+            .map_err(|_| format!("`{s}` is not a number"))
+    };
+    let values = f[2..2 + columns]
+        .iter()
+        .map(|s| number(s)?.ok_or_else(|| "a varied value is empty".to_owned()))
+        .collect::<Result<Vec<f64>, _>>()?;
+    let rest = &f[2 + columns..];
+    Ok(Row {
+        run: f[0].parse().map_err(|_| "bad run index".to_owned())?,
+        controller: controller_from(&f[1])
+            .ok_or_else(|| format!("unknown controller `{}`", f[1]))?,
+        values,
+        converged: rest[0] == "true",
+        norms: [
+            number(&rest[1])?,
+            number(&rest[2])?,
+            number(&rest[3])?,
+            number(&rest[4])?,
+        ],
+        switches: rest[5].parse().map_err(|_| "bad switch count".to_owned())?,
+        time_to_converge: number(&rest[6])?,
+        reason: rest[7].clone(),
+    })
+}
+
+/// The points of a line of `paths.csv`, checked to belong to `row`.
+pub fn parse_path(line: &str, row: &Row) -> Result<Vec<[f32; 3]>, String> {
+    let f = fields(line);
+    let [run, controller, points] = f.as_slice() else {
+        return Err("expected run,controller,points".into());
+    };
+    if *run != row.run.to_string() || controller != row.controller_name() {
+        return Err(format!(
+            "run {run} {controller} does not match runs.csv's row"
+        ));
+    }
+    let mut path = Vec::new();
+    for point in points.split(';').filter(|p| !p.is_empty()) {
+        let xyz: Vec<f32> = point
+            .split(' ')
+            .map(|v| v.parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("`{point}` is not a point"))?;
+        let [x, y, z] = xyz[..] else {
+            return Err(format!("`{point}` is not x y z"));
+        };
+        path.push([x, y, z]);
+    }
+    Ok(path)
 }
 
 /// `paths.csv`: one line per row of `runs.csv`, in the same order.
@@ -293,41 +346,18 @@ fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputErro
             ),
         ));
     }
-    let mut paths = Vec::with_capacity(rows.len());
-    for (i, (line, row)) in lines.iter().zip(rows).enumerate() {
-        let n = i + 2;
-        let f = fields(line);
-        let [run, controller, points] = f.as_slice() else {
-            return Err(bad(n, "expected run,controller,points".into()));
-        };
-        if *run != row.run.to_string() || controller != row.controller_name() {
-            return Err(bad(
-                n,
-                format!("run {run} {controller} does not match runs.csv's row"),
-            ));
-        }
-        let mut path = Vec::new();
-        for point in points.split(';').filter(|p| !p.is_empty()) {
-            let xyz: Vec<f32> = point
-                .split(' ')
-                .map(|v| v.parse::<f32>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| bad(n, format!("`{point}` is not a point")))?;
-            let [x, y, z] = xyz[..] else {
-                return Err(bad(n, format!("`{point}` is not x y z")));
-            };
-            path.push([x, y, z]);
-        }
-        paths.push(path);
-    }
-    Ok(paths)
+    lines
+        .iter()
+        .zip(rows)
+        .enumerate()
+        .map(|(i, (line, row))| parse_path(line, row).map_err(|m| bad(i + 2, m)))
+        .collect()
 }
 
 /// Write `summary.md`, the figures and `sweep.rrd` from the folder's `runs.csv` and `paths.csv`.
 pub fn finish(out: &Path, base: &Scene) -> Result<(), OutputError> {
     let (columns, rows, paths) = read_rows(out)?;
-    let file = out.join("summary.md");
-    std::fs::write(&file, summary_markdown(&rows)).map_err(io(&file))?;
+    write_whole(&out.join("summary.md"), &summary_markdown(&rows))?;
     figures(out, &columns, &rows)?;
     recording(out, base, &rows, &paths)
 }
@@ -337,9 +367,8 @@ const BASE_SCENE: &str = "scene.txt";
 
 /// Remember the sweep's base scene in `out`.
 pub fn write_base_scene(out: &Path, scene: &Path) -> Result<(), OutputError> {
-    let file = out.join(BASE_SCENE);
     let absolute = std::fs::canonicalize(scene).map_err(io(scene))?;
-    std::fs::write(&file, absolute.display().to_string()).map_err(io(&file))
+    write_whole(&out.join(BASE_SCENE), &absolute.display().to_string())
 }
 
 /// `sweep-merge`: concatenate the shards' rows (in run order) into `out` and write the same
@@ -350,9 +379,21 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<Row>, OutputError> {
     };
     let file = first.join(BASE_SCENE);
     let base = PathBuf::from(std::fs::read_to_string(&file).map_err(io(&file))?.trim());
+    let identity = super::journal::Identity::read(first)?;
     let mut all: Vec<(Row, Vec<[f32; 3]>)> = Vec::new();
     let mut header: Option<Vec<String>> = None;
     for dir in dirs {
+        let other = super::journal::Identity::read(dir)?;
+        if let Some(difference) = identity.difference(&other, true) {
+            return Err(OutputError::Format {
+                file: dir.join("sweep.json"),
+                line: 1,
+                message: format!(
+                    "a shard of another sweep than {}'s ({difference})",
+                    first.display()
+                ),
+            });
+        }
         let (columns, rows, paths) = read_rows(dir)?;
         if header.as_ref().is_some_and(|h| *h != columns) {
             return Err(OutputError::Format {

@@ -20,6 +20,7 @@ mod kinematics;
 mod live;
 mod moving_marker;
 mod report;
+mod resume;
 mod sweep;
 mod trust;
 mod vision;
