@@ -57,9 +57,12 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
         String::from_utf8_lossy(&output.stderr)
     );
     let duration = started.elapsed();
-    // Kill points spread over the sweep's own duration, from a seeded sequence.
-    let mut rng = dmp_ibvs::rng::Rng::new(3);
-    for attempt in 0..4 {
+    // Kill points spread over the sweep's own duration, three from each of two seeds.
+    let points = [3, 17].into_iter().flat_map(|seed| {
+        let mut rng = dmp_ibvs::rng::Rng::new(seed);
+        (0..3).map(move |_| 0.1 + 0.8 * rng.uniform())
+    });
+    for (attempt, point) in points.enumerate() {
         let out = dir.join(format!("killed{attempt}"));
         let mut child = binary()
             .arg("sweep")
@@ -71,7 +74,7 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .expect("spawn");
-        std::thread::sleep(duration.mul_f64(0.1 + 0.8 * rng.uniform()));
+        std::thread::sleep(duration.mul_f64(point));
         // SIGKILL: nothing of the process runs after it.
         child.kill().expect("SIGKILL");
         child.wait().expect("wait");
