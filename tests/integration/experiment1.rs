@@ -70,18 +70,7 @@ fn check_experiment_1(summary: &Summary) {
         dmp.v_end,
         dmp.v_start
     );
-    assert!(
-        ibvs.v_end <= 0.01 * ibvs.v_start,
-        "V_v at the end {} ≤ 1 % of V_v at the switch {}",
-        ibvs.v_end,
-        ibvs.v_start
-    );
-    // The same of the measured e_i: the plant converges, not only the filter's estimate.
-    let [measured_start, measured_end] = ibvs.v_measured.expect("V_v of the measured e_i");
-    assert!(
-        measured_end <= 0.01 * measured_start,
-        "measured V_v {measured_start} → {measured_end}"
-    );
+    common::assert_v_v_falls_100_fold(ibvs, "from the switch to the end");
     assert!(summary.final_norms.rho.is_some() && summary.final_norms.e_i.is_some());
 }
 

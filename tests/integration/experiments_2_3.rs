@@ -112,17 +112,7 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
     }
     let last = summary.intervals.last().expect("intervals");
     assert_eq!(last.mode, Mode::Ibvs);
-    assert!(
-        last.v_end <= 0.01 * last.v_start,
-        "final V_v {} → {}",
-        last.v_start,
-        last.v_end
-    );
-    let [measured_start, measured_end] = last.v_measured.expect("V_v of the measured e_i");
-    assert!(
-        measured_end <= 0.01 * measured_start,
-        "final V_v of the measured e_i {measured_start} → {measured_end}"
-    );
+    common::assert_v_v_falls_100_fold(last, "the last IBVS interval");
 }
 
 #[test]

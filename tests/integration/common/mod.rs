@@ -37,6 +37,22 @@ pub fn run(scene: Scene) -> Summary {
     run_observed(scene, Controller::Switched, &mut |_| {})
 }
 
+/// Assert that an IBVS interval's V_v falls to at most 1 % of its value at the switch, both of
+/// the e_i the law is fed and of the measured e_i (the plant converges, not only the filter).
+pub fn assert_v_v_falls_100_fold(interval: &dmp_ibvs::summary::Interval, what: &str) {
+    assert!(
+        interval.v_end <= 0.01 * interval.v_start,
+        "{what}: V_v {} → {}, not to 1 %",
+        interval.v_start,
+        interval.v_end
+    );
+    let [start, end] = interval.v_measured.expect("V_v of the measured e_i");
+    assert!(
+        end <= 0.01 * start,
+        "{what}: V_v of the measured e_i {start} → {end}, not to 1 %"
+    );
+}
+
 /// Largest distance, px, between the corners of an accepted detection (the features the
 /// controller gets from a rendered frame) and the projection of the marker corners.
 pub fn accepted_detection_error(r: &StepRecord) -> Option<f64> {
