@@ -4,7 +4,9 @@
 //! every finished run whole: its rows and paths in the lines of `runs.csv` and `paths.csv`,
 //! then an end mark. A kill can tear only the last run's block, which a resume drops.
 
-use super::outputs::{self, OutputError, Row, io, parse_path, parse_row, path_line, row_line};
+use super::outputs::{
+    self, FIXED_FIELDS, OutputError, Row, fields_in, io, parse_path, parse_row, path_line, row_line,
+};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -197,8 +199,8 @@ fn read(file: &Path, header: &str, controllers: usize) -> Result<Vec<Finished>, 
             ));
         }
     }
-    let width = super::outputs::fields_in(header);
-    let columns = width - 10;
+    let width = fields_in(header);
+    let columns = width - FIXED_FIELDS;
     let (mut finished, mut rows, mut paths) = (Vec::new(), Vec::new(), Vec::new());
     for (i, line) in lines {
         let n = i + 1;

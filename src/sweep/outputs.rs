@@ -218,6 +218,10 @@ pub fn path_line(row: &Row, path: &[[f32; 3]]) -> String {
     )
 }
 
+/// The fields of `runs.csv` beside the varied columns: run and controller before them, the
+/// eight outcomes after.
+pub const FIXED_FIELDS: usize = 10;
+
 /// How many fields a CSV line has.
 pub fn fields_in(line: &str) -> usize {
     fields(line.trim_end_matches('\n')).len()
@@ -250,8 +254,7 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<String>, Vec<Row>, Vec<Vec<[f32; 3]>
     };
     let mut lines = text.lines();
     let header = fields(lines.next().unwrap_or_default());
-    let fixed = 9;
-    if header.len() < fixed + 1 || header[0] != "run" || header[1] != "controller" {
+    if header.len() < FIXED_FIELDS || header[0] != "run" || header[1] != "controller" {
         return Err(bad(1, "not a sweep's runs.csv header".into()));
     }
     let columns: Vec<String> = header[2..header.len() - 8].to_vec();
