@@ -33,16 +33,29 @@ impl Basis {
     }
 
     /// `Ψ(z) z`: the normalised activations `ψ_i(z) / Σ ψ_i(z)` times `z`.
+    ///
+    /// Far below the last centre every `ψ_i` underflows (z < 0.0243 for the paper's N = 30,
+    /// α_z = 1: t > 92.9 s at τ = 25 s). There the quotient is computed with the exponents
+    /// shifted by their smallest, `ψ_i/Σψ = e^{m − a_i}/Σ e^{m − a_j}` (`a_i = h_i(z − c_i)²`,
+    /// `m = min a_i`), the same quotient without the 0/0: the plain one went wrong as the sum
+    /// went subnormal (z between 0.0156 and 0.0243: sums off z, ∞ or NaN) and was 0 below.
     pub fn weighted(&self, z: f64) -> DVector<f64> {
-        let psi = DVector::from_iterator(
+        let exponents = DVector::from_iterator(
             self.centers.len(),
             self.centers
                 .iter()
                 .zip(&self.widths)
-                .map(|(c, h)| (-h * (z - c).powi(2)).exp()),
+                .map(|(c, h)| h * (z - c).powi(2)),
         );
+        let psi = exponents.map(|a| (-a).exp());
         let sum = psi.sum();
-        if sum > 0.0 { psi * (z / sum) } else { psi }
+        if sum.is_normal() {
+            return psi * (z / sum);
+        }
+        let smallest = exponents.min();
+        let shifted = exponents.map(|a| (smallest - a).exp());
+        let sum = shifted.sum();
+        shifted * (z / sum)
     }
 }
 
@@ -296,5 +309,25 @@ mod tests {
         // Ψ(z) z: the normalised activations sum to 1, times z.
         let z = 0.6;
         assert!((paper.weighted(z).sum() - z).abs() < 1e-12);
+    }
+
+    /// Ψ(z) z stays finite and sums to z however small z gets: below z = 0.0243 every ψ_i of
+    /// the paper's basis underflows, and the plain quotient went wrong, then to 0.
+    #[test]
+    fn the_normalised_basis_is_finite_and_sums_to_z_for_every_phase() {
+        let paper = Basis::new(30, 1.0);
+        let mut z = 1.0;
+        while z > 1e-12 {
+            let weighted = paper.weighted(z);
+            assert!(
+                weighted.iter().all(|v| v.is_finite() && *v >= 0.0),
+                "z = {z}"
+            );
+            assert!(
+                (weighted.sum() - z).abs() <= 1e-12 * z.max(1e-300) + 1e-300,
+                "z = {z}"
+            );
+            z *= 0.97;
+        }
     }
 }
