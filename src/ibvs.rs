@@ -110,18 +110,27 @@ impl Ibvs {
         let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
         let e = self.error(s);
         let acceleration = l_pinv * (-self.k_p * e - self.k_v * e_i_rate);
+        (acceleration, self.lyapunov_with(&l_pinv, &e, e_i_rate))
+    }
+
+    /// `V_v = ρᵀ Q ρ` of (eq:IBVS_Lyapunov) for `ρ = [e_i; ė_i]` and a given `L̂_i^+`.
+    pub fn lyapunov_with(
+        &self,
+        l_pinv: &InteractionPseudoInverse,
+        e_i: &FeatureVector,
+        e_i_rate: &FeatureVector,
+    ) -> f64 {
         let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
-        let v_v = 0.5 * e.dot(&(m * e))
-            + 0.5 * self.epsilon_1 * e.dot(&(m * e_i_rate))
-            + 0.5 * e_i_rate.dot(&(m * e_i_rate));
-        (acceleration, v_v)
+        0.5 * e_i.dot(&(m * e_i))
+            + 0.5 * self.epsilon_1 * e_i.dot(&(m * e_i_rate))
+            + 0.5 * e_i_rate.dot(&(m * e_i_rate))
     }
 }
 
-/// Quantities of the IBVS gain condition (eq:IBVS_gain_cond) evaluated at the goal, where
-/// `L_i = L̂_i`: `k̲`, `k̄` (extreme non-zero eigenvalues of `sym{(L̂⁺)ᵀL̂⁺ L L̂⁺}`), `l̄`, and
-/// `λ_v` for the scene's ε₁ and for the best ε₁ found by a scan.
-#[derive(Debug, Clone, serde::Serialize)]
+/// Quantities of the IBVS gain condition (eq:IBVS_gain_cond) at one instant: `k̲`, `k̄`
+/// (extreme non-zero eigenvalues of `sym{(L̂⁺)ᵀL̂⁺ L L̂⁺}`), `l̄`, and `λ_v` for the scene's ε₁
+/// and for the best ε₁ found by a scan.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct IbvsGainCheck {
     /// k̲.
     pub k_lower: f64,
@@ -137,10 +146,20 @@ pub struct IbvsGainCheck {
     pub best_lambda_v: f64,
 }
 
-/// Evaluate (eq:IBVS_gain_cond) at the goal features.
+/// Evaluate (eq:IBVS_gain_cond) at the goal features, where `L_i = L̂_i`.
 pub fn gain_check(ibvs: &Ibvs) -> IbvsGainCheck {
     let l = ibvs.interaction_estimate(&ibvs.s_star);
-    let l_pinv = pseudo_inverse(&l);
+    gain_check_with(ibvs, &l, &l)
+}
+
+/// Evaluate (eq:IBVS_gain_cond) with the true interaction matrix `l` (`L_i(s_i, Z)`) and the
+/// controller's estimate `l_hat` (`L_i(s_i, Z*)`): the condition along a run.
+pub fn gain_check_with(
+    ibvs: &Ibvs,
+    l: &InteractionMatrix,
+    l_hat: &InteractionMatrix,
+) -> IbvsGainCheck {
+    let l_pinv = pseudo_inverse(l_hat);
     let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
     let product = m * l * l_pinv;
     let sym = (product + product.transpose()) * 0.5;
@@ -149,18 +168,12 @@ pub fn gain_check(ibvs: &Ibvs) -> IbvsGainCheck {
     let nonzero: Vec<f64> = eigen
         .iter()
         .copied()
-        .filter(|v| *v > 1e-9 * scale)
+        .filter(|v| v.abs() > 1e-9 * scale)
         .collect();
     let k_lower = nonzero.iter().copied().fold(f64::INFINITY, f64::min);
     let k_upper = nonzero.iter().copied().fold(0.0, f64::max);
     let l_bar = m.symmetric_eigenvalues().amax();
-    let lambda = |epsilon_1: f64| {
-        let k_star = -l_bar / 2.0 - k_upper / 2.0 * (ibvs.k_p + epsilon_1 * ibvs.k_v / 2.0);
-        let a = epsilon_1 * ibvs.k_p * k_lower / 2.0;
-        let d = ibvs.k_v * k_lower - epsilon_1 * l_bar / 2.0;
-        // Smaller eigenvalue of [[a, k*], [k*, d]].
-        (a + d) / 2.0 - (((a - d) / 2.0).powi(2) + k_star * k_star).sqrt()
-    };
+    let lambda = |epsilon_1: f64| lambda_v(ibvs, epsilon_1, k_lower, k_upper, l_bar);
     let (best_epsilon_1, best_lambda_v) = (-60..=60)
         .map(|i| 10f64.powf(f64::from(i) / 10.0))
         .map(|e| (e, lambda(e)))
@@ -179,6 +192,15 @@ pub fn gain_check(ibvs: &Ibvs) -> IbvsGainCheck {
         best_epsilon_1,
         best_lambda_v,
     }
+}
+
+/// λ_v of (eq:IBVS_gain_cond): the smaller eigenvalue of
+/// `[[ε₁k_p k̲/2, k*], [k*, k_v k̲ − ε₁l̄/2]]`, `k* = −l̄/2 − (k̄/2)(k_p + ε₁k_v/2)`.
+pub fn lambda_v(ibvs: &Ibvs, epsilon_1: f64, k_lower: f64, k_upper: f64, l_bar: f64) -> f64 {
+    let k_star = -l_bar / 2.0 - k_upper / 2.0 * (ibvs.k_p + epsilon_1 * ibvs.k_v / 2.0);
+    let a = epsilon_1 * ibvs.k_p * k_lower / 2.0;
+    let d = ibvs.k_v * k_lower - epsilon_1 * l_bar / 2.0;
+    (a + d) / 2.0 - (((a - d) / 2.0).powi(2) + k_star * k_star).sqrt()
 }
 
 /// `ė_i = L̂_i ξ_c`: the model-based feature rate for a camera twist `ξ_c` (camera frame).

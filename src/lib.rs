@@ -47,6 +47,7 @@ pub mod summary;
 pub mod supervisor;
 pub mod sweep;
 pub mod telemetry;
+pub mod theory;
 pub mod twist;
 pub mod vision;
 pub mod workbench;

@@ -326,13 +326,14 @@ fn run(
     let t = &sim.timings;
     let per_frame = |d: std::time::Duration| 1e3 * d.as_secs_f64() / (t.frames.max(1) as f64);
     println!(
-        "time per camera frame ({} frames): render {:.2} ms, detect {:.2} ms, control {:.2} ms, physics {:.2} ms, logging {:.2} ms",
+        "time per camera frame ({} frames): render {:.2} ms, detect {:.2} ms, control {:.2} ms, physics {:.2} ms, logging {:.2} ms, theory {:.2} ms",
         t.frames,
         per_frame(t.render),
         per_frame(t.detect),
         per_frame(t.control),
         per_frame(t.physics),
-        per_frame(t.logging)
+        per_frame(t.logging),
+        per_frame(t.theory)
     );
     if let Some(file) = summary_json {
         let json = serde_json::to_string_pretty(&summary)?;

@@ -8,6 +8,7 @@ use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
 use crate::scene::{self, FeatureSource, HandoverSpec, SceneError, Search};
 use crate::summary::Summary;
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
+use crate::theory::{CONDITION_KEYS, csv_cell};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -369,7 +370,12 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
         });
     }
     let markdown = out.join("table.md");
-    let text = format!("{}\n{}", table_markdown(&rows), noise_markdown(&rows));
+    let text = format!(
+        "{}\n{}\n{}",
+        table_markdown(&rows),
+        noise_markdown(&rows),
+        theory_markdown(&rows)
+    );
     std::fs::write(&markdown, text).map_err(io(&markdown))?;
     let csv = out.join("table.csv");
     std::fs::write(&csv, table_csv(&rows)).map_err(io(&csv))?;
@@ -486,11 +492,36 @@ pub fn table_markdown(rows: &[Row]) -> String {
     out
 }
 
-/// The same table as CSV (numbers unrounded, empty where absent).
+/// Each run's verdict on each condition of the paper's theorems (the numbers are in
+/// `table.csv` and in each run's summary).
+pub fn theory_markdown(rows: &[Row]) -> String {
+    let mut out = format!(
+        "| run | {} |\n|---|{}\n",
+        CONDITION_KEYS.join(" | "),
+        "---|".repeat(CONDITION_KEYS.len())
+    );
+    for row in rows {
+        let cells: Vec<&str> = row
+            .summary
+            .theory
+            .iter()
+            .map(|c| c.verdict.as_str())
+            .collect();
+        out.push_str(&format!("| {} | {} |\n", row.spec.id, cells.join(" | ")));
+    }
+    out
+}
+
+/// The same table as CSV (numbers unrounded, empty where absent), with a `theory_<key>`
+/// column per condition: `holds:<number>`, `fails:<number>` or `n/a`.
 pub fn table_csv(rows: &[Row]) -> String {
     let mut out = String::from(
-        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,accel_rms_linear,accel_rms_angular,status\n",
+        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,accel_rms_linear,accel_rms_angular,status",
     );
+    for key in CONDITION_KEYS {
+        out.push_str(&format!(",theory_{key}"));
+    }
+    out.push('\n');
     let cell = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for row in rows {
         let n = &row.summary.final_norms;
@@ -516,6 +547,10 @@ pub fn table_csv(rows: &[Row]) -> String {
             cell(row.summary.last_ibvs_accel_rms.map(|a| a[1])),
             status(&row.summary),
         ));
+        for c in &row.summary.theory {
+            out.push(',');
+            out.push_str(&csv_cell(c.verdict, c.value));
+        }
         out.push('\n');
     }
     out

@@ -7,6 +7,7 @@ use crate::state::DmpGainCheck;
 use crate::summary::{Summary, SummaryBuilder};
 use crate::supervisor::Mode;
 use crate::telemetry::{Telemetry, TelemetryError};
+use crate::theory::{Condition, Monitor};
 use crate::vision::VisionError;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -214,6 +215,8 @@ pub struct Runner {
     was_held: bool,
     /// The last switch, its time and reason.
     pub last_switch: Option<(f64, String)>,
+    /// The paper's theorems checked on the run (from [`Self::start`] on).
+    theory: Option<Monitor>,
 }
 
 impl Runner {
@@ -224,7 +227,27 @@ impl Runner {
         for (text, holds) in gain_report(sim) {
             telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
         }
+        let monitor = Monitor::new(sim);
+        for (text, holds) in monitor.start_messages() {
+            telemetry.log_text("events/theory", &text, if holds { "INFO" } else { "WARN" })?;
+        }
+        self.theory = Some(monitor);
         Ok(())
+    }
+
+    /// Every condition of the paper as the run so far says (empty before [`Self::start`]).
+    pub fn theory_conditions(&self) -> Vec<Condition> {
+        self.theory
+            .as_ref()
+            .map(Monitor::conditions)
+            .unwrap_or_default()
+    }
+
+    /// After a gain changed: the theory's constants anew (see [`Monitor::retune`]).
+    pub fn retune(&mut self, sim: &Simulation) {
+        if let Some(monitor) = &mut self.theory {
+            monitor.retune(sim);
+        }
     }
 
     /// Run and log one control step; `true` beside the record when the run cannot go on (IBVS
@@ -235,8 +258,17 @@ impl Runner {
         telemetry: &mut Telemetry,
     ) -> Result<(StepRecord, bool), RunError> {
         let record = sim.step()?;
+        let checking = std::time::Instant::now();
+        let theory = self
+            .theory
+            .get_or_insert_with(|| Monitor::new(sim))
+            .observe(sim, &record);
+        sim.timings.theory += checking.elapsed();
         let logging = std::time::Instant::now();
-        telemetry.log_step(sim, &record)?;
+        telemetry.log_step(sim, &record, &theory)?;
+        for text in &theory.violations {
+            telemetry.log_text("events/theory", text, "WARN")?;
+        }
         let event = event_text(&record, self.was_held);
         if let Some((text, switched)) = &event {
             telemetry.log_event(&record, text, *switched)?;
@@ -276,9 +308,12 @@ impl Runner {
         telemetry: &mut Telemetry,
         outcome: Result<(), RunError>,
     ) -> Result<Summary, RunError> {
-        let summary = self
-            .builder
-            .finish(&sim.scene.name, sim.scene.limits.converged_pose_error);
+        let theory = self.theory_conditions();
+        let summary = self.builder.finish(
+            &sim.scene.name,
+            sim.scene.limits.converged_pose_error,
+            theory,
+        );
         let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
         let flushed = telemetry.flush();
         outcome

@@ -4,6 +4,7 @@
 
 use crate::closed_loop::StepRecord;
 use crate::supervisor::Mode;
+use crate::theory::Condition;
 use serde::Serialize;
 use std::fmt;
 
@@ -92,6 +93,8 @@ pub struct Summary {
     pub rejected_frames: u64,
     /// Camera frames with an injected fault.
     pub faulted_frames: u64,
+    /// Each condition of the paper's theorems on this run (see [`crate::theory`]).
+    pub theory: Vec<Condition>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -198,9 +201,14 @@ impl SummaryBuilder {
         self.diverged = true;
     }
 
-    /// The summary of everything recorded; a run converged when its final ‖e_p‖ is at most
-    /// `converged_pose_error`.
-    pub fn finish(self, scene: &str, converged_pose_error: f64) -> Summary {
+    /// The summary of everything recorded, with the theory's `conditions`; a run converged
+    /// when its final ‖e_p‖ is at most `converged_pose_error`.
+    pub fn finish(
+        self,
+        scene: &str,
+        converged_pose_error: f64,
+        conditions: Vec<Condition>,
+    ) -> Summary {
         let tail = &self.samples[self.samples.len().saturating_sub(FINAL_SAMPLES)..];
         let mean = |f: &dyn Fn(&Sample) -> Option<f64>| {
             let values: Option<Vec<f64>> = tail.iter().map(f).collect();
@@ -236,6 +244,7 @@ impl SummaryBuilder {
             }),
             rejected_frames: self.rejected_frames,
             faulted_frames: self.faulted_frames,
+            theory: conditions,
         }
     }
 }
@@ -317,6 +326,12 @@ impl fmt::Display for Summary {
                 f,
                 "diverged: ‖e_p‖ exceeded the scene's limits.max_pose_error"
             )?;
+        }
+        if !self.theory.is_empty() {
+            writeln!(f, "the paper's conditions on this run:")?;
+        }
+        for c in &self.theory {
+            writeln!(f, "  {:5} {}: {}", c.verdict.as_str(), c.label, c.detail)?;
         }
         if self.converged {
             writeln!(

@@ -108,6 +108,32 @@ fn log10(v: f64) -> f64 {
     v.max(1e-300).log10()
 }
 
+/// Buffer the theory's values under `signals/theory/`, each bound beside its value.
+fn buffer_theory(c: &mut columns::Columns, s: &crate::theory::Sample, t: f64, step: i64) {
+    c.scalars("signals/theory/V_d", t, step, [s.v_d]);
+    let optional = [
+        ("signals/theory/V_v", s.v_v),
+        ("signals/theory/V_d_bound", s.v_d_bound),
+        ("signals/theory/log10_V_d_bound", s.v_d_bound.map(log10)),
+        ("signals/theory/V_v_bound", s.v_v_bound),
+        ("signals/theory/log10_V_v_bound", s.v_v_bound.map(log10)),
+        ("signals/theory/chi", s.chi),
+        ("signals/theory/chi_bar", s.chi_bar),
+        ("signals/theory/lambda_v", s.lambda_v),
+        ("signals/theory/mu", s.mu),
+    ];
+    for (path, value) in optional {
+        if let Some(value) = value {
+            c.scalars(path, t, step, [value]);
+        }
+    }
+    if let Some(forcing) = s.forcing {
+        c.scalars("signals/theory/forcing", t, step, forcing);
+    }
+    c.scalars("signals/theory/N_sigma", t, step, [s.n_sigma as f64]);
+    c.scalars("signals/theory/N_sigma_bound", t, step, [s.n_sigma_bound]);
+}
+
 fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
     points
         .into_iter()
@@ -163,9 +189,15 @@ impl Telemetry {
         Ok(())
     }
 
-    /// Log one control step, after [`Self::log_static`]: poses and signals go to column
-    /// buffers sent as [`Delivery`] says, camera frames and fixture changes are logged at once.
-    pub fn log_step(&mut self, sim: &Simulation, r: &StepRecord) -> Result<(), TelemetryError> {
+    /// Log one control step and what the theory said of it, after [`Self::log_static`]: poses
+    /// and signals go to column buffers sent as [`Delivery`] says, camera frames and fixture
+    /// changes are logged at once.
+    pub fn log_step(
+        &mut self,
+        sim: &Simulation,
+        r: &StepRecord,
+        theory: &crate::theory::Sample,
+    ) -> Result<(), TelemetryError> {
         if !self.rec.is_enabled() {
             return Ok(());
         }
@@ -232,6 +264,7 @@ impl Telemetry {
         c.scalars("signals/sigma_min", t, step, [r.sigma_min]);
         c.scalars("signals/dls_damping", t, step, [r.damping]);
         c.scalars("signals/phase", t, step, [r.phase.0, r.phase.1]);
+        buffer_theory(c, theory, t, step);
         let full = c.end_row();
         let since = self.sent.elapsed();
         let live_due = self.delivery == Delivery::Live

@@ -156,6 +156,8 @@ pub struct Status {
     pub gains: Vec<(Gain, f64)>,
     /// The gain conditions (eq:DMP_gain_cond), (eq:IBVS_gain_cond), each with whether it holds.
     pub conditions: Vec<(String, bool)>,
+    /// The theorems' conditions as the run so far says (see [`crate::theory`]).
+    pub theory: Vec<crate::theory::Condition>,
     /// Whether the sheet covers the marker.
     pub covered: bool,
     /// Where the marker is, world, metres.

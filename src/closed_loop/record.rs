@@ -75,6 +75,8 @@ pub struct Timings {
     pub physics: std::time::Duration,
     /// Telemetry (measured by the run loop).
     pub logging: std::time::Duration,
+    /// The theory's checks (measured by the run loop).
+    pub theory: std::time::Duration,
     /// Camera frames taken.
     pub frames: u64,
 }

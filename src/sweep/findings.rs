@@ -5,6 +5,7 @@
 use super::outputs::{OutputError, Row, controller_name};
 use crate::closed_loop::Controller;
 use crate::scene::Scene;
+use crate::theory::{CONDITION_KEYS, Verdict};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -101,6 +102,48 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     if !set_up.is_empty() {
         out.push_str("\nRuns that could not be set up (not in the rates), by reason:\n\n");
         out.push_str(&set_up);
+    }
+    out.push_str(&theory_markdown(rows));
+    out
+}
+
+/// Per condition of the paper's theorems and per controller: in how many runs it failed, and
+/// how many of those converged all the same.
+fn theory_markdown(rows: &[Row]) -> String {
+    let controllers: Vec<Controller> = [Controller::Switched, Controller::Dmp, Controller::Ibvs]
+        .into_iter()
+        .filter(|c| {
+            rows.iter()
+                .any(|r| r.controller == *c && !r.theory.is_empty())
+        })
+        .collect();
+    if controllers.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\nThe paper's conditions: runs in which each failed (of them, how many converged); n/a = its premise was false or it never applied.\n\n| condition |",
+    );
+    for c in &controllers {
+        out.push_str(&format!(" {} |", controller_name(*c)));
+    }
+    out.push_str(&format!("\n|---|{}\n", "---|".repeat(controllers.len())));
+    for (k, key) in CONDITION_KEYS.iter().enumerate() {
+        out.push_str(&format!("| `{key}` |"));
+        for c in &controllers {
+            let runs: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.controller == *c && r.theory.len() > k)
+                .collect();
+            let verdict = |v: Verdict| runs.iter().filter(move |r| r.theory[k].0 == v);
+            let failed = verdict(Verdict::Fails).count();
+            let converged = verdict(Verdict::Fails).filter(|r| r.converged).count();
+            let absent = verdict(Verdict::NotApplicable).count();
+            out.push_str(&format!(
+                " {failed} of {} ({converged} converged); n/a {absent} |",
+                runs.len()
+            ));
+        }
+        out.push('\n');
     }
     out
 }
@@ -290,6 +333,43 @@ mod tests {
         assert!(summary.contains("could not be set up"), "{summary}");
         assert!(
             summary.contains("1 × set-up: key `robot.initial_q`"),
+            "{summary}"
+        );
+    }
+
+    /// The theory table counts, per condition, the runs in which it failed and how many of
+    /// those converged; a set-up failure has no verdicts and is not counted.
+    #[test]
+    fn the_summary_counts_the_runs_in_which_each_condition_failed() {
+        let verdicts = |fails: &[usize]| {
+            (0..CONDITION_KEYS.len())
+                .map(|k| {
+                    let v = if fails.contains(&k) {
+                        Verdict::Fails
+                    } else {
+                        Verdict::Holds
+                    };
+                    (v, Some(1.0))
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut a = row(0, true, "converged");
+        a.theory = verdicts(&[3]);
+        let mut b = row(1, false, "diverged");
+        b.theory = verdicts(&[3, 8]);
+        let mut c = row(2, false, "");
+        c.set_up_failed(&"outside");
+        let summary = summary_markdown(&[a, b, c]);
+        assert!(
+            summary.contains("| `ibvs_gain_cond` | 2 of 2 (1 converged); n/a 0 |"),
+            "{summary}"
+        );
+        assert!(
+            summary.contains("| `dwell_time_condition` | 1 of 2 (0 converged); n/a 0 |"),
+            "{summary}"
+        );
+        assert!(
+            summary.contains("| `vd_soln` | 0 of 2 (0 converged); n/a 0 |"),
             "{summary}"
         );
     }

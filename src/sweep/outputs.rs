@@ -7,6 +7,7 @@ use super::spec::Sample;
 use crate::closed_loop::Controller;
 use crate::scene::{self, Scene};
 use crate::summary::Summary;
+use crate::theory::{CONDITION_KEYS, Verdict, csv_cell};
 use std::path::{Path, PathBuf};
 
 /// One run with one controller.
@@ -28,6 +29,9 @@ pub struct Row {
     pub time_to_converge: Option<f64>,
     /// `converged`, or why not.
     pub reason: String,
+    /// Each theory condition's verdict and number, in [`CONDITION_KEYS`]'s order (empty for a
+    /// run that could not be set up).
+    pub theory: Vec<(Verdict, Option<f64>)>,
 }
 
 /// The start of the reason of a run that could not be set up.
@@ -46,6 +50,7 @@ impl Row {
             switches: 0,
             time_to_converge: None,
             reason: String::new(),
+            theory: Vec::new(),
         }
     }
 
@@ -62,6 +67,11 @@ impl Row {
         } else {
             summary.verdict()
         };
+        self.theory = summary
+            .theory
+            .iter()
+            .map(|c| (c.verdict, c.value))
+            .collect();
     }
 
     /// Mark this row as a run that could not be set up (a start outside the joint limits, a
@@ -181,20 +191,48 @@ pub fn write_whole(file: &Path, text: &str) -> Result<(), OutputError> {
     std::fs::rename(&temporary, file).map_err(io(file))
 }
 
-/// The header of `runs.csv` for the sweep's varied columns.
+/// The header of `runs.csv` for the sweep's varied columns: the outcomes, then a
+/// `theory_<key>` column per condition of [`CONDITION_KEYS`].
 pub fn runs_header(columns: &[String]) -> String {
     format!(
-        "run,controller,{}converged,x,rho,e_i,e_p,switches,time_to_converge,stop_reason\n",
-        columns.iter().map(|c| format!("{c},")).collect::<String>()
+        "run,controller,{}converged,x,rho,e_i,e_p,switches,time_to_converge,stop_reason{}\n",
+        columns.iter().map(|c| format!("{c},")).collect::<String>(),
+        CONDITION_KEYS
+            .iter()
+            .map(|k| format!(",theory_{k}"))
+            .collect::<String>()
     )
+}
+
+/// A `theory_<key>` cell of `runs.csv` read back ([`csv_cell`]'s format); `None` when empty.
+fn parse_theory_cell(text: &str) -> Result<Option<(Verdict, Option<f64>)>, String> {
+    if text.is_empty() {
+        return Ok(None);
+    }
+    let (verdict, value) = text.split_once(':').unwrap_or((text, ""));
+    let verdict = [Verdict::Holds, Verdict::Fails, Verdict::NotApplicable]
+        .into_iter()
+        .find(|v| v.as_str() == verdict)
+        .ok_or_else(|| format!("`{text}` is not a theory verdict"))?;
+    let value = match value {
+        "" => None,
+        v => Some(v.parse().map_err(|_| format!("`{v}` is not a number"))?),
+    };
+    Ok(Some((verdict, value)))
 }
 
 /// A row's line of `runs.csv`.
 pub fn row_line(row: &Row) -> String {
     let values: String = row.values.iter().map(|v| format!("{v},")).collect();
     let [x, rho, e_i, e_p] = row.norms.map(cell);
+    let theory: String = (0..CONDITION_KEYS.len())
+        .map(|k| {
+            let cell = row.theory.get(k).map(|(v, n)| csv_cell(*v, *n));
+            format!(",{}", cell.unwrap_or_default())
+        })
+        .collect();
     format!(
-        "{},{},{values}{},{x},{rho},{e_i},{e_p},{},{},\"{}\"\n",
+        "{},{},{values}{},{x},{rho},{e_i},{e_p},{},{},\"{}\"{theory}\n",
         row.run,
         row.controller_name(),
         row.converged,
@@ -218,9 +256,12 @@ pub fn path_line(row: &Row, path: &[[f32; 3]]) -> String {
     )
 }
 
+/// The outcomes of `runs.csv` after the varied columns, before the theory's.
+const OUTCOME_FIELDS: usize = 8;
+
 /// The fields of `runs.csv` beside the varied columns: run and controller before them, the
-/// eight outcomes after.
-pub const FIXED_FIELDS: usize = 10;
+/// eight outcomes and the theory's conditions after.
+pub const FIXED_FIELDS: usize = 2 + OUTCOME_FIELDS + CONDITION_KEYS.len();
 
 /// How many fields a CSV line has.
 pub fn fields_in(line: &str) -> usize {
@@ -254,10 +295,19 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<String>, Vec<Row>, Vec<Vec<[f32; 3]>
     };
     let mut lines = text.lines();
     let header = fields(lines.next().unwrap_or_default());
-    if header.len() < FIXED_FIELDS || header[0] != "run" || header[1] != "controller" {
+    if header.len() < 2 + OUTCOME_FIELDS || header[0] != "run" || header[1] != "controller" {
         return Err(bad(1, "not a sweep's runs.csv header".into()));
     }
-    let columns: Vec<String> = header[2..header.len() - 8].to_vec();
+    // A `runs.csv` written before the theory's columns has none.
+    let theory = header
+        .iter()
+        .rev()
+        .take_while(|h| h.starts_with("theory_"))
+        .count();
+    if header.len() < 2 + OUTCOME_FIELDS + theory {
+        return Err(bad(1, "not a sweep's runs.csv header".into()));
+    }
+    let columns: Vec<String> = header[2..header.len() - OUTCOME_FIELDS - theory].to_vec();
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
         rows.push(parse_row(line, header.len(), columns.len()).map_err(|m| bad(i + 2, m))?);
@@ -300,6 +350,10 @@ pub fn parse_row(line: &str, width: usize, columns: usize) -> Result<Row, String
         switches: rest[5].parse().map_err(|_| "bad switch count".to_owned())?,
         time_to_converge: number(&rest[6])?,
         reason: rest[7].clone(),
+        theory: rest[OUTCOME_FIELDS..]
+            .iter()
+            .filter_map(|cell| parse_theory_cell(cell).transpose())
+            .collect::<Result<_, _>>()?,
     })
 }
 

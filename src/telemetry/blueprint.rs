@@ -1,6 +1,6 @@
 //! The default viewer layout, made to be read at 1600×1000: the paper's figure panels (a)-(d) in
 //! a 2×2 grid with the switching lane under them; the 3D scene and the camera image beside them;
-//! the other signals and the event log in tabs. The time panel opens on `sim_time`, following the
+//! the other signals and the event log in tabs, beside χ and χ̄ of the theory check. The time panel opens on `sim_time`, following the
 //! newest data; the time, blueprint and selection panels start collapsed to leave room for the
 //! plots.
 
@@ -92,10 +92,12 @@ pub fn default_blueprint() -> Blueprint {
         series("(b) pose error e_p", &["signals/e_p"]),
         series("(c) image error e_i", &["signals/e_i"]),
         series(
-            "(d) Lyapunov log10 V_d, log10 V_v; ◆ switches",
+            "(d) Lyapunov log10 V_d, log10 V_v, their envelopes; ◆ switches",
             &[
                 "signals/log10_V_d",
                 "signals/log10_V_v",
+                "signals/theory/log10_V_d_bound",
+                "signals/theory/log10_V_v_bound",
                 "signals/log10_V_switch",
             ],
         ),
@@ -122,9 +124,30 @@ pub fn default_blueprint() -> Blueprint {
             "Lyapunov V_d, V_v (linear)",
             &["signals/V_d", "signals/V_v"],
         ),
+        series(
+            "theory: V_d(x), V_v(x), μ (eq:Multiple_Lyapunov_Functions)",
+            &[
+                "signals/theory/V_d",
+                "signals/theory/V_v",
+                "signals/theory/mu",
+            ],
+        ),
+        series(
+            "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",
+            &["signals/theory/N_sigma", "signals/theory/N_sigma_bound"],
+        ),
+        series(
+            "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
+            &["signals/theory/forcing", "signals/theory/lambda_v"],
+        ),
         series("panel actions", &["signals/ui/**"]),
     ]);
-    let plots = Vertical::new([figures.into(), lane.into(), more.into()])
+    let chi = series(
+        "χ = ė_i − ė̂_i and χ̄ (Assumption 1)",
+        &["signals/theory/chi", "signals/theory/chi_bar"],
+    );
+    let bottom = Horizontal::new([more.into(), chi]).with_column_shares([0.62, 0.38]);
+    let plots = Vertical::new([figures.into(), lane.into(), bottom.into()])
         .with_row_shares([0.58, 0.17, 0.25]);
     Blueprint::new(Horizontal::new([plots.into(), scene.into()]).with_column_shares([0.62, 0.38]))
         .with_time_panel(

@@ -148,6 +148,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     named_series(rec, "signals/phase", &["z_p", "z_o"])?;
     named_series(rec, "signals/log10_V_d", &["log10 V_d"])?;
     named_series(rec, "signals/log10_V_v", &["log10 V_v"])?;
+    log_theory_series(rec)?;
     rec.log_static(
         "signals/log10_V_switch",
         &rerun::SeriesPoints::new()
@@ -155,6 +156,60 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
             .with_markers([rerun::components::MarkerShape::Diamond])
             .with_marker_sizes([8.0])
             .with_colors([[255, 255, 255]]),
+    )?;
+    Ok(())
+}
+
+/// Names and colours of the theory's series: each bound in a paler shade of its value.
+fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
+    let bound: [u8; 3] = [170, 170, 170];
+    let lines: [(&str, &str, [u8; 3]); 12] = [
+        ("signals/theory/V_d", "V_d(x)", [80, 160, 255]),
+        ("signals/theory/V_v", "V_v(x) of the true ρ", [255, 140, 60]),
+        (
+            "signals/theory/V_d_bound",
+            "V_d envelope (eq:Vd_soln)",
+            bound,
+        ),
+        (
+            "signals/theory/log10_V_d_bound",
+            "log10 V_d envelope (eq:Vd_soln)",
+            bound,
+        ),
+        (
+            "signals/theory/V_v_bound",
+            "V_v envelope (eq:IBVS_error_bound)",
+            bound,
+        ),
+        (
+            "signals/theory/log10_V_v_bound",
+            "log10 V_v envelope",
+            bound,
+        ),
+        ("signals/theory/chi", "‖χ‖ = ‖ė_i − ė̂_i‖", [255, 200, 60]),
+        ("signals/theory/chi_bar", "χ̄ (running sup)", bound),
+        (
+            "signals/theory/lambda_v",
+            "λ_v (eq:IBVS_gain_cond)",
+            [230, 80, 60],
+        ),
+        ("signals/theory/mu", "μ measured", [120, 220, 120]),
+        ("signals/theory/N_sigma", "N_σ(t, 0)", [120, 220, 120]),
+        ("signals/theory/N_sigma_bound", "N_0 + t/τ_a", bound),
+    ];
+    for (path, name, color) in lines {
+        rec.log_static(
+            path,
+            &rerun::SeriesLines::new()
+                .with_names([name])
+                .with_colors([color]),
+        )?;
+    }
+    rec.log_static(
+        "signals/theory/forcing",
+        &rerun::SeriesLines::new()
+            .with_names(["‖ΘᵀΨ‖", "Θ̄Ψ̄e^(−α̲(t−t₀)) (Assumption 4)"])
+            .with_colors([[200, 120, 255], bound]),
     )?;
     Ok(())
 }

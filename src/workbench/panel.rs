@@ -148,6 +148,7 @@ impl Panel {
             };
             ui.colored_label(color, format!("{mark} {condition}"));
         }
+        theory_ui(ui, status);
     }
 
     fn marker_ui(&mut self, ui: &mut Ui, status: &Status, send: &mut dyn FnMut(Command)) {
@@ -225,4 +226,24 @@ fn status_ui(ui: &mut Ui, status: &Status) {
         Some((t, reason)) => ui.label(format!("last switch at {t:.3} s: {reason}")),
         None => ui.label("no switch yet"),
     };
+}
+
+/// The theorems' conditions on the run so far, each with its verdict and number.
+fn theory_ui(ui: &mut Ui, status: &Status) {
+    use crate::theory::Verdict;
+    if status.theory.is_empty() {
+        return;
+    }
+    egui::CollapsingHeader::new("theorems on this run")
+        .default_open(true)
+        .show(ui, |ui| {
+            for c in &status.theory {
+                let (mark, color) = match c.verdict {
+                    Verdict::Holds => ("✔", Color32::from_rgb(80, 190, 90)),
+                    Verdict::Fails => ("❌ fails:", Color32::from_rgb(230, 80, 60)),
+                    Verdict::NotApplicable => ("– n/a:", Color32::GRAY),
+                };
+                ui.colored_label(color, format!("{mark} ({}) {}", c.label, c.detail));
+            }
+        });
 }

@@ -255,6 +255,7 @@ impl Session {
         match self.active.sim.set_gain(gain, value) {
             Ok(()) => {
                 self.conditions = run::gain_conditions(&self.active.sim);
+                self.active.runner.retune(&self.active.sim);
                 let failing: Vec<&str> = self
                     .conditions
                     .iter()
@@ -437,6 +438,7 @@ impl Session {
             last_switch: a.runner.last_switch.clone(),
             gains: Gain::ALL.iter().map(|&g| (g, sim.gain(g))).collect(),
             conditions: self.conditions.clone(),
+            theory: a.runner.theory_conditions(),
             covered: a.covered,
             marker: {
                 let p = sim.marker_position();

@@ -24,6 +24,7 @@ mod resume;
 mod second_arm;
 mod slurm;
 mod sweep;
+mod theory;
 mod trust;
 mod vision;
 mod walls;

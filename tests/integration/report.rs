@@ -62,12 +62,19 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
     }
     assert!(markdown.contains("| exp3_walls_untrusted_as_printed |"));
     assert!(markdown.contains("| exp1_dmp |") && markdown.contains("did not converge"));
-    // How much detector noise reaches the command, beside the projected runs.
+    // How much detector noise reaches the command, beside the projected runs; and each run's
+    // verdict on each of the paper's conditions.
     for experiment in ["| exp1 | ", "| exp2 | "] {
         assert!(
-            markdown.matches(experiment).count() == 2,
-            "{experiment} in the run table and the noise table:\n{markdown}"
+            markdown.matches(experiment).count() == 3,
+            "{experiment} in the run table, the noise table and the theory table:\n{markdown}"
         );
     }
+    assert!(markdown.contains("| run | dmp_gain_cond | assumption_4 | vd_soln |"));
+    let header = csv.lines().next().unwrap_or_default();
+    assert!(
+        header.ends_with(",theory_decay_rates,theory_switched_bound"),
+        "{header}"
+    );
     std::fs::remove_dir_all(&out).ok();
 }

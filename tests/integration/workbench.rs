@@ -408,6 +408,7 @@ fn the_panel_shows_a_failing_gain_condition() {
             .query_by_label_contains("❌ fails: (eq:DMP_gain_cond)")
             .is_none()
     );
+    panel.get_by_label_contains("✔ (eq:DMP_gain_cond) λ_d =");
     let before = w.status().gains;
     // Nudge the β_ω slider with the keyboard, as a user can.
     panel.get_by_label("β_ω").focus();
@@ -425,6 +426,9 @@ fn the_panel_shows_a_failing_gain_condition() {
     assert_eq!(changed, [Gain::BetaW]);
     panel.run_steps(2);
     panel.get_by_label_contains("❌ fails: (eq:DMP_gain_cond) α_ω = 4β_ω");
+    // The theorems' list beside them says it too, with λ_d, and keeps the rest of the list.
+    panel.get_by_label_contains("❌ fails: (eq:DMP_gain_cond) λ_d =");
+    panel.get_by_label_contains("(eq:Vd_soln)");
 }
 
 #[test]

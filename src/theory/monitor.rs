@@ -1,0 +1,580 @@
+//! The tap: one step's record in, the theory's values and any new violation out.
+
+use super::dmp_bound::DmpConstants;
+use super::ibvs_bound::{IbvsSample, IbvsTheory};
+use super::switched::{self, DwellTime, MeasuredMu};
+use super::{Condition, Verdict};
+use crate::closed_loop::{Simulation, StepRecord};
+use crate::dmp::Weights;
+use crate::features::{self, FeatureVector};
+use crate::ibvs::{self, Ibvs};
+use crate::scene::SupervisorSpec;
+use crate::state::{self, DmpGainCheck};
+use crate::supervisor::Mode;
+use nalgebra::SMatrix;
+
+/// A measured value is over its bound when it exceeds it by more than this fraction (the
+/// arithmetic of the bound itself).
+const BOUND_TOLERANCE: f64 = 1e-9;
+
+/// What the theory says at one step, for telemetry.
+#[derive(Debug, Clone, Default)]
+pub struct Sample {
+    /// V_d(x) = xᵀP_d x of the common state (whichever subsystem runs).
+    pub v_d: f64,
+    /// V_v of the true ρ = [e_i; ė_i] with L̂⁺ at the measured features (all four corners found).
+    pub v_v: Option<f64>,
+    /// The envelope of (eq:Vd_soln) (DMP active).
+    pub v_d_bound: Option<f64>,
+    /// The envelope of (eq:IBVS_error_bound) (IBVS active, premise true).
+    pub v_v_bound: Option<f64>,
+    /// ‖ΘᵀΨ‖ and Assumption 4's bound Θ̄Ψ̄e^{−α̲(t−t₀)} (DMP active).
+    pub forcing: Option<[f64; 2]>,
+    /// ‖χ‖ = ‖ė_i − ė̂_i‖ (IBVS active).
+    pub chi: Option<f64>,
+    /// χ̄ so far.
+    pub chi_bar: Option<f64>,
+    /// λ_v of (eq:IBVS_gain_cond) at this step's features (IBVS active).
+    pub lambda_v: Option<f64>,
+    /// μ measured so far.
+    pub mu: Option<f64>,
+    /// N_σ(t, 0), the switches so far.
+    pub n_sigma: usize,
+    /// N_0 + t/τ_a.
+    pub n_sigma_bound: f64,
+    /// Violations that began at this step, as text naming the equation and the numbers.
+    pub violations: Vec<String>,
+}
+
+/// An interval of one subsystem and where its bound started.
+#[derive(Debug, Clone, Copy)]
+struct Start {
+    t: f64,
+    v: f64,
+}
+
+/// The largest ratio of a measured value to its bound, and when.
+#[derive(Debug, Clone, Copy, Default)]
+struct Worst {
+    ratio: f64,
+    t: f64,
+    samples: u64,
+}
+
+impl Worst {
+    /// Take a value and its bound; true when the value is over it (or either is NaN).
+    fn observe(&mut self, value: f64, bound: f64, t: f64) -> bool {
+        let ratio = match (value <= 0.0, bound > 0.0) {
+            (_, true) => value / bound,
+            (true, false) => 0.0,
+            (false, false) => f64::INFINITY,
+        };
+        self.samples += 1;
+        // A NaN, once seen, stays the worst.
+        let worse = self.samples == 1 || ratio.is_nan() || ratio > self.ratio;
+        if worse && !self.ratio.is_nan() {
+            self.ratio = ratio;
+            self.t = t;
+        }
+        !(ratio <= 1.0 + BOUND_TOLERANCE)
+    }
+
+    /// Whether every value stayed within its bound.
+    fn held(&self) -> bool {
+        self.ratio <= 1.0 + BOUND_TOLERANCE
+    }
+}
+
+/// Checks Theorems 1–3 on a run, step by step.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    weights: Weights,
+    dmp_gain: DmpGainCheck,
+    dmp: DmpConstants,
+    p_d: SMatrix<f64, 12, 12>,
+    ibvs: Ibvs,
+    ibvs_theory: IbvsTheory,
+    supervisor: SupervisorSpec,
+    control_dt: f64,
+    previous_truth: Option<(f64, FeatureVector)>,
+    dmp_start: Option<Start>,
+    ibvs_start: Option<Start>,
+    v_d: Worst,
+    forcing: Worst,
+    v_v: Worst,
+    mu: MeasuredMu,
+    dwell: DwellTime,
+    n_0: u32,
+    x_norm: f64,
+    failing: Vec<&'static str>,
+}
+
+impl Monitor {
+    /// The constants of `sim`'s scene; nothing observed yet.
+    pub fn new(sim: &Simulation) -> Self {
+        let supervisor = crate::supervisor::Supervisor::new(&sim.scene.supervisor);
+        let epsilon_2 = sim.scene.dmp.epsilon_2;
+        Self {
+            weights: sim.weights.clone(),
+            dmp_gain: DmpGainCheck::new(&sim.weights.gains, epsilon_2),
+            dmp: DmpConstants::new(&sim.weights, epsilon_2),
+            p_d: state::dmp_lyapunov_matrix(&sim.weights.gains, epsilon_2),
+            ibvs: sim.ibvs.clone(),
+            ibvs_theory: IbvsTheory::new(&sim.ibvs),
+            supervisor: sim.scene.supervisor.clone(),
+            control_dt: sim.control_dt(),
+            previous_truth: None,
+            dmp_start: None,
+            ibvs_start: None,
+            v_d: Worst::default(),
+            forcing: Worst::default(),
+            v_v: Worst::default(),
+            mu: MeasuredMu::default(),
+            dwell: DwellTime::new(supervisor.tau_a),
+            n_0: supervisor.n_0,
+            x_norm: f64::NAN,
+            failing: Vec::new(),
+        }
+    }
+
+    /// After a gain changed: the constants anew, and every check starts again from here (the
+    /// switches so far still count towards the dwell time).
+    pub fn retune(&mut self, sim: &Simulation) {
+        let mut dwell = self.dwell.clone();
+        *self = Self::new(sim);
+        dwell.set_tau_a(self.dwell.tau_a());
+        self.dwell = dwell;
+    }
+
+    /// What the premises say before the first step: the constants, and a WARN for each
+    /// premise that is false from the start.
+    pub fn start_messages(&self) -> Vec<(String, bool)> {
+        let d = &self.dmp;
+        let g = &self.ibvs_theory.constants.at_goal;
+        let mut out = vec![(
+            format!(
+                "(eq:Vd_soln) constants: λ_d = {:.4}, γ̲_d = {:.4}, γ̄_d = {:.4}, Θ̄ = {:.4}, Ψ̄ = {:.4}, α̲ = {:.4}/s, β₂ = {:.3e}/s, ϖ = {:.3e}, c̲₃ = {:.3e}/s, ϱ̄ = {:.3e}",
+                d.lambda_d,
+                d.gamma_d_lower,
+                d.gamma_d_upper,
+                d.theta_bar,
+                d.psi_bar,
+                d.alpha_lower,
+                d.beta_2,
+                d.varpi,
+                d.c_3,
+                d.varrho_bar
+            ),
+            d.premises_hold(),
+        )];
+        if g.lambda_v <= 0.0 {
+            out.push((
+                format!(
+                    "(eq:IBVS_gain_cond) premise false at s*: λ_v = {:.4} ≤ 0, so β₁ = λ_v m̲/4 ≤ 0: (eq:IBVS_error_bound) and (eq:Switched-bound) promise nothing on this run",
+                    g.lambda_v
+                ),
+                false,
+            ));
+        }
+        let (beta, epsilon) = self.decay_rates();
+        if beta > d.c_3 {
+            out.push((
+                format!(
+                    "Theorem 3 premise false: β̲ = {beta} > c̲₃ = {:.3e}/s (and ε = {epsilon:.4}): the supervisor's decay rate is faster than the DMP's bound decays",
+                    d.c_3
+                ),
+                false,
+            ));
+        }
+        out
+    }
+
+    fn decay_rates(&self) -> (f64, f64) {
+        let beta = self.supervisor.beta;
+        (beta, self.supervisor.epsilon_fraction * beta)
+    }
+
+    /// Take one step's record.
+    pub fn observe(&mut self, sim: &Simulation, r: &StepRecord) -> Sample {
+        let t = r.t;
+        self.x_norm = r.x.norm();
+        self.dwell.set_tau_a(r.supervisor.tau_a);
+        self.n_0 = r.supervisor.n_0;
+        if r.decision.switched {
+            self.dwell.push(t);
+        }
+        let mut sample = Sample {
+            v_d: state::dmp_lyapunov(&self.p_d, &r.x),
+            n_sigma: self.dwell.count(),
+            n_sigma_bound: f64::from(self.n_0) + t / self.dwell.tau_a(),
+            ..Sample::default()
+        };
+        let mut failing = Vec::new();
+        self.observe_dmp(r, &mut sample, &mut failing);
+        self.observe_ibvs(sim, r, &mut sample, &mut failing);
+        sample.mu = self.mu.mu;
+        let dwell = self.dwell.worst;
+        if dwell.excess > f64::from(self.n_0) {
+            failing.push((
+                "dwell_time_condition",
+                format!(
+                    "(eq:Dwell_time_condition) fails: {} switches in [{:.3}, {:.3}] s, N_σ − (t − t̲)/τ_a = {:.3} > N_0 = {} (τ_a = {:.3} s)",
+                    dwell.switches,
+                    dwell.window[0],
+                    dwell.window[1],
+                    dwell.excess,
+                    self.n_0,
+                    self.dwell.tau_a()
+                ),
+            ));
+        }
+        if let Some(mu) = self.mu.mu
+            && mu > self.supervisor.mu
+        {
+            failing.push((
+                "multiple_lyapunov",
+                format!(
+                    "(eq:Multiple_Lyapunov_Functions) fails with Algorithm 1's μ = {}: V_v/V_d or V_d/V_v reached {mu:.4} at t = {t:.3} s",
+                    self.supervisor.mu
+                ),
+            ));
+        }
+        for (key, text) in failing.iter() {
+            if !self.failing.contains(key) {
+                sample.violations.push(format!("t = {t:.3} s: {text}"));
+            }
+        }
+        self.failing = failing.into_iter().map(|(key, _)| key).collect();
+        sample
+    }
+
+    /// (eq:Vd_soln) and Assumption 4 at a DMP sample.
+    fn observe_dmp(
+        &mut self,
+        r: &StepRecord,
+        sample: &mut Sample,
+        failing: &mut Vec<(&'static str, String)>,
+    ) {
+        let (Mode::Dmp, Some(v_d)) = (r.decision.mode, r.v_d) else {
+            self.dmp_start = None;
+            return;
+        };
+        let start = *self.dmp_start.get_or_insert(Start { t: r.t, v: v_d });
+        let elapsed = r.t - start.t;
+        let bound = self.dmp.envelope(start.v, elapsed);
+        sample.v_d_bound = Some(bound);
+        if self.dmp.premises_hold() && self.v_d.observe(v_d, bound, r.t) {
+            failing.push((
+                "vd_soln",
+                format!(
+                    "(eq:Vd_soln) fails: V_d = {v_d:.4e} above its envelope {bound:.4e}, {elapsed:.3} s into the DMP interval from {:.3} s",
+                    start.t
+                ),
+            ));
+        }
+        // The record's phase is the one after this step's advance.
+        let forcing = self.weights.forcing(r.phase.0, r.phase.1).norm();
+        let forcing_bound = self.dmp.forcing_bound(elapsed + self.control_dt);
+        sample.forcing = Some([forcing, forcing_bound]);
+        if self.forcing.observe(forcing, forcing_bound, r.t) {
+            failing.push((
+                "assumption_4",
+                format!(
+                    "Assumption 4 fails: ‖ΘᵀΨ‖ = {forcing:.4e} above Θ̄Ψ̄e^(−α̲(t−t₀)) = {forcing_bound:.4e}"
+                ),
+            ));
+        }
+    }
+
+    /// χ, λ_v, (eq:IBVS_error_bound) and μ's V_v.
+    fn observe_ibvs(
+        &mut self,
+        sim: &Simulation,
+        r: &StepRecord,
+        sample: &mut Sample,
+        failing: &mut Vec<(&'static str, String)>,
+    ) {
+        let corners = sim.marker.at(r.t).corners_in_world();
+        let truth = features::project(&sim.pinhole, &r.arm.world_from_camera.inverse(), &corners);
+        let in_front = truth.depths.iter().all(|z| *z > 0.0);
+        let previous = self.previous_truth.take();
+        if !in_front {
+            self.ibvs_start = None;
+            return;
+        }
+        self.previous_truth = Some((r.t, truth.s));
+        // ė_i of the plant: the backward difference of the true features over one control
+        // step (it lags by half a step, 4 ms at 120 Hz).
+        let Some((t_before, s_before)) = previous.filter(|(t_before, _)| r.t > *t_before) else {
+            return;
+        };
+        let e_i_rate = (truth.s - s_before) / (r.t - t_before);
+        let (Some(_), Some(estimate)) = (r.e_i, r.e_i_rate) else {
+            self.ibvs_start = None;
+            return;
+        };
+        let s = &r.measurement.s;
+        let v_v = if r.decision.mode == Mode::Ibvs {
+            let seen = self.ibvs_theory.observe(&IbvsSample {
+                s,
+                s_true: &truth.s,
+                depths: &truth.depths,
+                e_i_rate: &e_i_rate,
+                e_i_rate_estimate: &estimate,
+                x: &r.x,
+            });
+            let v_v = seen.v_v;
+            sample.chi = Some(seen.chi);
+            sample.chi_bar = self.ibvs_theory.constants.chi_bar;
+            sample.lambda_v = Some(seen.lambda_v);
+            // The envelope with the constants as estimated so far (they only grow looser).
+            let start = *self.ibvs_start.get_or_insert(Start { t: r.t, v: v_v });
+            sample.v_v_bound = self.ibvs_theory.envelope(start.v, r.t - start.t);
+            if let Some(bound) = sample.v_v_bound
+                && self.v_v.observe(v_v, bound, r.t)
+            {
+                failing.push((
+                    "ibvs_error_bound",
+                    format!("(eq:IBVS_error_bound) fails: V_v = {v_v:.4e} above {bound:.4e}"),
+                ));
+            }
+            v_v
+        } else {
+            self.ibvs_start = None;
+            let l_pinv = ibvs::pseudo_inverse(&self.ibvs.interaction_estimate(s));
+            self.ibvs
+                .lyapunov_with(&l_pinv, &(truth.s - self.ibvs.s_star), &e_i_rate)
+        };
+        sample.v_v = Some(v_v);
+        if r.usable {
+            self.mu.observe(sample.v_d, v_v);
+        }
+    }
+
+    /// Every condition, in [`super::CONDITION_KEYS`]'s order, as the run so far says.
+    pub fn conditions(&self) -> Vec<Condition> {
+        let d = &self.dmp;
+        let k = &self.ibvs_theory.constants;
+        let (beta, epsilon) = self.decay_rates();
+        let lambda_v = k.lambda_v;
+        let verdict = |holds: bool| {
+            if holds {
+                Verdict::Holds
+            } else {
+                Verdict::Fails
+            }
+        };
+        let worst = |w: &Worst, what: &str| {
+            format!(
+                "max {what} = {:.3e} at t = {:.3} s over {} samples",
+                w.ratio, w.t, w.samples
+            )
+        };
+        let mut out = Vec::with_capacity(super::CONDITION_KEYS.len());
+        out.push(Condition {
+            key: "dmp_gain_cond",
+            label: "eq:DMP_gain_cond",
+            verdict: verdict(self.dmp_gain.holds()),
+            value: Some(d.lambda_d),
+            detail: format!("λ_d = {:.4}", d.lambda_d),
+        });
+        let (verdict_4, detail_4) = if self.forcing.samples == 0 {
+            (Verdict::NotApplicable, "no DMP sample".to_owned())
+        } else {
+            (
+                verdict(self.forcing.held()),
+                worst(&self.forcing, "‖ΘᵀΨ‖/(Θ̄Ψ̄e^(−α̲(t−t₀)))"),
+            )
+        };
+        out.push(Condition {
+            key: "assumption_4",
+            label: "Assumption 4",
+            verdict: verdict_4,
+            value: (self.forcing.samples > 0).then_some(self.forcing.ratio),
+            detail: detail_4,
+        });
+        let (verdict_d, detail_d) = if !d.premises_hold() {
+            (
+                Verdict::NotApplicable,
+                format!(
+                    "premise false: λ_d = {:.4}, γ̲_d = {:.4}, ϱ̄ = {:.3e}",
+                    d.lambda_d, d.gamma_d_lower, d.varrho_bar
+                ),
+            )
+        } else if self.v_d.samples == 0 {
+            (Verdict::NotApplicable, "no DMP sample".to_owned())
+        } else {
+            (
+                verdict(self.v_d.held()),
+                format!(
+                    "{}; β₂ = {:.3e}/s, ϱ̄ = {:.3e}",
+                    worst(&self.v_d, "V_d/envelope"),
+                    d.beta_2,
+                    d.varrho_bar
+                ),
+            )
+        };
+        out.push(Condition {
+            key: "vd_soln",
+            label: "eq:Vd_soln",
+            verdict: verdict_d,
+            value: (self.v_d.samples > 0).then_some(self.v_d.ratio),
+            detail: detail_d,
+        });
+        out.push(Condition {
+            key: "ibvs_gain_cond",
+            label: "eq:IBVS_gain_cond",
+            verdict: verdict(lambda_v > 0.0),
+            value: Some(lambda_v),
+            detail: format!(
+                "λ_v = {lambda_v:.4} with k̲ = {:.4}, k̄ = {:.4}, l̄ = {:.4} over s* and {} IBVS samples (at s* alone: {:.4})",
+                k.k_lower, k.k_upper, k.l_bar, k.samples, k.at_goal.lambda_v
+            ),
+        });
+        out.push(match k.chi_bar {
+            Some(chi_bar) => Condition {
+                key: "assumption_1",
+                label: "Assumption 1",
+                verdict: verdict(chi_bar.is_finite()),
+                value: Some(chi_bar),
+                detail: format!("χ̄ = sup ‖ė_i − ė̂_i‖ = {chi_bar:.4e} /s over the IBVS samples"),
+            },
+            None => not_applicable("assumption_1", "Assumption 1", "no IBVS sample"),
+        });
+        out.push(match k.lhat_plus_l_min {
+            Some(min) => Condition {
+                key: "assumption_3",
+                label: "Assumption 3",
+                verdict: verdict(min > 0.0),
+                value: Some(min),
+                detail: format!("smallest eigenvalue of sym{{L̂⁺L_i}} = {min:.4}"),
+            },
+            None => not_applicable("assumption_3", "Assumption 3", "no IBVS sample"),
+        });
+        out.push(if lambda_v <= 0.0 {
+            not_applicable(
+                "ibvs_error_bound",
+                "eq:IBVS_error_bound",
+                &format!("premise false: λ_v = {lambda_v:.4} ≤ 0, so β₁ ≤ 0"),
+            )
+        } else if self.v_v.samples == 0 {
+            not_applicable("ibvs_error_bound", "eq:IBVS_error_bound", "no IBVS sample")
+        } else {
+            Condition {
+                key: "ibvs_error_bound",
+                label: "eq:IBVS_error_bound",
+                verdict: verdict(self.v_v.held()),
+                value: Some(self.v_v.ratio),
+                detail: worst(&self.v_v, "V_v/envelope"),
+            }
+        });
+        out.push(match self.mu.mu {
+            Some(mu) => Condition {
+                key: "multiple_lyapunov",
+                label: "eq:Multiple_Lyapunov_Functions",
+                verdict: verdict(mu <= self.supervisor.mu),
+                value: Some(mu),
+                detail: format!(
+                    "μ measured = {mu:.4} over {} samples with usable features; Algorithm 1's μ = {}",
+                    self.mu.samples, self.supervisor.mu
+                ),
+            },
+            None => not_applicable(
+                "multiple_lyapunov",
+                "eq:Multiple_Lyapunov_Functions",
+                "no sample with usable features",
+            ),
+        });
+        let dwell = self.dwell.worst;
+        let tau_a = self.dwell.tau_a();
+        let dwell_holds = dwell.excess <= f64::from(self.n_0);
+        out.push(Condition {
+            key: "dwell_time_condition",
+            label: "eq:Dwell_time_condition",
+            verdict: verdict(dwell_holds),
+            value: Some(dwell.excess),
+            detail: format!(
+                "worst N_σ(t, t̲) − (t − t̲)/τ_a = {:.3} (N_0 = {}, τ_a = {tau_a:.3} s, {} switches)",
+                dwell.excess,
+                self.n_0,
+                self.dwell.count()
+            ),
+        });
+        // κ̄ = max{γ̄_v, γ̄_d}, κ̲ = min{γ̲_v, γ̲_d}: the paper's μ = κ̄/κ̲, from the estimated constants.
+        let kappa = k
+            .gamma_v_upper
+            .zip(k.gamma_v_lower)
+            .map(|(high, low)| (high.max(d.gamma_d_upper), low.min(d.gamma_d_lower)));
+        let kappa_mu = kappa.map_or_else(
+            || "—".to_owned(),
+            |(high, low)| format!("{:.4e}", high / low),
+        );
+        let time_holds = self
+            .mu
+            .mu
+            .is_some_and(|mu| tau_a > switched::dwell_time_needed(mu, beta, epsilon));
+        out.push(match self.mu.mu {
+            Some(mu) => {
+                let needed = switched::dwell_time_needed(mu, beta, epsilon);
+                Condition {
+                    key: "time_cond",
+                    label: "eq:time_cond",
+                    verdict: verdict(time_holds),
+                    value: Some(needed),
+                    detail: format!(
+                        "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {needed:.3} s with the measured μ = {mu:.4} (κ̄/κ̲ from the estimated constants: {kappa_mu})"
+                    ),
+                }
+            }
+            None => not_applicable("time_cond", "eq:time_cond", "μ not measured"),
+        });
+        let beta_1_rate = k.gamma_v_upper.map(|gamma| k.beta_1 / gamma);
+        let decay_holds = epsilon > 0.0
+            && epsilon < beta
+            && beta <= d.c_3
+            && beta_1_rate.is_some_and(|rate| beta <= rate);
+        out.push(Condition {
+            key: "decay_rates",
+            label: "Theorem 3: 0 < ε < β̲ ≤ min{β₁/γ̄_v, c̲₃}",
+            verdict: verdict(decay_holds),
+            value: Some(beta),
+            detail: format!(
+                "ε = {epsilon:.4}, β̲ = {beta}, β₁/γ̄_v = {}, c̲₃ = {:.3e}/s",
+                beta_1_rate.map_or_else(|| "—".to_owned(), |r| format!("{r:.3e}/s")),
+                d.c_3
+            ),
+        });
+        // Theorem 3 promises the bound only under its premises.
+        let premises = lambda_v > 0.0 && decay_holds && time_holds && dwell_holds;
+        let bound = kappa
+            .filter(|_| premises)
+            .and_then(|(high, low)| switched::switched_bound(high, low, self.n_0, k.eta, epsilon));
+        out.push(match bound {
+            Some(bound) => Condition {
+                key: "switched_bound",
+                label: "eq:Switched-bound",
+                verdict: verdict(self.x_norm <= bound),
+                value: Some(bound),
+                detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
+            },
+            None => not_applicable(
+                "switched_bound",
+                "eq:Switched-bound",
+                &format!(
+                    "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) and (eq:Dwell_time_condition) to hold"
+                ),
+            ),
+        });
+        out
+    }
+}
+
+fn not_applicable(key: &'static str, label: &'static str, why: &str) -> Condition {
+    Condition {
+        key,
+        label,
+        verdict: Verdict::NotApplicable,
+        value: None,
+        detail: why.to_owned(),
+    }
+}

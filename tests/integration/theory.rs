@@ -1,0 +1,226 @@
+//! The paper's theorems checked on runs: V_d under the envelope of (eq:Vd_soln) in
+//! Experiments 1–3, a broken gain condition reported, and μ and the dwell-time check replayed
+//! from a recording.
+
+use crate::common;
+
+use common::load;
+use dmp_ibvs::closed_loop::{Controller, Simulation, StepRecord};
+use dmp_ibvs::scene::FeatureSource;
+use dmp_ibvs::summary::Summary;
+use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs::theory::dmp_bound::DmpConstants;
+use dmp_ibvs::theory::{Condition, Verdict};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn condition<'a>(summary: &'a Summary, key: &str) -> &'a Condition {
+    summary
+        .theory
+        .iter()
+        .find(|c| c.key == key)
+        .unwrap_or_else(|| panic!("no condition {key} in {:#?}", summary.theory))
+}
+
+/// Replays (eq:Vd_soln) from the records alone: each DMP interval's envelope from its first
+/// sample, checked at every DMP sample. Returns the samples checked and the largest ratio.
+fn replay_vd_envelope(constants: &DmpConstants, records: &[StepRecord]) -> (usize, f64) {
+    let (mut start, mut checked, mut worst) = (None, 0, 0.0_f64);
+    for r in records {
+        let (Mode::Dmp, Some(v_d)) = (r.decision.mode, r.v_d) else {
+            start = None;
+            continue;
+        };
+        let (t_0, v_0) = *start.get_or_insert((r.t, v_d));
+        let bound = constants.envelope(v_0, r.t - t_0);
+        worst = worst.max(v_d / bound);
+        checked += 1;
+    }
+    (checked, worst)
+}
+
+#[test]
+fn v_d_stays_under_its_envelope_in_experiments_1_to_3_with_projected_features() {
+    for name in ["exp1", "exp2", "exp3"] {
+        let mut scene = load(name);
+        scene.features = FeatureSource::Projected;
+        let constants = {
+            let sim = Simulation::new(scene.clone()).expect("simulation");
+            DmpConstants::new(&sim.weights, sim.scene.dmp.epsilon_2)
+        };
+        assert!(constants.premises_hold(), "{name}: {constants:?}");
+        let mut records = Vec::new();
+        let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
+            records.push(r.clone())
+        });
+        let (checked, worst) = replay_vd_envelope(&constants, &records);
+        assert!(checked > 100, "{name}: {checked} DMP samples");
+        assert!(worst <= 1.0, "{name}: V_d reached {worst} of its envelope");
+        let vd = condition(&summary, "vd_soln");
+        assert_eq!(vd.verdict, Verdict::Holds, "{name}: {vd:?}");
+        let reported = vd.value.expect("the ratio");
+        assert!(
+            (reported - worst).abs() <= 1e-9 * worst.max(1e-300),
+            "{name}: the summary says {reported}, the replay {worst}"
+        );
+        // Assumption 4 holds with Θ̄ and Ψ̄ computed from the fitted weights.
+        let forcing = condition(&summary, "assumption_4");
+        assert_eq!(forcing.verdict, Verdict::Holds, "{name}: {forcing:?}");
+    }
+}
+
+/// α_v ≠ 4β_v breaks (eq:DMP_gain_cond): the summary says so, with λ_d.
+#[test]
+fn a_scene_with_alpha_v_not_four_beta_v_reports_the_dmp_gain_condition_failing() {
+    let mut scene = projected("exp1", 2.0);
+    scene.dmp.alpha_v = 3.0 * scene.dmp.beta_v;
+    let summary = common::run(scene);
+    let gain = condition(&summary, "dmp_gain_cond");
+    assert_eq!(gain.verdict, Verdict::Fails, "{gain:?}");
+    let shipped = common::run(projected("exp1", 2.0));
+    assert_eq!(
+        condition(&shipped, "dmp_gain_cond").verdict,
+        Verdict::Holds,
+        "the shipped gains satisfy it"
+    );
+    assert!(summary.to_string().contains("fails eq:DMP_gain_cond"));
+}
+
+/// `scenes/NAME.toml` with projected features, run for `duration` seconds.
+fn projected(name: &str, duration: f64) -> dmp_ibvs::scene::Scene {
+    let mut scene = load(name);
+    scene.features = FeatureSource::Projected;
+    scene.duration = duration;
+    scene
+}
+
+/// Every scalar of `entity` in a recording, by control step.
+fn scalars_by_step(file: &Path, entity: &str) -> BTreeMap<i64, Vec<f64>> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let component = rerun::Scalars::descriptor_scalars().component;
+    let timeline = rerun::TimelineName::from(dmp_ibvs::telemetry::STEP);
+    let mut out = BTreeMap::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            if chunk.entity_path().to_string().trim_start_matches('/') != entity {
+                continue;
+            }
+            let indices = chunk.iter_component_indices(timeline, component);
+            for ((step, _), values) in indices.zip(chunk.iter_slices::<f64>(component)) {
+                out.insert(step.as_i64(), values.to_vec());
+            }
+        }
+    }
+    out
+}
+
+/// μ and the average dwell time, replayed from the recorded V_d(x), V_v(x), usability and σ of
+/// Experiment 2 (five switches), agree with what the run reported.
+#[test]
+fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
+    let mut scene = load("exp2");
+    scene.features = FeatureSource::Projected;
+    let (tau_a, n_0, beta, epsilon, mu_scene) = {
+        let s = &scene.supervisor;
+        let tau_a = s.tau_a.expect("exp2 sets τ_a");
+        (tau_a, s.n_0, s.beta, s.epsilon_fraction * s.beta, s.mu)
+    };
+    let file = std::env::temp_dir().join(format!("dmp-ibvs-theory-{}.rrd", std::process::id()));
+    let duration = scene.duration;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let sinks = Sinks {
+        save: Some(file.clone()),
+        ..Sinks::default()
+    };
+    let mut telemetry = Telemetry::open("theory", &sinks).expect("telemetry");
+    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
+        .expect("run");
+    drop(telemetry);
+
+    let v_d = scalars_by_step(&file, "signals/theory/V_d");
+    let v_v = scalars_by_step(&file, "signals/theory/V_v");
+    let usable = scalars_by_step(&file, "signals/usable");
+    let mode = scalars_by_step(&file, "signals/mode");
+    let sim_time = |step: i64| step as f64 / sim.scene.rates.control_hz;
+    assert!(v_d.len() as u64 == summary.steps, "V_d at every step");
+    let mut mu = 0.0_f64;
+    for (step, v_v) in &v_v {
+        let (Some(v_d), Some(usable)) = (v_d.get(step), usable.get(step)) else {
+            continue;
+        };
+        if usable[0] == 1.0 && v_d[0] > 0.0 && v_v[0] > 0.0 {
+            mu = mu.max((v_v[0] / v_d[0]).max(v_d[0] / v_v[0]));
+        }
+    }
+    let measured = condition(&summary, "multiple_lyapunov");
+    let reported = measured.value.expect("μ measured");
+    assert!(
+        (reported - mu).abs() <= 1e-9 * mu,
+        "μ: the run says {reported}, the replay {mu}"
+    );
+    assert_eq!(
+        measured.verdict == Verdict::Holds,
+        mu <= mu_scene,
+        "{measured:?}"
+    );
+
+    // σ's switch instants from the mode lane, and the worst window [t̲, t) by brute force over
+    // every pair of control steps.
+    let modes: Vec<(i64, f64)> = mode.iter().map(|(s, v)| (*s, v[0])).collect();
+    let switches: Vec<f64> = modes
+        .windows(2)
+        .filter(|pair| pair[0].1 != pair[1].1)
+        .map(|pair| sim_time(pair[1].0))
+        .collect();
+    assert_eq!(switches.len(), summary.switches.len(), "{switches:?}");
+    assert!(
+        switches.len() >= 4,
+        "Experiment 2 switches often: {switches:?}"
+    );
+    let steps = summary.steps as i64;
+    let mut worst = 0.0_f64;
+    for start in 0..steps {
+        let t_start = sim_time(start);
+        let in_window = |end: f64| {
+            switches
+                .iter()
+                .filter(|t| **t >= t_start && **t < end)
+                .count()
+        };
+        for t_end in switches.iter().map(|t| t + 1e-9) {
+            if t_end > t_start {
+                let excess = in_window(t_end) as f64 - (t_end - t_start) / tau_a;
+                worst = worst.max(excess);
+            }
+        }
+    }
+    let dwell = condition(&summary, "dwell_time_condition");
+    let reported = dwell.value.expect("the worst window");
+    assert!(
+        (reported - worst).abs() < 1e-6,
+        "worst N_σ − (t − t̲)/τ_a: the run says {reported}, the replay {worst}"
+    );
+    assert_eq!(
+        dwell.verdict == Verdict::Holds,
+        worst <= f64::from(n_0),
+        "{dwell:?}"
+    );
+    let time_cond = condition(&summary, "time_cond");
+    let needed = mu.ln() / (beta - epsilon);
+    assert!(
+        (time_cond.value.expect("ln μ/(β̲ − ε)") - needed).abs() <= 1e-9 * needed.abs(),
+        "{time_cond:?} against {needed}"
+    );
+    assert_eq!(time_cond.verdict == Verdict::Holds, tau_a > needed);
+    let last_mu = scalars_by_step(&file, "signals/theory/mu");
+    let logged = last_mu.values().last().expect("μ logged")[0];
+    assert!(
+        (logged - mu).abs() <= 1e-9 * mu,
+        "the last logged μ {logged}"
+    );
+    std::fs::remove_file(&file).ok();
+}
