@@ -294,7 +294,8 @@ fn run(
     let mut sim =
         Simulation::new(scene).with_context(|| format!("setting up {}", path.display()))?;
     sim.controller = controller;
-    for (text, holds) in dmp_ibvs::run::gain_report(&sim) {
+    let theory = dmp_ibvs::theory::Monitor::new(&sim).start_messages();
+    for (text, holds) in dmp_ibvs::run::gain_report(&sim).into_iter().chain(theory) {
         if holds {
             println!("{text}");
         } else {
