@@ -118,6 +118,25 @@ fn scalars_by_step(file: &Path, entity: &str) -> BTreeMap<i64, Vec<f64>> {
     out
 }
 
+/// Every text logged under `entity` in a recording.
+fn texts(file: &Path, entity: &str) -> Vec<String> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let component = rerun::TextLog::descriptor_text().component;
+    let mut out = Vec::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            if chunk.entity_path().to_string().trim_start_matches('/') == entity {
+                for row in chunk.iter_slices::<String>(component) {
+                    out.extend(row.iter().map(|text| text.as_str().to_owned()));
+                }
+            }
+        }
+    }
+    out
+}
+
 /// μ and the average dwell time, replayed from the recorded V_d(x), V_v(x), usability and σ of
 /// Experiment 2 (five switches), agree with what the run reported.
 #[test]
@@ -216,6 +235,15 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
         "{time_cond:?} against {needed}"
     );
     assert_eq!(time_cond.verdict == Verdict::Holds, tau_a > needed);
+    // The violation was logged as it began, naming the equation and its numbers.
+    let events = texts(&file, "events/theory");
+    let named = events
+        .iter()
+        .find(|t| t.contains("(eq:Dwell_time_condition) fails"));
+    assert!(
+        named.is_some_and(|t| t.contains("> N_0 = 2")),
+        "events/theory: {events:#?}"
+    );
     let last_mu = scalars_by_step(&file, "signals/theory/mu");
     let logged = last_mu.values().last().expect("μ logged")[0];
     assert!(
