@@ -75,6 +75,8 @@ pub struct IbvsObservation {
     pub v_v: f64,
     /// λ_v at this sample's features alone.
     pub lambda_v: f64,
+    /// The smallest eigenvalue of sym{L̂⁺L_i} at this sample (Assumption 3: > 0).
+    pub lhat_plus_l_min: f64,
 }
 
 /// Accumulates Theorem 1's constants over a run's IBVS samples.
@@ -161,6 +163,7 @@ impl IbvsTheory {
             chi,
             v_v,
             lambda_v: check.lambda_v,
+            lhat_plus_l_min: assumption_3,
         }
     }
 

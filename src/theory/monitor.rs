@@ -324,6 +324,21 @@ impl Monitor {
                 x: &r.x,
             });
             let v_v = seen.v_v;
+            if !(seen.lhat_plus_l_min > 0.0) {
+                failing.push((
+                    "assumption_3",
+                    format!(
+                        "Assumption 3 fails: sym{{L̂⁺L_i}} is not positive definite, smallest eigenvalue {:.4}",
+                        seen.lhat_plus_l_min
+                    ),
+                ));
+            }
+            if !seen.chi.is_finite() {
+                failing.push((
+                    "assumption_1",
+                    format!("Assumption 1 fails: ‖χ‖ = {}", seen.chi),
+                ));
+            }
             sample.chi = Some(seen.chi);
             sample.chi_bar = self.ibvs_theory.constants.chi_bar;
             sample.lambda_v = Some(seen.lambda_v);
