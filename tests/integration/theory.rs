@@ -96,6 +96,40 @@ fn projected(name: &str, duration: f64) -> dmp_ibvs::scene::Scene {
     scene
 }
 
+/// Experiment 1 from run 7 of `sweeps/exp1_starts.toml`: IBVS takes over where sym{L̂⁺L_i}
+/// is not positive definite. The summary says Assumption 3 fails, with the eigenvalue, the
+/// recording's `events/theory` says when, and the run converges all the same.
+#[test]
+fn a_start_where_assumption_3_fails_is_reported_and_logged() {
+    let mut scene = load("exp1");
+    let dq = [0.0715, 0.1448, 0.2341, -0.3211, 0.2276, -0.3198, -0.0824];
+    for (q, d) in scene.robot.initial_q.iter_mut().zip(dq) {
+        *q += d;
+    }
+    let file =
+        std::env::temp_dir().join(format!("dmp-ibvs-assumption3-{}.rrd", std::process::id()));
+    let duration = scene.duration;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let sinks = Sinks {
+        save: Some(file.clone()),
+        ..Sinks::default()
+    };
+    let mut telemetry = Telemetry::open("assumption 3", &sinks).expect("telemetry");
+    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
+        .expect("run");
+    drop(telemetry);
+    let assumption = condition(&summary, "assumption_3");
+    assert_eq!(assumption.verdict, Verdict::Fails, "{assumption:?}");
+    assert!(assumption.value.is_some_and(|v| v < 0.0), "{assumption:?}");
+    assert!(summary.converged, "{}", summary.verdict());
+    let events = texts(&file, "events/theory");
+    assert!(
+        events.iter().any(|t| t.contains("Assumption 3 fails")),
+        "{events:#?}"
+    );
+    std::fs::remove_file(&file).ok();
+}
+
 /// Every scalar of `entity` in a recording, by control step.
 fn scalars_by_step(file: &Path, entity: &str) -> BTreeMap<i64, Vec<f64>> {
     use rerun::external::re_log_encoding::DecoderApp;
