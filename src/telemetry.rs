@@ -25,8 +25,8 @@ pub const STEP: &str = "step";
 /// How soon what a step logs reaches the sinks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Delivery {
-    /// Nobody watches while it runs (a file only): per-step columns go out every
-    /// [`columns::FLUSH_ROWS`] steps, for throughput.
+    /// Nobody watches while it runs (a file only): per-step columns go out every 240 steps
+    /// (`columns::FLUSH_ROWS`), for throughput.
     #[default]
     Batched,
     /// A viewer watches (the window, `--spawn`, `--connect`, `--serve-web`): the columns go out

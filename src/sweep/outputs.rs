@@ -81,7 +81,7 @@ impl Row {
         self.reason = format!("{SET_UP_PREFIX}{error}");
     }
 
-    /// Whether the run could not be set up (its reason starts with [`SET_UP_PREFIX`]); such a
+    /// Whether the run could not be set up (its reason starts with `SET_UP_PREFIX`, `set-up: `); such a
     /// row is counted apart from the controllers' outcomes.
     pub fn is_set_up_failure(&self) -> bool {
         self.reason.starts_with(SET_UP_PREFIX)

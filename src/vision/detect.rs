@@ -136,8 +136,8 @@ impl Detector {
         self.detect_in(frame, None, &self.parameters)
     }
 
-    /// Run the detector in the region `track` predicts, then on the whole frame (see
-    /// [`Self::find`]) when the marker is not found there. A marker followed so close that its
+    /// Run the detector in the region `track` predicts, then on the whole frame (as
+    /// `find` does) when the marker is not found there. A marker followed so close that its
     /// region would cover most of the frame is looked for in the whole frame at full resolution.
     /// Candidates and other markers are those of the area searched last. The track is not
     /// moved: the caller follows the corners it accepts ([`Track::update`]), so that a
