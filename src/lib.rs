@@ -28,6 +28,8 @@
 //! The user guide is in `docs/` (start at `docs/README.md`); `docs/paper.md` maps each of the
 //! paper's equations to the code and lists where the code had to choose.
 
+#![warn(missing_docs)]
+
 pub mod camera;
 pub mod closed_loop;
 pub mod demonstration;
