@@ -96,6 +96,23 @@ fn projected(name: &str, duration: f64) -> dmp_ibvs::scene::Scene {
     scene
 }
 
+/// Run the switched system on `scene` for its duration, saving its recording to a temporary
+/// file named after `name`: the summary, the file and the control rate.
+fn run_saved(scene: dmp_ibvs::scene::Scene, name: &str) -> (Summary, std::path::PathBuf, f64) {
+    let file = std::env::temp_dir().join(format!("dmp-ibvs-{name}-{}.rrd", std::process::id()));
+    let duration = scene.duration;
+    let mut sim = Simulation::new(scene).expect("simulation");
+    let sinks = Sinks {
+        save: Some(file.clone()),
+        ..Sinks::default()
+    };
+    let mut telemetry = Telemetry::open(name, &sinks).expect("telemetry");
+    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
+        .expect("run");
+    drop(telemetry);
+    (summary, file, sim.scene.rates.control_hz)
+}
+
 /// Experiment 1 from run 7 of `sweeps/exp1_starts.toml`: IBVS takes over where sym{L̂⁺L_i}
 /// is not positive definite. The summary says Assumption 3 fails, with the eigenvalue, the
 /// recording's `events/theory` says when, and the run converges all the same.
@@ -106,18 +123,7 @@ fn a_start_where_assumption_3_fails_is_reported_and_logged() {
     for (q, d) in scene.robot.initial_q.iter_mut().zip(dq) {
         *q += d;
     }
-    let file =
-        std::env::temp_dir().join(format!("dmp-ibvs-assumption3-{}.rrd", std::process::id()));
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
-    let sinks = Sinks {
-        save: Some(file.clone()),
-        ..Sinks::default()
-    };
-    let mut telemetry = Telemetry::open("assumption 3", &sinks).expect("telemetry");
-    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
-        .expect("run");
-    drop(telemetry);
+    let (summary, file, _) = run_saved(scene, "assumption3");
     let assumption = condition(&summary, "assumption_3");
     assert_eq!(assumption.verdict, Verdict::Fails, "{assumption:?}");
     assert!(assumption.value.is_some_and(|v| v < 0.0), "{assumption:?}");
@@ -182,23 +188,13 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
         let tau_a = s.tau_a.expect("exp2 sets τ_a");
         (tau_a, s.n_0, s.beta, s.epsilon_fraction * s.beta, s.mu)
     };
-    let file = std::env::temp_dir().join(format!("dmp-ibvs-theory-{}.rrd", std::process::id()));
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
-    let sinks = Sinks {
-        save: Some(file.clone()),
-        ..Sinks::default()
-    };
-    let mut telemetry = Telemetry::open("theory", &sinks).expect("telemetry");
-    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
-        .expect("run");
-    drop(telemetry);
+    let (summary, file, control_hz) = run_saved(scene, "replay");
 
     let v_d = scalars_by_step(&file, "signals/theory/V_d");
     let v_v = scalars_by_step(&file, "signals/theory/V_v");
     let usable = scalars_by_step(&file, "signals/usable");
     let mode = scalars_by_step(&file, "signals/mode");
-    let sim_time = |step: i64| step as f64 / sim.scene.rates.control_hz;
+    let sim_time = |step: i64| step as f64 / control_hz;
     assert!(v_d.len() as u64 == summary.steps, "V_d at every step");
     let mut mu = 0.0_f64;
     for (step, v_v) in &v_v {
