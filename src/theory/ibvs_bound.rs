@@ -2,8 +2,8 @@
 //! (eq:IBVS_error_bound).
 //!
 //! What the paper defines from quantities a run can measure is measured here: χ = ė_i − ė̂_i
-//! (Assumption 1) and its running supremum χ̄, λ_v of (eq:IBVS_gain_cond) at each IBVS sample,
-//! the smallest eigenvalue of sym{L̂⁺L} (Assumption 3). What it defines as a supremum over the
+//! (Assumption 1) and its running supremum χ̄, λ_v of (eq:IBVS_gain_cond) with k̲, k̄, l̄ taken
+//! over s* and every IBVS sample, the smallest eigenvalue of sym{L̂⁺L} (Assumption 3). What it defines as a supremum over the
 //! local region is *estimated* as the supremum over the run's IBVS samples so far: m̄ (its
 //! ῡ₁ from ‖ρ‖²/‖x‖²), γ̲_v and γ̄_v (from P_v = JᵀQJ, its υ₂ from V_v − xᵀP_v x).
 //! `J = blockdiag(J₁, J₂)` of (eq:IBVS_Taylor_Series) is taken at x = 0, where R = I and
