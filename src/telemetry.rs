@@ -121,6 +121,7 @@ fn buffer_theory(c: &mut columns::Columns, s: &crate::theory::Sample, t: f64, st
         ("signals/theory/chi_bar", s.chi_bar),
         ("signals/theory/lambda_v", s.lambda_v),
         ("signals/theory/mu", s.mu),
+        ("signals/theory/mu_bound", s.mu.map(|_| s.mu_bound)),
     ];
     for (path, value) in optional {
         if let Some(value) = value {

@@ -125,12 +125,12 @@ pub fn default_blueprint() -> Blueprint {
             &["signals/V_d", "signals/V_v"],
         ),
         series(
-            "theory: V_d(x), V_v(x), μ (eq:Multiple_Lyapunov_Functions)",
-            &[
-                "signals/theory/V_d",
-                "signals/theory/V_v",
-                "signals/theory/mu",
-            ],
+            "theory: V_d(x), V_v(x)",
+            &["signals/theory/V_d", "signals/theory/V_v"],
+        ),
+        series(
+            "theory: μ measured, Algorithm 1's μ (eq:Multiple_Lyapunov_Functions)",
+            &["signals/theory/mu", "signals/theory/mu_bound"],
         ),
         series(
             "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",

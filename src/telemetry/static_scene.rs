@@ -163,7 +163,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
 /// Names and colours of the theory's series: each bound in a paler shade of its value.
 fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
     let bound: [u8; 3] = [170, 170, 170];
-    let lines: [(&str, &str, [u8; 3]); 12] = [
+    let lines: [(&str, &str, [u8; 3]); 13] = [
         ("signals/theory/V_d", "V_d(x)", [80, 160, 255]),
         ("signals/theory/V_v", "V_v(x) of the true ρ", [255, 140, 60]),
         (
@@ -194,6 +194,7 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
             [230, 80, 60],
         ),
         ("signals/theory/mu", "μ measured", [120, 220, 120]),
+        ("signals/theory/mu_bound", "Algorithm 1's μ", bound),
         ("signals/theory/N_sigma", "N_σ(t, 0)", [120, 220, 120]),
         ("signals/theory/N_sigma_bound", "N_0 + t/τ_a", bound),
     ];

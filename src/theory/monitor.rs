@@ -39,6 +39,8 @@ pub struct Sample {
     pub lambda_v: Option<f64>,
     /// μ measured so far.
     pub mu: Option<f64>,
+    /// Algorithm 1's μ (`supervisor.mu`), the bound μ measured is held to.
+    pub mu_bound: f64,
     /// N_σ(t, 0), the switches so far.
     pub n_sigma: usize,
     /// N_0 + t/τ_a.
@@ -214,6 +216,7 @@ impl Monitor {
         self.observe_dmp(r, &mut sample, &mut failing);
         self.observe_ibvs(sim, r, &mut sample, &mut failing);
         sample.mu = self.mu.mu;
+        sample.mu_bound = self.supervisor.mu;
         let dwell = self.dwell.worst;
         if dwell.excess > f64::from(self.n_0) {
             failing.push((
