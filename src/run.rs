@@ -243,11 +243,17 @@ impl Runner {
             .unwrap_or_default()
     }
 
-    /// After a gain changed: the theory's constants anew (see [`Monitor::retune`]).
-    pub fn retune(&mut self, sim: &Simulation) {
-        if let Some(monitor) = &mut self.theory {
-            monitor.retune(sim);
+    /// After a gain changed: the theory's constants anew (see [`Monitor::retune`]), logged
+    /// with each false premise as at the start.
+    pub fn retune(&mut self, sim: &Simulation, telemetry: &mut Telemetry) -> Result<(), RunError> {
+        let Some(monitor) = &mut self.theory else {
+            return Ok(());
+        };
+        monitor.retune(sim);
+        for (text, holds) in monitor.start_messages() {
+            telemetry.log_text("events/theory", &text, if holds { "INFO" } else { "WARN" })?;
         }
+        Ok(())
     }
 
     /// Run and log one control step; `true` beside the record when the run cannot go on (IBVS

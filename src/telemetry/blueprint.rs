@@ -121,8 +121,13 @@ pub fn default_blueprint() -> Blueprint {
             ],
         ),
         series(
-            "Lyapunov V_d, V_v (linear)",
-            &["signals/V_d", "signals/V_v"],
+            "Lyapunov V_d, V_v (linear) and their envelopes",
+            &[
+                "signals/V_d",
+                "signals/V_v",
+                "signals/theory/V_d_bound",
+                "signals/theory/V_v_bound",
+            ],
         ),
         series(
             "theory: V_d(x), V_v(x)",

@@ -65,9 +65,10 @@ struct Worst {
 }
 
 impl Worst {
-    /// Take a value and its bound; true when the value is over it (or either is NaN).
+    /// Take a value and its bound; true when the value is over it or either is NaN.
     fn observe(&mut self, value: f64, bound: f64, t: f64) -> bool {
         let ratio = match (value <= 0.0, bound > 0.0) {
+            _ if value.is_nan() || bound.is_nan() => f64::NAN,
             (_, true) => value / bound,
             (true, false) => 0.0,
             (false, false) => f64::INFINITY,
@@ -110,6 +111,8 @@ pub struct Monitor {
     n_0: u32,
     x_norm: f64,
     failing: Vec<&'static str>,
+    /// Whether the switched system runs (a baseline runs one subsystem).
+    switched: bool,
 }
 
 impl Monitor {
@@ -137,6 +140,7 @@ impl Monitor {
             n_0: supervisor.n_0,
             x_norm: f64::NAN,
             failing: Vec::new(),
+            switched: sim.controller == crate::closed_loop::Controller::Switched,
         }
     }
 
@@ -238,7 +242,7 @@ impl Monitor {
             failing.push((
                 "multiple_lyapunov",
                 format!(
-                    "(eq:Multiple_Lyapunov_Functions) fails with Algorithm 1's μ = {}: V_v/V_d or V_d/V_v reached {mu:.4} at t = {t:.3} s",
+                    "(eq:Multiple_Lyapunov_Functions) fails with Algorithm 1's μ = {}: V_v/V_d or V_d/V_v reached {mu:.4}",
                     self.supervisor.mu
                 ),
             ));

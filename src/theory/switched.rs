@@ -114,7 +114,7 @@ pub fn dwell_time_needed(mu: f64, beta: f64, epsilon: f64) -> f64 {
     mu.ln() / (beta - epsilon)
 }
 
-/// (eq:Switched-bound): `√(κ̄^{N₀+1} η / (κ̲^{N₀+2} ε))`, when η, κ̲ and ε are positive.
+/// (eq:Switched-bound): `√(κ̄^{N₀+1} η / (κ̲^{N₀+2} ε))`, when η ≥ 0 and κ̲, ε > 0.
 pub fn switched_bound(
     kappa_upper: f64,
     kappa_lower: f64,

@@ -255,7 +255,8 @@ impl Session {
         match self.active.sim.set_gain(gain, value) {
             Ok(()) => {
                 self.conditions = run::gain_conditions(&self.active.sim);
-                self.active.runner.retune(&self.active.sim);
+                let active = &mut self.active;
+                active.runner.retune(&active.sim, &mut active.telemetry)?;
                 let failing: Vec<&str> = self
                     .conditions
                     .iter()

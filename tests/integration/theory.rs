@@ -11,7 +11,7 @@ use dmp_ibvs::summary::Summary;
 use dmp_ibvs::supervisor::Mode;
 use dmp_ibvs::telemetry::{Sinks, Telemetry};
 use dmp_ibvs::theory::dmp_bound::DmpConstants;
-use dmp_ibvs::theory::{Condition, Verdict};
+use dmp_ibvs::theory::{CONDITION_KEYS, Condition, Verdict};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -86,6 +86,33 @@ fn a_scene_with_alpha_v_not_four_beta_v_reports_the_dmp_gain_condition_failing()
         "the shipped gains satisfy it"
     );
     assert!(summary.to_string().contains("fails eq:DMP_gain_cond"));
+    // Every table indexes the conditions by position: the summary keeps the keys' order.
+    let keys: Vec<&str> = summary.theory.iter().map(|c| c.key).collect();
+    assert_eq!(keys, CONDITION_KEYS);
+}
+
+/// A baseline runs one subsystem: Theorem 3's conditions on the switching signal are n/a for
+/// it, with the reason, while the switched system has them checked.
+#[test]
+fn a_baseline_has_no_switching_conditions() {
+    let theorem_3 = [
+        "dwell_time_condition",
+        "time_cond",
+        "decay_rates",
+        "switched_bound",
+    ];
+    let dmp = common::run_observed(projected("exp1", 2.0), Controller::Dmp, &mut |_| {});
+    for key in theorem_3 {
+        let c = condition(&dmp, key);
+        assert_eq!(c.verdict, Verdict::NotApplicable, "{c:?}");
+        assert!(c.detail.contains("σ is constant"), "{c:?}");
+    }
+    let switched = common::run(projected("exp1", 2.0));
+    assert_eq!(
+        condition(&switched, "dwell_time_condition").verdict,
+        Verdict::Holds
+    );
+    assert_eq!(condition(&switched, "decay_rates").verdict, Verdict::Fails);
 }
 
 /// `scenes/NAME.toml` with projected features, run for `duration` seconds.

@@ -214,14 +214,37 @@ impl Monitor {
             None => not_applicable(
                 "switched_bound",
                 "eq:Switched-bound",
-                &format!(
-                    "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) and (eq:Dwell_time_condition) to hold"
-                ),
+                &if !premises {
+                    format!(
+                        "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) and (eq:Dwell_time_condition) to hold"
+                    )
+                } else if kappa.is_none() {
+                    "γ̲_v, γ̄_v unknown: no IBVS sample".to_owned()
+                } else {
+                    "κ̲ = min{γ̲_v, γ̲_d} ≤ 0".to_owned()
+                },
             ),
         });
+        if !self.switched {
+            for c in out.iter_mut().filter(|c| THEOREM_3.contains(&c.key)) {
+                *c = not_applicable(
+                    c.key,
+                    c.label,
+                    "σ is constant: a baseline runs one subsystem, and Theorem 3 is about switching",
+                );
+            }
+        }
         out
     }
 }
+
+/// The conditions of Theorem 3, on the switching signal.
+const THEOREM_3: [&str; 4] = [
+    "dwell_time_condition",
+    "time_cond",
+    "decay_rates",
+    "switched_bound",
+];
 
 fn not_applicable(key: &'static str, label: &'static str, why: &str) -> Condition {
     Condition {
