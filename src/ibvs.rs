@@ -149,17 +149,17 @@ pub struct IbvsGainCheck {
 /// Evaluate (eq:IBVS_gain_cond) at the goal features, where `L_i = L̂_i`.
 pub fn gain_check(ibvs: &Ibvs) -> IbvsGainCheck {
     let l = ibvs.interaction_estimate(&ibvs.s_star);
-    gain_check_with(ibvs, &l, &l)
+    gain_check_with(ibvs, &l, &pseudo_inverse(&l))
 }
 
 /// Evaluate (eq:IBVS_gain_cond) with the true interaction matrix `l` (`L_i(s_i, Z)`) and the
-/// controller's estimate `l_hat` (`L_i(s_i, Z*)`): the condition along a run.
+/// pseudo-inverse `l_pinv` of the controller's estimate (`L̂_i^+`, `L̂_i = L_i(s_i, Z*)`): the
+/// condition along a run.
 pub fn gain_check_with(
     ibvs: &Ibvs,
     l: &InteractionMatrix,
-    l_hat: &InteractionMatrix,
+    l_pinv: &InteractionPseudoInverse,
 ) -> IbvsGainCheck {
-    let l_pinv = pseudo_inverse(l_hat);
     let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
     let product = m * l * l_pinv;
     let sym = (product + product.transpose()) * 0.5;

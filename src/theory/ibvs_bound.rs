@@ -129,10 +129,9 @@ impl IbvsTheory {
     /// Take one IBVS sample.
     pub fn observe(&mut self, sample: &IbvsSample) -> IbvsObservation {
         let chi = (sample.e_i_rate - sample.e_i_rate_estimate).norm();
-        let l_hat = self.ibvs.interaction_estimate(sample.s);
+        let l_pinv = ibvs::pseudo_inverse(&self.ibvs.interaction_estimate(sample.s));
         let l_true = ibvs::interaction_matrix(sample.s_true, sample.depths);
-        let check = ibvs::gain_check_with(&self.ibvs, &l_true, &l_hat);
-        let l_pinv = ibvs::pseudo_inverse(&l_hat);
+        let check = ibvs::gain_check_with(&self.ibvs, &l_true, &l_pinv);
         let product = l_pinv * l_true;
         let assumption_3 = ((product + product.transpose()) * 0.5)
             .symmetric_eigenvalues()
@@ -165,6 +164,19 @@ impl IbvsTheory {
             lambda_v: check.lambda_v,
             lhat_plus_l_min: assumption_3,
         }
+    }
+
+    /// V_v of the true ρ = [e_i; ė_i] (`s_true` and `e_i_rate` of the plant), with L̂⁺ at the
+    /// measured features `s`: what [`Self::observe`] computes, for a sample outside IBVS.
+    pub fn lyapunov(
+        &self,
+        s: &FeatureVector,
+        s_true: &FeatureVector,
+        e_i_rate: &FeatureVector,
+    ) -> f64 {
+        let l_pinv = ibvs::pseudo_inverse(&self.ibvs.interaction_estimate(s));
+        self.ibvs
+            .lyapunov_with(&l_pinv, &(s_true - self.ibvs.s_star), e_i_rate)
     }
 
     /// λ_v, γ̄_v, β₁ and η from the suprema and infima so far.
@@ -230,6 +242,25 @@ mod tests {
         Ibvs::new(&IbvsSpec::default(), s_star, [0.5; 4])
     }
 
+    /// An IBVS sample at the goal features, 1 cm off in x, with the plant's feature rate
+    /// `e_i_rate` and an estimate of 0.
+    fn observe_at_goal(
+        theory: &mut IbvsTheory,
+        ibvs: &Ibvs,
+        e_i_rate: &FeatureVector,
+    ) -> IbvsObservation {
+        let mut x = CommonState::zeros();
+        x[0] = 0.01;
+        theory.observe(&IbvsSample {
+            s: &ibvs.s_star,
+            s_true: &ibvs.s_star,
+            depths: &ibvs.z_star,
+            e_i_rate,
+            e_i_rate_estimate: &FeatureVector::zeros(),
+            x: &x,
+        })
+    }
+
     /// At the goal features with the true rate equal to the estimate: χ = 0, λ_v as at s*,
     /// Assumption 3's eigenvalue 1 (L̂⁺L = I), and no envelope since λ_v < 0 (the printed
     /// condition cannot hold).
@@ -238,17 +269,9 @@ mod tests {
         let ibvs = goal();
         let mut theory = IbvsTheory::new(&ibvs);
         let zero = FeatureVector::zeros();
-        let mut x = CommonState::zeros();
-        x[0] = 0.01;
-        let seen = theory.observe(&IbvsSample {
-            s: &ibvs.s_star,
-            s_true: &ibvs.s_star,
-            depths: &ibvs.z_star,
-            e_i_rate: &zero,
-            e_i_rate_estimate: &zero,
-            x: &x,
-        });
+        let seen = observe_at_goal(&mut theory, &ibvs, &zero);
         assert_eq!((seen.chi, seen.v_v), (0.0, 0.0));
+        assert_eq!(theory.lyapunov(&ibvs.s_star, &ibvs.s_star, &zero), seen.v_v);
         let k = &theory.constants;
         assert!((k.lambda_v - k.at_goal.lambda_v).abs() < 1e-9 * k.lambda_v.abs());
         assert!((seen.lambda_v - k.at_goal.lambda_v).abs() < 1e-9 * k.lambda_v.abs());
@@ -264,19 +287,8 @@ mod tests {
     fn chi_bar_is_the_running_supremum() {
         let ibvs = goal();
         let mut theory = IbvsTheory::new(&ibvs);
-        let zero = FeatureVector::zeros();
-        let mut x = CommonState::zeros();
-        x[0] = 0.01;
         for size in [0.02, 0.05, 0.01] {
-            let rate = FeatureVector::from_element(size);
-            theory.observe(&IbvsSample {
-                s: &ibvs.s_star,
-                s_true: &ibvs.s_star,
-                depths: &ibvs.z_star,
-                e_i_rate: &rate,
-                e_i_rate_estimate: &zero,
-                x: &x,
-            });
+            observe_at_goal(&mut theory, &ibvs, &FeatureVector::from_element(size));
         }
         let k = &theory.constants;
         let expected = FeatureVector::from_element(0.05).norm();

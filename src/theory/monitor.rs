@@ -6,7 +6,6 @@ use super::switched::{DwellTime, MeasuredMu};
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::dmp::Weights;
 use crate::features::{self, FeatureVector};
-use crate::ibvs::{self, Ibvs};
 use crate::scene::SupervisorSpec;
 use crate::state::{self, DmpGainCheck};
 use crate::supervisor::Mode;
@@ -96,7 +95,6 @@ pub struct Monitor {
     dmp_gain: DmpGainCheck,
     dmp: DmpConstants,
     p_d: SMatrix<f64, 12, 12>,
-    ibvs: Ibvs,
     ibvs_theory: IbvsTheory,
     supervisor: SupervisorSpec,
     control_dt: f64,
@@ -125,7 +123,6 @@ impl Monitor {
             dmp_gain: DmpGainCheck::new(&sim.weights.gains, epsilon_2),
             dmp: DmpConstants::new(&sim.weights, epsilon_2),
             p_d: state::dmp_lyapunov_matrix(&sim.weights.gains, epsilon_2),
-            ibvs: sim.ibvs.clone(),
             ibvs_theory: IbvsTheory::new(&sim.ibvs),
             supervisor: sim.scene.supervisor.clone(),
             control_dt: sim.control_dt(),
@@ -364,9 +361,7 @@ impl Monitor {
             v_v
         } else {
             self.ibvs_start = None;
-            let l_pinv = ibvs::pseudo_inverse(&self.ibvs.interaction_estimate(s));
-            self.ibvs
-                .lyapunov_with(&l_pinv, &(truth.s - self.ibvs.s_star), &e_i_rate)
+            self.ibvs_theory.lyapunov(s, &truth.s, &e_i_rate)
         };
         sample.v_v = Some(v_v);
         if r.usable {
