@@ -49,8 +49,11 @@ viewer:
 	  python3 -m pip install --quiet "rerun-sdk==$(RERUN_VERSION)"; \
 	fi
 
+## The binary: built into $(CARGO_TARGET_DIR) and put on the PATH (cargo's bin folder,
+## ~/.cargo/bin) by that one build, so that the README's `dmp-ibvs ...` commands run as typed.
 build: gui-deps
-	cargo build --release --locked
+	cargo install --path . --locked --force
+	@command -v dmp-ibvs >/dev/null || echo "note: put $${CARGO_HOME:-$$HOME/.cargo}/bin on your PATH to type dmp-ibvs"
 
 ## Experiment 1: writes exp1.rrd, and opens the viewer on it where a display is available.
 demo: build viewer
@@ -60,13 +63,11 @@ demo: build viewer
 
 ## The interactive workbench on Experiment 1: the Rerun viewer and the control panel in one
 ## window (needs a display).
-gui: gui-deps
-	cargo build --release --locked
+gui: build
 	$(BIN) gui scenes/exp1.toml
 
 ## The README's picture of the window, made headless under Xvfb.
-screenshot: gui-deps
-	cargo build --release --locked
+screenshot: build
 	XDG_RUNTIME_DIR=$${XDG_RUNTIME_DIR:-$$(mktemp -d)} xvfb-run -a -s "-screen 0 1600x1000x24" \
 	  $(BIN) gui scenes/exp1.toml --screenshot-to docs/workbench.png --after 21.9
 
@@ -81,8 +82,8 @@ web-screenshot: build browser-deps
 
 ## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb, the
 ## web viewer in headless chromium, the Slurm job array on a one-node Slurm).
-test: gui-deps browser-deps slurm-deps viewer
-	cargo test --release --locked $(CARGO_TEST_FLAGS)
+test: build browser-deps slurm-deps viewer
+	cargo test --release --locked --workspace $(CARGO_TEST_FLAGS)
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise
 ## reaches the commanded acceleration (README "Vision"), a sweep's throughput (README "Sweeps").

@@ -7,9 +7,10 @@
 //! beside the defaults: the command noise and the final accuracy each gives. Run:
 //! `cargo bench --bench accel_noise`.
 
-use dmp_ibvs::closed_loop::Simulation;
-use dmp_ibvs::scene::{FeatureRate, FeatureSource, Scene};
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs::run::Run;
+use dmp_ibvs::scene::{FeatureSource, Scene};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::ibvs::FeatureRate;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -35,9 +36,8 @@ fn rms_of(scene: Scene, features: FeatureSource) -> anyhow::Result<[f64; 2]> {
 fn run(mut scene: Scene, features: FeatureSource) -> anyhow::Result<([f64; 2], f64)> {
     scene.features = features;
     let duration = scene.duration;
-    let mut sim = Simulation::new(scene)?;
-    let mut telemetry = Telemetry::open("bench", &Sinks::default())?;
-    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))?;
+    let run = Run::new(scene, Controller::Switched)?;
+    let summary = run.run(duration, &AtomicBool::new(false), &mut [])?.summary;
     let rms = summary
         .last_ibvs_accel_rms
         .ok_or_else(|| anyhow::anyhow!("{}: IBVS never ran", summary.scene))?;

@@ -5,7 +5,8 @@
 //! `cargo bench --bench controllers`.
 
 use dmp_ibvs::closed_loop::Simulation;
-use dmp_ibvs::features::FeatureVector;
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::features::FeatureVector;
 use nalgebra::Vector6;
 use std::hint::black_box;
 use std::path::Path;
@@ -30,9 +31,9 @@ fn main() -> anyhow::Result<()> {
 
 fn bench(name: &str) -> anyhow::Result<()> {
     let scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
-    let sim = Simulation::new(scene)?;
-    let ibvs = sim.ibvs.clone();
-    let weights = sim.weights.clone();
+    let sim = Simulation::new(scene, Controller::Switched)?;
+    let ibvs = sim.controller().ibvs().clone();
+    let weights = sim.controller().weights().clone();
     let s = ibvs.s_star + FeatureVector::from_element(0.01);
     let rate = FeatureVector::from_element(0.001);
     let ibvs_s = time_per_call(|k| {
@@ -43,7 +44,7 @@ fn bench(name: &str) -> anyhow::Result<()> {
     let xi = Vector6::from_element(0.01);
     let dmp_s = time_per_call(|k| {
         let z = 1.0 - f64::from(k % 1000) * 1e-3;
-        black_box(dmp_ibvs::dmp::acceleration(
+        black_box(dmp_ibvs_control::dmp::acceleration(
             &weights,
             black_box(&e_p),
             black_box(&xi),
@@ -51,22 +52,22 @@ fn bench(name: &str) -> anyhow::Result<()> {
             z,
         ));
     });
-    let jacobian = sim.world.arm_state().jacobian;
+    let jacobian = sim.world().arm_state().jacobian;
     let twist = Vector6::new(0.01, -0.02, 0.005, 0.01, 0.0, -0.01);
     let resolved_s = time_per_call(|k| {
         let scaled = twist * (1.0 + f64::from(k % 5) * 1e-3);
         black_box(dmp_ibvs::resolved_rate::solve(
             black_box(&jacobian),
             &scaled,
-            &sim.scene.resolved_rate,
+            &sim.scene().resolved_rate,
         ));
     });
     println!(
         "{name} ({} joints): IBVS law + V_v (m = 4): {:.2} µs per step; DMP acceleration (N = {} + {} basis functions): {:.2} µs per step; resolved rate (6×{} DLS): {:.2} µs per step",
         jacobian.ncols(),
         1e6 * ibvs_s,
-        sim.scene.dmp.basis_p,
-        sim.scene.dmp.basis_o,
+        sim.scene().dmp.basis_p,
+        sim.scene().dmp.basis_o,
         1e6 * dmp_s,
         jacobian.ncols(),
         1e6 * resolved_s

@@ -4,9 +4,10 @@
 //! realtime` (what `make bench` does). Issue 8's goal with detected features: ≥ 30× real time
 //! per core.
 
-use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::run::Run;
 use dmp_ibvs::scene::FeatureSource;
 use dmp_ibvs::telemetry::{Delivery, Sinks, Telemetry, file_sink};
+use dmp_ibvs_control::controller::Controller;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -41,24 +42,25 @@ fn telemetry(file: &Path, delivery: Delivery) -> anyhow::Result<Telemetry> {
 }
 
 fn bench(scene: &dmp_ibvs::scene::Scene, delivery: Delivery) -> anyhow::Result<()> {
-    let file = std::env::temp_dir().join(format!("dmp-ibvs-bench-{}.rrd", std::process::id()));
+    let scratch = tempfile::tempdir()?;
+    let file = scratch.path().join("bench.rrd");
     let mut factors = Vec::with_capacity(RUNS);
     for _ in 0..RUNS {
-        let mut sim = Simulation::new(scene.clone())?;
+        let run = Run::new(scene.clone(), Controller::Switched)?;
         let started = Instant::now();
         let mut telemetry = telemetry(&file, delivery)?;
-        let summary = dmp_ibvs::run::run(
-            &mut sim,
-            scene.duration,
-            &mut telemetry,
-            &AtomicBool::new(false),
-        )?;
+        let summary = run
+            .run(
+                scene.duration,
+                &AtomicBool::new(false),
+                &mut [&mut telemetry],
+            )?
+            .summary;
         drop(telemetry); // writes the footer
         let wall = started.elapsed().as_secs_f64();
         factors.push(summary.duration / wall);
     }
     let size = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
-    std::fs::remove_file(&file)?;
     factors.sort_by(f64::total_cmp);
     let median = factors[RUNS / 2];
     let goal = match (scene.features, delivery) {

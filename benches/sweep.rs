@@ -7,6 +7,7 @@
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::sweep::{self, Options};
+use dmp_ibvs_control::controller::Controller;
 use std::time::Instant;
 
 const RUNS: usize = 16;
@@ -28,10 +29,13 @@ fn main() -> anyhow::Result<()> {
 /// URDF's read and parse, which it does every run.
 fn setup() -> anyhow::Result<()> {
     let scene = dmp_ibvs::scene::load(std::path::Path::new("scenes/exp1.toml"))?;
-    let weights = Simulation::new(scene.clone())?.weights;
+    let weights = Simulation::new(scene.clone(), Controller::Switched)?
+        .controller()
+        .weights()
+        .clone();
     let started = Instant::now();
     for _ in 0..SETUPS {
-        Simulation::with_weights(scene.clone(), weights.clone())?;
+        Simulation::with_weights(scene.clone(), Controller::Switched, weights.clone())?;
     }
     let per_run = started.elapsed() / SETUPS;
     let started = Instant::now();
@@ -56,8 +60,8 @@ fn verdict(met: bool) -> &'static str {
 }
 
 fn bench(plant: &str, goal_per_core: Option<f64>) -> anyhow::Result<()> {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-bench-sweep-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
+    let scratch = tempfile::tempdir()?;
+    let dir = scratch.path();
     let scene = std::fs::canonicalize(format!("scenes/{plant}.toml"))?;
     let base = dmp_ibvs::scene::load(&scene)?;
     let half_widths = vec!["0.35"; base.robot.initial_q.len()].join(", ");
@@ -76,11 +80,10 @@ fn bench(plant: &str, goal_per_core: Option<f64>) -> anyhow::Result<()> {
             runs: None,
             jobs: Some(jobs),
             shard: None,
-            progress_bar: false,
             resume: false,
         };
         let started = Instant::now();
-        let rows = sweep::run(&file, &options)?;
+        let rows = sweep::run(&file, &options, &|_| {})?;
         let wall = started.elapsed().as_secs_f64();
         let simulated = rows.len() as f64 * duration;
         let per_core = simulated / wall / jobs as f64;
@@ -101,6 +104,5 @@ fn bench(plant: &str, goal_per_core: Option<f64>) -> anyhow::Result<()> {
             simulated / wall,
         );
     }
-    std::fs::remove_dir_all(&dir)?;
     Ok(())
 }

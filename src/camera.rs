@@ -146,7 +146,7 @@ pub struct Marker {
 impl From<&scene::Marker> for Marker {
     fn from(m: &scene::Marker) -> Self {
         Self {
-            world_from_marker: crate::pose::placed(m.position, m.rpy),
+            world_from_marker: dmp_ibvs_control::pose::placed(m.position, m.rpy),
             motion: m.motion.as_ref().map(MarkerMotion::from),
             movable: false,
             side: m.side,

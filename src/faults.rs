@@ -3,10 +3,11 @@
 //! corners the detector found (before the trust gates, which may catch them); latency hands on
 //! the features of a frame `latency_frames` old.
 
-use crate::features::{CornerStatus, Measurement, POINTS};
-use crate::rng::Rng;
+use crate::features::{CornerStatus, Measurement};
 use crate::scene::FaultSpec;
 use crate::vision::trust::RejectedCorners;
+use dmp_ibvs_control::features::POINTS;
+use dmp_ibvs_control::rng::Rng;
 use nalgebra::{Point2, Vector2};
 use std::collections::VecDeque;
 

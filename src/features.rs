@@ -15,7 +15,7 @@ pub const POINTS: usize = 4;
 pub type FeatureVector = SVector<f64, { 2 * POINTS }>;
 
 /// What became of one corner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum CornerStatus {
     /// In front of the camera, inside the image and not hidden.
     Visible,

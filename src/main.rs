@@ -2,11 +2,12 @@
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use dmp_ibvs::closed_loop::{Controller, Simulation};
-use dmp_ibvs::demonstration::Demonstration;
-use dmp_ibvs::dmp;
+use dmp_ibvs::run::{Run, Tap};
 use dmp_ibvs::scene;
+use dmp_ibvs::summary::Outcome;
 use dmp_ibvs::telemetry::{Sinks, Telemetry, WebServe};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::demonstration::Demonstration;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -77,7 +78,7 @@ enum Command {
         #[arg(long)]
         summary_json: Option<PathBuf>,
         /// The switched system, or a baseline: the DMP alone or IBVS alone.
-        #[arg(long, value_enum, default_value_t = Controller::Switched)]
+        #[arg(long, default_value_t = Controller::Switched, value_parser = controller_arg)]
         controller: Controller,
     },
     /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
@@ -225,16 +226,14 @@ fn main() -> Result<()> {
             shard,
             resume,
         } => {
-            use std::io::IsTerminal as _;
             let options = dmp_ibvs::sweep::Options {
                 out: output.clone(),
                 runs,
                 jobs,
                 shard,
-                progress_bar: std::io::stdout().is_terminal(),
                 resume,
             };
-            let rows = dmp_ibvs::sweep::run(&sweep, &options)?;
+            let rows = sweep_with_progress(&sweep, &options)?;
             print!("{}", dmp_ibvs::sweep::summary_markdown(&rows));
             println!("wrote {}", output.display());
             Ok(())
@@ -253,6 +252,56 @@ fn main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Run a sweep, showing its progress: a bar on a terminal, else a line every ten runs.
+fn sweep_with_progress(
+    sweep: &std::path::Path,
+    options: &dmp_ibvs::sweep::Options,
+) -> Result<Vec<dmp_ibvs::sweep::Row>> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    use std::io::IsTerminal as _;
+    let bar = std::io::stdout().is_terminal().then(|| {
+        let style =
+            ProgressStyle::with_template("{bar:30} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar());
+        ProgressBar::new(0).with_style(style)
+    });
+    let show = |p: &dmp_ibvs::sweep::Progress| match &bar {
+        Some(bar) => {
+            bar.set_length(p.total as u64);
+            bar.set_position(p.done as u64);
+            bar.set_message(format!(
+                "{}/{} (run, controller) pairs converged",
+                p.converged, p.pairs
+            ));
+        }
+        None if p.done % 10 == 0 || p.done == p.total => println!(
+            "{}/{} runs, {}/{} (run, controller) pairs converged, {:.2} runs/s",
+            p.done,
+            p.total,
+            p.converged,
+            p.pairs,
+            p.done as f64 / p.elapsed.max(1e-9)
+        ),
+        None => {}
+    };
+    let rows = dmp_ibvs::sweep::run(sweep, options, &show)?;
+    if let Some(bar) = bar {
+        bar.finish();
+    }
+    Ok(rows)
+}
+
+/// A controller by its name (`switched`, `dmp`, `ibvs`).
+fn controller_arg(text: &str) -> Result<Controller, String> {
+    use strum::VariantNames as _;
+    text.parse().map_err(|_| {
+        format!(
+            "`{text}` is not a controller; one of {}",
+            Controller::VARIANTS.join(", ")
+        )
+    })
 }
 
 /// `I/N` with 0 ≤ I < N.
@@ -291,15 +340,13 @@ fn run(
     }
     let duration = duration.unwrap_or(scene.duration);
     let name = scene.name.clone();
-    let mut sim =
-        Simulation::new(scene).with_context(|| format!("setting up {}", path.display()))?;
-    sim.controller = controller;
-    let theory = dmp_ibvs::theory::Monitor::new(&sim).start_messages();
-    for (text, holds) in dmp_ibvs::run::gain_report(&sim).into_iter().chain(theory) {
-        if holds {
-            println!("{text}");
+    let run =
+        Run::new(scene, controller).with_context(|| format!("setting up {}", path.display()))?;
+    for message in run.messages() {
+        if message.holds {
+            println!("{}", message.text);
         } else {
-            eprintln!("warning: {text}");
+            eprintln!("warning: {}", message.text);
         }
     }
     let mut telemetry = Telemetry::open(&name, &sinks)?;
@@ -308,8 +355,10 @@ fn run(
     }
     println!("running {} for {duration} s", path.display());
     let started = std::time::Instant::now();
-    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &stop)?;
+    let taps: &mut [&mut dyn Tap] = &mut [&mut telemetry];
+    let ended = run.run(duration, &stop, taps)?;
     let wall = started.elapsed().as_secs_f64();
+    let summary = ended.summary;
     let interrupted = stop.load(Ordering::Relaxed);
     if let Some(url) = telemetry.web_url().filter(|_| !interrupted) {
         println!("the run has ended; {url} serves its recording until Ctrl-C");
@@ -324,17 +373,17 @@ fn run(
         wall,
         summary.duration / wall.max(1e-9)
     );
-    let t = &sim.timings;
-    let per_frame = |d: std::time::Duration| 1e3 * d.as_secs_f64() / (t.frames.max(1) as f64);
+    let (t, taps) = (&ended.timings, &ended.taps);
+    let frames = t.vision.frames;
+    let per_frame = |d: std::time::Duration| 1e3 * d.as_secs_f64() / (frames.max(1) as f64);
     println!(
-        "time per camera frame ({} frames): render {:.2} ms, detect {:.2} ms, control {:.2} ms, physics {:.2} ms, logging {:.2} ms, theory {:.2} ms",
-        t.frames,
-        per_frame(t.render),
-        per_frame(t.detect),
+        "time per camera frame ({frames} frames): render {:.2} ms, detect {:.2} ms, control {:.2} ms, physics {:.2} ms, logging {:.2} ms, theory {:.2} ms",
+        per_frame(t.vision.render),
+        per_frame(t.vision.detect),
         per_frame(t.control),
         per_frame(t.physics),
-        per_frame(t.logging),
-        per_frame(t.theory)
+        per_frame(taps.logging),
+        per_frame(taps.theory)
     );
     if let Some(file) = summary_json {
         let json = serde_json::to_string_pretty(&summary)?;
@@ -346,8 +395,8 @@ fn run(
             summary.duration
         );
     }
-    if !summary.converged {
-        bail!("did not converge: {}", summary.verdict());
+    if !matches!(summary.outcome, Outcome::Converged { .. }) {
+        bail!("did not converge: {}", summary.outcome);
     }
     Ok(())
 }
@@ -397,7 +446,8 @@ fn train(demonstration: PathBuf, output: PathBuf, scene: Option<PathBuf>) -> Res
             .context("the built-in DMP defaults")?,
     };
     let demo = Demonstration::read(&demonstration)?;
-    let weights = dmp::fit(&demo, (&spec).into(), spec.basis_p, spec.basis_o)
+    let weights = spec
+        .fit(&demo)
         .with_context(|| format!("fitting {}", demonstration.display()))?;
     let json = serde_json::to_string_pretty(&weights)?;
     std::fs::write(&output, json).with_context(|| format!("writing {}", output.display()))?;
@@ -420,8 +470,8 @@ fn demo(
 ) -> Result<()> {
     let scene = scene::load(&path)?;
     let duration = duration.unwrap_or(scene.dmp.tau);
-    if let Err(error) = dmp_ibvs::demonstration::sample_intervals(duration, rate) {
-        use dmp_ibvs::demonstration::SamplingError;
+    if let Err(error) = dmp_ibvs_control::demonstration::sample_intervals(duration, rate) {
+        use dmp_ibvs_control::demonstration::SamplingError;
         let flag = match error {
             SamplingError::Rate(_) => "--rate",
             SamplingError::Duration(_) => "--duration",

@@ -4,11 +4,15 @@
 
 mod figures;
 
-use crate::closed_loop::{Controller, SetupError, Simulation, StepRecord};
-use crate::scene::{self, FeatureSource, HandoverSpec, SceneError, Search};
-use crate::summary::Summary;
+use crate::closed_loop::{SetupError, StepRecord};
+use crate::run::{Run, Tap};
+use crate::scene::{self, FeatureSource, SceneError, Search};
+use crate::summary::{Outcome, Summary};
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
-use crate::theory::{CONDITION_KEYS, csv_cell};
+use crate::theory::{Cell, ConditionKey};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::handover::HandoverSpec;
+use dmp_ibvs_control::supervisor::Mode;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -244,20 +248,31 @@ pub enum ReportError {
     #[error(transparent)]
     Run(#[from] crate::run::RunError),
     /// An output file could not be written.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot write it")]
     Io {
         /// The file.
         file: PathBuf,
         /// The error.
+        #[source]
         source: std::io::Error,
     },
+    /// The table's CSV could not be written.
+    #[error("{file}: cannot write it")]
+    Csv {
+        /// The file.
+        file: PathBuf,
+        /// The error.
+        #[source]
+        source: csv::Error,
+    },
     /// A figure could not be drawn.
-    #[error("{file}: cannot draw the figure: {message}")]
+    #[error("{file}: cannot draw the figure")]
     Figure {
         /// The file.
         file: PathBuf,
         /// Why.
-        message: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -278,7 +293,8 @@ const FIGURE_STRIDE: u64 = 4;
 
 impl Trace {
     fn record(&mut self, r: &StepRecord) {
-        if r.decision.switched {
+        let c = &r.control;
+        if c.switch.is_some() {
             self.switches.push(r.t);
         }
         if !r.step.is_multiple_of(FIGURE_STRIDE) {
@@ -286,16 +302,16 @@ impl Trace {
         }
         self.t.push(r.t);
         let six = |v: &nalgebra::Vector6<f64>| [v[0], v[1], v[2], v[3], v[4], v[5]];
-        self.accel.push(six(&r.accel));
-        self.e_p.push(six(&r.e_p));
-        let ibvs = r.decision.mode == crate::supervisor::Mode::Ibvs;
-        self.e_i.push(r.e_i.filter(|_| ibvs).map(|e| {
+        self.accel.push(six(&c.accel));
+        self.e_p.push(six(&c.e_p));
+        let ibvs = c.mode == Mode::Ibvs;
+        self.e_i.push(c.e_i.filter(|_| ibvs).map(|e| {
             let mut out = [0.0; 8];
             out.copy_from_slice(e.as_slice());
             out
         }));
-        self.v_d.push(r.v_d);
-        self.v_v.push(r.v_v);
+        self.v_d.push(c.v_d);
+        self.v_v.push(c.v_v);
     }
 
     /// First time after which ‖e_p‖ stays below `tolerance` to the end (at the figures' sampling).
@@ -342,29 +358,29 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
             spec.features,
             spec.variant.title()
         );
-        let mut sim = Simulation::new(scene)?;
-        sim.controller = spec.controller;
-        let sinks = Sinks {
-            save: recordings.then(|| out.join(format!("{}.rrd", spec.id))),
-            ..Sinks::default()
-        };
-        let mut telemetry = Telemetry::open(spec.id, &sinks)?;
+        let tolerance = scene.limits.converged_pose_error;
+        let run = Run::new(scene, spec.controller)?;
         let mut trace = Trace::default();
-        let summary = crate::run::run_observed(
-            &mut sim,
-            duration,
-            &mut telemetry,
-            &AtomicBool::new(false),
-            &mut |r| trace.record(r),
-        )?;
-        drop(telemetry);
+        let mut record = |r: &StepRecord| trace.record(r);
+        let summary = if recordings {
+            let sinks = Sinks {
+                save: Some(out.join(format!("{}.rrd", spec.id))),
+                ..Sinks::default()
+            };
+            let mut telemetry = Telemetry::open(spec.id, &sinks)?;
+            let taps: &mut [&mut dyn Tap] = &mut [&mut telemetry, &mut record];
+            run.run(duration, &AtomicBool::new(false), taps)?.summary
+        } else {
+            run.run(duration, &AtomicBool::new(false), &mut [&mut record])?
+                .summary
+        };
         let figure = out.join(format!("{}.svg", spec.id));
-        figures::draw(&figure, &title, &trace).map_err(|e| ReportError::Figure {
+        figures::draw(&figure, &title, &trace).map_err(|source| ReportError::Figure {
             file: figure.clone(),
-            message: e.to_string(),
+            source,
         })?;
         rows.push(Row {
-            converged_at: trace.time_to_converge(sim.scene.limits.converged_pose_error),
+            converged_at: trace.time_to_converge(tolerance),
             spec,
             summary,
         });
@@ -378,7 +394,7 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
     );
     std::fs::write(&markdown, text).map_err(io(&markdown))?;
     let csv = out.join("table.csv");
-    std::fs::write(&csv, table_csv(&rows)).map_err(io(&csv))?;
+    write_table_csv(&csv, &rows).map_err(|source| ReportError::Csv { file: csv, source })?;
     Ok(rows)
 }
 
@@ -402,13 +418,13 @@ fn switches(summary: &Summary) -> String {
         .join(", ")
 }
 
-fn status(summary: &Summary) -> String {
-    match &summary.stopped {
-        Some(_) => "stopped: features not usable".to_owned(),
-        None if summary.diverged => "diverged".to_owned(),
-        None if summary.nan => "NaN".to_owned(),
-        None if summary.converged => "converged".to_owned(),
-        None => "did not converge".to_owned(),
+fn status(summary: &Summary) -> &'static str {
+    match summary.outcome {
+        Outcome::Halted { .. } => "stopped: features not usable",
+        Outcome::Diverged { .. } => "diverged",
+        Outcome::NonFinite => "NaN",
+        Outcome::Converged { .. } => "converged",
+        Outcome::Far { .. } => "did not converge",
     }
 }
 
@@ -495,63 +511,112 @@ pub fn table_markdown(rows: &[Row]) -> String {
 /// Each run's verdict on each condition of the paper's theorems (the numbers are in
 /// `table.csv` and in each run's summary).
 pub fn theory_markdown(rows: &[Row]) -> String {
+    let keys: Vec<&str> = ConditionKey::all().map(<&str>::from).collect();
     let mut out = format!(
         "| run | {} |\n|---|{}\n",
-        CONDITION_KEYS.join(" | "),
-        "---|".repeat(CONDITION_KEYS.len())
+        keys.join(" | "),
+        "---|".repeat(keys.len())
     );
     for row in rows {
         let cells: Vec<&str> = row
             .summary
             .theory
             .iter()
-            .map(|c| c.verdict.as_str())
+            .map(|c| c.verdict.into())
             .collect();
         out.push_str(&format!("| {} | {} |\n", row.spec.id, cells.join(" | ")));
     }
     out
 }
 
+/// One row of `table.csv`: the numbers unrounded, empty where absent.
+#[derive(serde::Serialize)]
+struct CsvRow<'a> {
+    run: &'a str,
+    controller: Controller,
+    features: FeatureSource,
+    switches: String,
+    paper_switches: &'a str,
+    x: f64,
+    rho: Option<f64>,
+    e_i: Option<f64>,
+    e_p: f64,
+    paper_x: Option<f64>,
+    paper_rho: Option<f64>,
+    paper_e_i: Option<f64>,
+    paper_e_p: Option<f64>,
+    converged_at: Option<f64>,
+    accel_rms_linear: Option<f64>,
+    accel_rms_angular: Option<f64>,
+    status: &'a str,
+}
+
+/// The names of [`CsvRow`]'s fields, in order (the header of `table.csv` before the theory's
+/// columns).
+const CSV_COLUMNS: [&str; 17] = [
+    "run",
+    "controller",
+    "features",
+    "switches",
+    "paper_switches",
+    "x",
+    "rho",
+    "e_i",
+    "e_p",
+    "paper_x",
+    "paper_rho",
+    "paper_e_i",
+    "paper_e_p",
+    "converged_at",
+    "accel_rms_linear",
+    "accel_rms_angular",
+    "status",
+];
+
 /// The same table as CSV (numbers unrounded, empty where absent), with a `theory_<key>`
 /// column per condition: `holds:<number>`, `fails:<number>` or `n/a`.
-pub fn table_csv(rows: &[Row]) -> String {
-    let mut out = String::from(
-        "run,controller,features,switches,paper_switches,x,rho,e_i,e_p,paper_x,paper_rho,paper_e_i,paper_e_p,converged_at,accel_rms_linear,accel_rms_angular,status",
-    );
-    for key in CONDITION_KEYS {
-        out.push_str(&format!(",theory_{key}"));
-    }
-    out.push('\n');
-    let cell = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
+pub fn table_csv(rows: &[Row]) -> Result<String, csv::Error> {
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    let header = CSV_COLUMNS
+        .iter()
+        .map(|c| (*c).to_owned())
+        .chain(ConditionKey::all().map(|k| format!("theory_{k}")));
+    writer.write_record(header)?;
     for row in rows {
         let n = &row.summary.final_norms;
         let p = row.spec.paper;
         let table = |k: usize| p.table.map(|t| t[k]);
-        out.push_str(&format!(
-            "{},{:?},{:?},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{}",
-            row.spec.id,
-            row.spec.controller,
-            row.spec.features,
-            switches(&row.summary),
-            p.switches,
-            n.x,
-            cell(n.rho),
-            cell(n.e_i),
-            n.e_p,
-            cell(table(0)),
-            cell(table(1)),
-            cell(table(2)),
-            cell(p.e_p),
-            cell(row.converged_at),
-            cell(row.summary.last_ibvs_accel_rms.map(|a| a[0])),
-            cell(row.summary.last_ibvs_accel_rms.map(|a| a[1])),
-            status(&row.summary),
-        ));
-        for c in &row.summary.theory {
-            out.push(',');
-            out.push_str(&csv_cell(c.verdict, c.value));
-        }
-        out.push('\n');
+        let rms = row.summary.last_ibvs_accel_rms;
+        let fixed = CsvRow {
+            run: row.spec.id,
+            controller: row.spec.controller,
+            features: row.spec.features,
+            switches: switches(&row.summary),
+            paper_switches: p.switches,
+            x: n.x,
+            rho: n.rho,
+            e_i: n.e_i,
+            e_p: n.e_p,
+            paper_x: table(0),
+            paper_rho: table(1),
+            paper_e_i: table(2),
+            paper_e_p: p.e_p,
+            converged_at: row.converged_at,
+            accel_rms_linear: rms.map(|a| a[0]),
+            accel_rms_angular: rms.map(|a| a[1]),
+            status: status(&row.summary),
+        };
+        let theory: Vec<Cell> = row.summary.theory.iter().map(|c| c.cell()).collect();
+        writer.serialize((fixed, theory))?;
     }
-    out
+    let bytes = writer.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Write `table.csv`.
+fn write_table_csv(file: &Path, rows: &[Row]) -> Result<(), csv::Error> {
+    let text = table_csv(rows)?;
+    std::fs::write(file, text).map_err(csv::Error::from)
 }

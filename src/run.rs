@@ -1,15 +1,23 @@
-//! A whole run: start-up checks, the control loop, switching reasons, telemetry and summary.
+//! A run of a scene: the one recipe that `dmp-ibvs run`, the report, sweeps, the workbench and
+//! the tests share. A [`Run`] steps a [`Simulation`] and hands each step's record to the taps:
+//! its own theory [`Monitor`] and summary, and the caller's ([`Tap`]: telemetry, a report's
+//! figure trace, a sweep's camera path). Taps receive what a step produced; none of them
+//! reaches into the simulation.
 
-use crate::closed_loop::{Simulation, StepRecord};
-use crate::features::CornerStatus;
-use crate::ibvs;
-use crate::state::DmpGainCheck;
-use crate::summary::{Summary, SummaryBuilder};
-use crate::supervisor::Mode;
-use crate::telemetry::{Telemetry, TelemetryError};
-use crate::theory::{Condition, Monitor};
+mod gains;
+
+pub use gains::{GainCondition, gain_conditions, gain_report};
+
+use crate::closed_loop::{Change, ChangeError, SetupError, Simulation, StepRecord, Timings};
+use crate::scene::Scene;
+use crate::summary::{Stop, Summary, SummaryBuilder, Switch};
+use crate::telemetry::TelemetryError;
+use crate::theory::{Condition, Monitor, Sample};
 use crate::vision::VisionError;
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::dmp::Weights;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -22,309 +30,314 @@ pub enum RunError {
     Vision(#[from] VisionError),
 }
 
-/// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), with a
-/// warning for each one that is violated.
-pub fn gain_report(sim: &Simulation) -> Vec<(String, bool)> {
-    let dmp = DmpGainCheck::new(&sim.weights.gains, sim.scene.dmp.epsilon_2);
-    let mut out = vec![(
-        format!(
-            "DMP gain condition (eq:DMP_gain_cond): α_v = 4β_v {}, α_ω = 4β_ω {}, ε₂ = {} in (0, {:.3}) {}, β_v > 3ε₂/8τ {}, β_ω > 3ε₂/8τ {}, P_d > 0 {}",
-            dmp.critically_damped_v,
-            dmp.critically_damped_w,
-            sim.scene.dmp.epsilon_2,
-            dmp.epsilon_2_bound,
-            dmp.epsilon_2_in_range,
-            dmp.beta_v_large_enough,
-            dmp.beta_w_large_enough,
-            dmp.p_d_positive_definite
-        ),
-        dmp.holds(),
-    )];
-    let check = ibvs::gain_check(&sim.ibvs);
-    out.push((
-        format!(
-            "IBVS gain condition (eq:IBVS_gain_cond) at s*: k̲ = {:.4}, k̄ = {:.4}, l̄ = {:.4}; λ_v = {:.4} with ε₁ = {} (best over ε₁: λ_v = {:.4} at ε₁ = {:.3})",
-            check.k_lower,
-            check.k_upper,
-            check.l_bar,
-            check.lambda_v,
-            sim.ibvs.epsilon_1,
-            check.best_lambda_v,
-            check.best_epsilon_1
-        ),
-        check.lambda_v > 0.0,
-    ));
-    out
+/// What happened at a step that the event log tells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// The first step.
+    Start,
+    /// σ switched.
+    Switch(Switch),
+    /// The features are usable but Algorithm 1 holds the DMP by the average dwell-time
+    /// condition, for this many seconds more.
+    Held(f64),
+    /// The run cannot go on.
+    Stop(Stop),
 }
 
-/// Each condition of (eq:DMP_gain_cond) and (eq:IBVS_gain_cond) on its own, and whether it
-/// holds: the workbench shows them beside its sliders.
-pub fn gain_conditions(sim: &Simulation) -> Vec<(String, bool)> {
-    let dmp = DmpGainCheck::new(&sim.weights.gains, sim.scene.dmp.epsilon_2);
-    let ibvs = ibvs::gain_check(&sim.ibvs);
-    vec![
-        (
-            "(eq:DMP_gain_cond) α_v = 4β_v".to_owned(),
-            dmp.critically_damped_v,
-        ),
-        (
-            "(eq:DMP_gain_cond) α_ω = 4β_ω".to_owned(),
-            dmp.critically_damped_w,
-        ),
-        (
-            format!(
-                "(eq:DMP_gain_cond) ε₂ = {} in (0, {:.3})",
-                sim.scene.dmp.epsilon_2, dmp.epsilon_2_bound
-            ),
-            dmp.epsilon_2_in_range,
-        ),
-        (
-            "(eq:DMP_gain_cond) β_v > 3ε₂/8τ".to_owned(),
-            dmp.beta_v_large_enough,
-        ),
-        (
-            "(eq:DMP_gain_cond) β_ω > 3ε₂/8τ".to_owned(),
-            dmp.beta_w_large_enough,
-        ),
-        (
-            "(eq:DMP_gain_cond) P_d > 0".to_owned(),
-            dmp.p_d_positive_definite,
-        ),
-        (
-            format!(
-                "(eq:IBVS_gain_cond) λ_v = {:.4} > 0 at the scene's ε₁ = {}",
-                ibvs.lambda_v, sim.ibvs.epsilon_1
-            ),
-            ibvs.lambda_v > 0.0,
-        ),
-        (
-            format!(
-                "(eq:IBVS_gain_cond) some ε₁ gives λ_v > 0 (best λ_v = {:.4} at ε₁ = {:.3})",
-                ibvs.best_lambda_v, ibvs.best_epsilon_1
-            ),
-            ibvs.best_lambda_v > 0.0,
-        ),
-    ]
+/// Where a message of the run's start belongs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topic {
+    /// The gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond).
+    Gains,
+    /// The theorems' constants and premises.
+    Theory,
 }
 
-fn corners_text(r: &StepRecord) -> String {
-    let m = &r.measurement;
-    let reasons: Vec<String> = m
-        .status
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| **s != CornerStatus::Visible)
-        .map(|(j, s)| format!("corner {} {:?}", j + 1, s))
-        .collect();
-    format!(
-        "{} of 4 corners visible ({})",
-        m.visible_count(),
-        reasons.join(", ")
-    )
+/// A message of the run's start (or of a gain change): what it says and whether all is well.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Message {
+    /// Where it belongs.
+    pub topic: Topic,
+    /// What it says.
+    pub text: String,
+    /// Whether the condition it states holds.
+    pub holds: bool,
 }
 
-/// Why the supervisor did what it did this step, if it is worth an event.
-fn event_text(r: &StepRecord, was_held: bool) -> Option<(String, bool)> {
-    let d = &r.decision;
-    if d.switched {
-        let text = match (d.mode, &r.rejection) {
-            (Mode::Ibvs, _) if was_held => {
-                "DMP → IBVS: features usable and the dwell-time compensation has elapsed".to_owned()
-            }
-            (Mode::Ibvs, _) => "DMP → IBVS: all 4 corners visible and e_i within [ι̲, ῑ]".to_owned(),
-            (Mode::Dmp, _) if r.measurement.is_complete() => {
-                "IBVS → DMP: e_i left [ι̲, ῑ]".to_owned()
-            }
-            (Mode::Dmp, Some((reason, _))) => format!("IBVS → DMP: detection rejected ({reason})"),
-            (Mode::Dmp, None) => format!("IBVS → DMP: marker lost, {}", corners_text(r)),
-        };
-        let text = if d.compensation_set {
-            format!(
-                "{text}; N_σ reached N̄: compensation t_c = {:.3} s",
-                r.supervisor.t_c
-            )
-        } else {
-            text
-        };
-        return Some((text, true));
-    }
-    if d.held && !was_held {
-        return Some((
-            format!(
-                "features usable but DMP held by the average dwell-time condition for {:.3} s more",
-                r.compensation_left
-            ),
-            false,
-        ));
-    }
-    None
+/// One step as the taps see it.
+#[derive(Debug, Clone, Copy)]
+pub struct Step<'a> {
+    /// What every stage produced.
+    pub record: &'a StepRecord,
+    /// What the theory said of it.
+    pub theory: &'a Sample,
+    /// What the event log tells of it, in order.
+    pub events: &'a [Event],
 }
 
-/// Run a simulation for `duration` seconds (or until `stop` is raised, or it diverges),
-/// streaming every step to `telemetry`. The summary covers what ran even when stopped early.
-pub fn run(
-    sim: &mut Simulation,
-    duration: f64,
-    telemetry: &mut Telemetry,
-    stop: &AtomicBool,
-) -> Result<Summary, RunError> {
-    run_observed(sim, duration, telemetry, stop, &mut |_| {})
-}
-
-/// [`run`], also handing every step's record to `observe` (the report draws figures from them).
-pub fn run_observed(
-    sim: &mut Simulation,
-    duration: f64,
-    telemetry: &mut Telemetry,
-    stop: &AtomicBool,
-    observe: &mut dyn FnMut(&StepRecord),
-) -> Result<Summary, RunError> {
-    let mut runner = Runner::default();
-    let outcome = run_steps(sim, duration, telemetry, stop, &mut runner, observe);
-    runner.finish(sim, telemetry, outcome)
-}
-
-fn run_steps(
-    sim: &mut Simulation,
-    duration: f64,
-    telemetry: &mut Telemetry,
-    stop: &AtomicBool,
-    runner: &mut Runner,
-    observe: &mut dyn FnMut(&StepRecord),
-) -> Result<(), RunError> {
-    runner.start(sim, telemetry)?;
-    let steps = (duration * sim.scene.rates.control_hz).round() as u64;
-    for _ in 0..steps {
-        if stop.load(Ordering::Relaxed) {
-            break;
-        }
-        let (record, ended) = runner.step(sim, telemetry)?;
-        observe(&record);
-        if ended {
-            break;
-        }
-    }
-    Ok(())
-}
-
-/// One run driven a step at a time (by [`run`], or by the workbench's thread): the telemetry
-/// and switching reasons of every step, and the summary being built.
-#[derive(Default)]
-pub struct Runner {
-    builder: SummaryBuilder,
-    was_held: bool,
-    /// The last switch, its time and reason.
-    pub last_switch: Option<(f64, String)>,
-    /// The paper's theorems checked on the run (from [`Self::start`] on).
-    theory: Option<Monitor>,
-}
-
-impl Runner {
-    /// Log what does not change and the gain conditions (eq:DMP_gain_cond),
-    /// (eq:IBVS_gain_cond).
-    pub fn start(&mut self, sim: &Simulation, telemetry: &mut Telemetry) -> Result<(), RunError> {
-        telemetry.log_static(sim)?;
-        for (text, holds) in gain_report(sim) {
-            telemetry.log_text("events/startup", &text, if holds { "INFO" } else { "WARN" })?;
-        }
-        let monitor = Monitor::new(sim);
-        for (text, holds) in monitor.start_messages() {
-            telemetry.log_text("events/theory", &text, if holds { "INFO" } else { "WARN" })?;
-        }
-        self.theory = Some(monitor);
+/// Something that watches a run: it receives what each step produced.
+pub trait Tap {
+    /// Before the first step: the static scene and the start-up messages.
+    fn start(&mut self, _sim: &Simulation, _messages: &[Message]) -> Result<(), TelemetryError> {
         Ok(())
     }
 
-    /// Every condition of the paper as the run so far says (empty before [`Self::start`]).
-    pub fn theory_conditions(&self) -> Vec<Condition> {
-        self.theory
-            .as_ref()
-            .map(Monitor::conditions)
-            .unwrap_or_default()
-    }
+    /// Every step.
+    fn step(&mut self, step: &Step<'_>) -> Result<(), TelemetryError>;
 
-    /// After a gain changed: the theory's constants anew (see [`Monitor::retune`]), logged
-    /// with each false premise as at the start.
-    pub fn retune(&mut self, sim: &Simulation, telemetry: &mut Telemetry) -> Result<(), RunError> {
-        let Some(monitor) = &mut self.theory else {
-            return Ok(());
-        };
-        monitor.retune(sim);
-        for (text, holds) in monitor.start_messages() {
-            telemetry.log_text("events/theory", &text, if holds { "INFO" } else { "WARN" })?;
-        }
+    /// Messages after a change (a gain's new theory constants).
+    fn messages(&mut self, _messages: &[Message]) -> Result<(), TelemetryError> {
         Ok(())
     }
 
-    /// Run and log one control step; `true` beside the record when the run cannot go on (IBVS
-    /// alone without usable features, or diverged).
-    pub fn step(
-        &mut self,
-        sim: &mut Simulation,
-        telemetry: &mut Telemetry,
-    ) -> Result<(StepRecord, bool), RunError> {
-        let record = sim.step()?;
-        let checking = std::time::Instant::now();
+    /// At the end, whatever ended the run: its summary.
+    fn finish(&mut self, _summary: &Summary) -> Result<(), TelemetryError> {
+        Ok(())
+    }
+}
+
+impl<F: FnMut(&StepRecord)> Tap for F {
+    fn step(&mut self, step: &Step<'_>) -> Result<(), TelemetryError> {
+        self(step.record);
+        Ok(())
+    }
+}
+
+/// The wall time a run spent in its taps.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TapTimings {
+    /// The theory's checks.
+    pub theory: Duration,
+    /// The caller's taps (telemetry).
+    pub logging: Duration,
+}
+
+/// A finished run: its summary and where the time went.
+#[derive(Debug, Clone)]
+pub struct Ended {
+    /// The summary.
+    pub summary: Summary,
+    /// The simulation's stages.
+    pub timings: Timings,
+    /// The taps.
+    pub taps: TapTimings,
+}
+
+/// A run of one scene with one controller.
+pub struct Run {
+    sim: Simulation,
+    monitor: Monitor,
+    summary: SummaryBuilder,
+    stop: Option<Stop>,
+    timings: TapTimings,
+}
+
+impl Run {
+    /// Set up `scene` with `controller` (the switched system or a baseline); the DMP is fitted
+    /// to the scene's demonstration.
+    pub fn new(scene: Scene, controller: Controller) -> Result<Self, SetupError> {
+        Ok(Self::of(Simulation::new(scene, controller)?))
+    }
+
+    /// Set up `scene` with `controller` and already fitted `weights`.
+    pub fn with_weights(
+        scene: Scene,
+        controller: Controller,
+        weights: Weights,
+    ) -> Result<Self, SetupError> {
+        Ok(Self::of(Simulation::with_weights(
+            scene, controller, weights,
+        )?))
+    }
+
+    /// Set up `scene` with `controller` for a person to work in (see
+    /// [`Simulation::interactive`]).
+    pub fn interactive(scene: Scene, controller: Controller) -> Result<Self, SetupError> {
+        Ok(Self::of(Simulation::interactive(scene, controller)?))
+    }
+
+    fn of(sim: Simulation) -> Self {
+        Self {
+            monitor: Monitor::new(sim.controller(), sim.control_dt()),
+            sim,
+            summary: SummaryBuilder::default(),
+            stop: None,
+            timings: TapTimings::default(),
+        }
+    }
+
+    /// The simulation, to look at.
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// What the run says before its first step: the gain conditions and the theorems'
+    /// constants, with each false premise.
+    pub fn messages(&self) -> Vec<Message> {
+        let gains = gain_report(self.sim.controller()).into_iter();
         let theory = self
-            .theory
-            .get_or_insert_with(|| Monitor::new(sim))
-            .observe(sim, &record);
-        sim.timings.theory += checking.elapsed();
-        let logging = std::time::Instant::now();
-        telemetry.log_step(sim, &record, &theory)?;
-        for text in &theory.violations {
-            telemetry.log_text("events/theory", text, "WARN")?;
-        }
-        let event = event_text(&record, self.was_held);
-        if let Some((text, switched)) = &event {
-            telemetry.log_event(&record, text, *switched)?;
-            if *switched {
-                self.last_switch = Some((record.t, text.clone()));
-            }
-        } else if record.step == 0 {
-            telemetry.log_event(&record, "start", false)?;
-        }
-        self.was_held = record.decision.held
-            || (self.was_held && record.decision.mode == Mode::Dmp && record.usable);
-        sim.timings.logging += logging.elapsed();
-        self.builder
-            .record(&record, event.filter(|(_, s)| *s).map(|(t, _)| t));
-        if record.halted {
-            let reason = format!(
-                "IBVS-only: the features are not usable at t = {:.3} s ({}); the arm was stopped rather than moved blind",
-                record.t,
-                corners_text(&record)
-            );
-            telemetry.log_text("events/switch", &reason, "WARN")?;
-            self.builder.mark_stopped(reason);
-            return Ok((record, true));
-        }
-        if record.e_p.norm() > sim.scene.limits.max_pose_error || !record.e_p.norm().is_finite() {
-            self.builder.mark_diverged();
-            return Ok((record, true));
-        }
-        Ok((record, false))
+            .monitor
+            .start_messages()
+            .into_iter()
+            .map(|(text, holds)| Message {
+                topic: Topic::Theory,
+                text,
+                holds,
+            });
+        gains.chain(theory).collect()
     }
 
-    /// The summary of what ran, logged and flushed whatever `outcome` was: a failed run leaves
-    /// a readable file. The first error (the run's, then the logging's) is returned.
+    /// Every condition of the paper as the run so far says.
+    pub fn theory_conditions(&self) -> Vec<Condition> {
+        self.monitor.conditions()
+    }
+
+    /// Why the run stopped before its duration, once it has.
+    pub fn stopped(&self) -> Option<Stop> {
+        self.stop
+    }
+
+    /// Hand the taps the static scene and the start-up messages.
+    pub fn start(&mut self, taps: &mut [&mut dyn Tap]) -> Result<(), RunError> {
+        let messages = self.messages();
+        for tap in taps.iter_mut() {
+            tap.start(&self.sim, &messages)?;
+        }
+        Ok(())
+    }
+
+    /// Run one control step and hand it to the taps; its record, and why the run cannot go
+    /// on when it cannot (IBVS alone without usable features, or diverged). A stopped run
+    /// takes no more steps.
+    pub fn step(&mut self, taps: &mut [&mut dyn Tap]) -> Result<StepRecord, RunError> {
+        let record = self.sim.step()?;
+        let checking = Instant::now();
+        let theory = self.monitor.observe(&record);
+        self.timings.theory += checking.elapsed();
+        let mut events = Vec::with_capacity(2);
+        match Switch::of(&record) {
+            Some(switch) => events.push(Event::Switch(switch)),
+            None if record.control.hold_begins => {
+                events.push(Event::Held(record.control.compensation_left))
+            }
+            None if record.step == 0 => events.push(Event::Start),
+            None => {}
+        }
+        let e_p = record.control.e_p.norm();
+        let limit = self.sim.scene().limits.max_pose_error;
+        let stop = if record.control.halted {
+            Some(Stop::Halted {
+                t: record.t,
+                corners: record.measurement.status,
+            })
+        } else if e_p > limit || !e_p.is_finite() {
+            Some(Stop::Diverged { t: record.t, e_p })
+        } else {
+            None
+        };
+        events.extend(stop.map(Event::Stop));
+        let logging = Instant::now();
+        let step = Step {
+            record: &record,
+            theory: &theory,
+            events: &events,
+        };
+        for tap in taps.iter_mut() {
+            tap.step(&step)?;
+        }
+        self.timings.logging += logging.elapsed();
+        self.summary.record(&record);
+        if let Some(stop) = stop {
+            self.summary.mark_stopped(stop);
+            self.stop = Some(stop);
+        }
+        Ok(record)
+    }
+
+    /// Apply what a person changes (see [`Change`]); after a gain, the theory's constants anew,
+    /// handed to the taps with each false premise. On an error nothing changed.
+    pub fn apply(
+        &mut self,
+        change: Change,
+        taps: &mut [&mut dyn Tap],
+    ) -> Result<Result<(), ChangeError>, RunError> {
+        if let Err(error) = self.sim.apply(change) {
+            return Ok(Err(error));
+        }
+        if let Change::Gain(..) = change {
+            self.monitor
+                .retune(self.sim.controller(), self.sim.control_dt());
+            let messages: Vec<Message> = self
+                .monitor
+                .start_messages()
+                .into_iter()
+                .map(|(text, holds)| Message {
+                    topic: Topic::Theory,
+                    text,
+                    holds,
+                })
+                .collect();
+            for tap in taps.iter_mut() {
+                tap.messages(&messages)?;
+            }
+        }
+        Ok(Ok(()))
+    }
+
+    /// Run to `duration` seconds of simulated time, or until `interrupt` is raised or the run
+    /// cannot go on, then finish: the summary covers what ran, and the taps get it whatever
+    /// ended the run (a failed run leaves a readable recording). The first error, the run's
+    /// then the taps', is returned.
+    pub fn run(
+        mut self,
+        duration: f64,
+        interrupt: &AtomicBool,
+        taps: &mut [&mut dyn Tap],
+    ) -> Result<Ended, RunError> {
+        let outcome = self.run_steps(duration, interrupt, taps);
+        self.finish(taps, outcome)
+    }
+
+    fn run_steps(
+        &mut self,
+        duration: f64,
+        interrupt: &AtomicBool,
+        taps: &mut [&mut dyn Tap],
+    ) -> Result<(), RunError> {
+        self.start(taps)?;
+        let steps = (duration * self.sim.scene().rates.control_hz).round() as u64;
+        for _ in 0..steps {
+            if interrupt.load(Ordering::Relaxed) || self.stop.is_some() {
+                break;
+            }
+            self.step(taps)?;
+        }
+        Ok(())
+    }
+
+    /// The summary of what ran, handed to the taps whatever `outcome` was. The first error
+    /// (`outcome`'s, then the taps') is returned.
     pub fn finish(
         self,
-        sim: &Simulation,
-        telemetry: &mut Telemetry,
+        taps: &mut [&mut dyn Tap],
         outcome: Result<(), RunError>,
-    ) -> Result<Summary, RunError> {
-        let theory = self.theory_conditions();
-        let summary = self.builder.finish(
-            &sim.scene.name,
-            sim.scene.limits.converged_pose_error,
-            theory,
+    ) -> Result<Ended, RunError> {
+        let scene = self.sim.scene();
+        let summary = self.summary.finish(
+            &scene.name,
+            scene.limits.converged_pose_error,
+            self.monitor.conditions(),
         );
-        let logged = telemetry.log_text("events/summary", &summary.to_string(), "INFO");
-        let flushed = telemetry.flush();
-        outcome
-            .and(logged.map_err(RunError::from))
-            .and(flushed.map_err(RunError::from))?;
-        Ok(summary)
+        let mut finished = Ok(());
+        for tap in taps.iter_mut() {
+            let logged = tap.finish(&summary);
+            finished = finished.and(logged);
+        }
+        outcome.and(finished.map_err(RunError::from))?;
+        Ok(Ended {
+            summary,
+            timings: self.sim.timings(),
+            taps: self.timings,
+        })
     }
 }

@@ -3,8 +3,11 @@
 //! check (each active interval's Lyapunov values, NaNs, divergence).
 
 use crate::closed_loop::StepRecord;
-use crate::supervisor::Mode;
+use crate::features::CornerStatus;
 use crate::theory::Condition;
+use crate::vision::trust::Rejection;
+use dmp_ibvs_control::features::POINTS;
+use dmp_ibvs_control::supervisor::{Mode, SwitchReason};
 use serde::Serialize;
 use std::fmt;
 
@@ -12,14 +15,248 @@ use std::fmt;
 pub const FINAL_SAMPLES: usize = 5;
 
 /// One switch of σ.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Switch {
     /// Time, seconds.
     pub t: f64,
     /// The subsystem switched to.
     pub to: Mode,
     /// Why.
-    pub reason: String,
+    pub reason: SwitchReason,
+    /// Why the features were lost, when IBVS gave way for want of them.
+    pub lost: Option<Lost>,
+    /// The compensation time t_c this switch set (N_σ reached N̄), seconds.
+    pub compensation: Option<f64>,
+}
+
+/// Why the features were lost at a switch to the DMP.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lost {
+    /// The detector found the marker but a trust gate rejected the detection.
+    Rejected(Rejection),
+    /// Not all corners were found; each corner's status.
+    Corners([CornerStatus; POINTS]),
+}
+
+impl Switch {
+    /// The switch a step's record made, if it made one.
+    pub fn of(r: &StepRecord) -> Option<Switch> {
+        let reason = r.control.switch?;
+        Some(Switch {
+            t: r.t,
+            to: reason.to(),
+            reason,
+            lost: (reason == SwitchReason::FeaturesLost).then(|| match &r.rejection {
+                Some((rejection, _)) => Lost::Rejected(*rejection),
+                None => Lost::Corners(r.measurement.status),
+            }),
+            compensation: r
+                .control
+                .decision
+                .compensation_set
+                .then_some(r.control.supervisor.t_c),
+        })
+    }
+}
+
+/// `n of 4 corners visible (corner 1 Hidden, …)`.
+pub(crate) struct Corners<'a>(pub(crate) &'a [CornerStatus; POINTS]);
+
+impl fmt::Display for Corners<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let visible = self
+            .0
+            .iter()
+            .filter(|s| **s == CornerStatus::Visible)
+            .count();
+        let reasons: Vec<String> = self
+            .0
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s != CornerStatus::Visible)
+            .map(|(j, s)| format!("corner {} {:?}", j + 1, s))
+            .collect();
+        write!(f, "{visible} of 4 corners visible ({})", reasons.join(", "))
+    }
+}
+
+impl fmt::Display for Switch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.reason, &self.lost) {
+            (SwitchReason::FeaturesUsable, _) => {
+                write!(f, "DMP → IBVS: all 4 corners visible and e_i within [ι̲, ῑ]")?
+            }
+            (SwitchReason::CompensationElapsed, _) => write!(
+                f,
+                "DMP → IBVS: features usable and the dwell-time compensation has elapsed"
+            )?,
+            (SwitchReason::LeftBand, _) => write!(f, "IBVS → DMP: e_i left [ι̲, ῑ]")?,
+            (SwitchReason::FeaturesLost, Some(Lost::Rejected(rejection))) => {
+                write!(f, "IBVS → DMP: detection rejected ({rejection})")?
+            }
+            (SwitchReason::FeaturesLost, Some(Lost::Corners(corners))) => {
+                write!(f, "IBVS → DMP: marker lost, {}", Corners(corners))?
+            }
+            (SwitchReason::FeaturesLost, None) => write!(f, "IBVS → DMP: marker lost")?,
+        }
+        if let Some(t_c) = self.compensation {
+            write!(f, "; N_σ reached N̄: compensation t_c = {t_c:.3} s")?;
+        }
+        Ok(())
+    }
+}
+
+/// Why a run stopped before its duration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// IBVS alone without usable features: the arm was stopped rather than moved blind.
+    Halted {
+        /// When, seconds.
+        t: f64,
+        /// Each corner's status then.
+        corners: [CornerStatus; POINTS],
+    },
+    /// ‖e_p‖ exceeded `limits.max_pose_error`, or is not finite.
+    Diverged {
+        /// When, seconds.
+        t: f64,
+        /// ‖e_p‖ then.
+        e_p: f64,
+    },
+}
+
+impl fmt::Display for Stop {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Stop::Halted { t, corners } => write!(
+                f,
+                "IBVS-only: the features are not usable at t = {t:.3} s ({}); the arm was stopped rather than moved blind",
+                Corners(corners)
+            ),
+            Stop::Diverged { t, e_p } => write!(
+                f,
+                "diverged: ‖e_p‖ = {} exceeded limits.max_pose_error at t = {t:.3} s",
+                number(*e_p)
+            ),
+        }
+    }
+}
+
+/// How a run ended, the first that applies: stopped, a NaN, diverged, converged or not.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, strum::EnumDiscriminants)]
+#[serde(rename_all = "snake_case")]
+#[strum_discriminants(
+    name(OutcomeKind),
+    derive(
+        Serialize,
+        serde::Deserialize,
+        strum::IntoStaticStr,
+        strum::EnumString,
+        strum::EnumIter,
+        Hash,
+        PartialOrd,
+        Ord
+    ),
+    serde(rename_all = "snake_case"),
+    strum(serialize_all = "snake_case")
+)]
+pub enum Outcome {
+    /// Ran to the end, no NaN, and the final ‖e_p‖ within the bound.
+    Converged {
+        /// The final ‖e_p‖.
+        e_p: f64,
+        /// `limits.converged_pose_error`.
+        bound: f64,
+    },
+    /// IBVS alone met features it could not use and stopped the arm.
+    Halted {
+        /// When, seconds.
+        t: f64,
+        /// Each corner's status then.
+        corners: [CornerStatus; POINTS],
+    },
+    /// A NaN appeared in the state or a command.
+    NonFinite,
+    /// ‖e_p‖ exceeded `limits.max_pose_error` and the run was stopped.
+    Diverged {
+        /// When, seconds.
+        t: f64,
+        /// ‖e_p‖ then.
+        e_p: f64,
+    },
+    /// Ran to the end, but the final ‖e_p‖ is above the bound.
+    Far {
+        /// The final ‖e_p‖.
+        e_p: f64,
+        /// `limits.converged_pose_error`.
+        bound: f64,
+    },
+}
+
+impl Outcome {
+    /// The number the outcome turns on: the time of a stop, the final ‖e_p‖ otherwise.
+    pub fn value(&self) -> Option<f64> {
+        match *self {
+            Outcome::Converged { e_p, .. } | Outcome::Far { e_p, .. } => Some(e_p),
+            Outcome::Halted { t, .. } | Outcome::Diverged { t, .. } => Some(t),
+            Outcome::NonFinite => None,
+        }
+    }
+}
+
+impl OutcomeKind {
+    /// What runs of this kind say, with the range of their numbers ([`Outcome::value`]: the
+    /// time of a stop, the final ‖e_p‖), for a count of runs.
+    pub fn summarize(self, values: &[f64]) -> String {
+        let low = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let high = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let range = |format: fn(f64) -> String| match (values.is_empty(), low == high) {
+            (true, _) => "—".to_owned(),
+            (false, true) => format(low),
+            (false, false) => format!("{}–{}", format(low), format(high)),
+        };
+        let seconds = |t: f64| format!("{t:.3}");
+        match self {
+            OutcomeKind::Converged => format!("converged: final ‖e_p‖ = {}", range(number)),
+            OutcomeKind::Halted => format!(
+                "stopped: IBVS-only: the features are not usable at t = {} s; the arm was stopped rather than moved blind",
+                range(seconds)
+            ),
+            OutcomeKind::NonFinite => "a NaN appeared in the state or a command".to_owned(),
+            OutcomeKind::Diverged => format!(
+                "‖e_p‖ exceeded limits.max_pose_error at t = {} s",
+                range(seconds)
+            ),
+            OutcomeKind::Far => format!(
+                "final ‖e_p‖ = {} > limits.converged_pose_error",
+                range(number)
+            ),
+        }
+    }
+}
+
+impl fmt::Display for Outcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Outcome::Converged { e_p, bound } => write!(
+                f,
+                "converged: final ‖e_p‖ = {} ≤ limits.converged_pose_error = {bound}",
+                number(e_p)
+            ),
+            Outcome::Halted { t, corners } => {
+                write!(f, "stopped: {}", Stop::Halted { t, corners })
+            }
+            Outcome::NonFinite => write!(f, "a NaN appeared in the state or a command"),
+            Outcome::Diverged { t, e_p } => write!(f, "{}", Stop::Diverged { t, e_p }),
+            Outcome::Far { e_p, bound } => write!(
+                f,
+                "final ‖e_p‖ = {} > limits.converged_pose_error = {bound}",
+                number(e_p)
+            ),
+        }
+    }
 }
 
 /// The Lyapunov function of one active interval.
@@ -78,12 +315,12 @@ pub struct Summary {
     pub final_norms: FinalNorms,
     /// A NaN appeared in the state or a command.
     pub nan: bool,
-    /// ‖e_p‖ exceeded `limits.max_pose_error` (the run was stopped).
-    pub diverged: bool,
-    /// Why the run stopped before its duration, if it did (IBVS-only without usable features).
-    pub stopped: Option<String>,
+    /// Why the run stopped before its duration, if it did.
+    pub stop: Option<Stop>,
     /// `limits.converged_pose_error`, the bound on the final ‖e_p‖.
     pub converged_pose_error: f64,
+    /// How it ended.
+    pub outcome: Outcome,
     /// Ran to the end, no NaN, and the final ‖e_p‖ within `converged_pose_error`.
     pub converged: bool,
     /// RMS of the commanded acceleration ξ̇_{c*} over the last IBVS interval, [linear (m/s²),
@@ -116,8 +353,7 @@ pub struct SummaryBuilder {
     intervals: Vec<Interval>,
     samples: Vec<Sample>,
     nan: bool,
-    diverged: bool,
-    stopped: Option<String>,
+    stop: Option<Stop>,
     rejected_frames: u64,
     faulted_frames: u64,
     /// Σ‖a_linear‖², Σ‖a_angular‖² and the step count of the current (or last) IBVS interval.
@@ -125,80 +361,71 @@ pub struct SummaryBuilder {
 }
 
 impl SummaryBuilder {
-    /// Take one step's record; `reason` explains a switch if this step switched.
-    pub fn record(&mut self, r: &StepRecord, reason: Option<String>) {
+    /// Take one step's record.
+    pub fn record(&mut self, r: &StepRecord) {
+        let c = &r.control;
         self.steps += 1;
         self.last_t = r.t;
-        let e_p = r.e_p.norm();
+        let e_p = c.e_p.norm();
         self.initial_e_p.get_or_insert(e_p);
         self.rejected_frames += u64::from(r.rejection.is_some());
         self.faulted_frames += u64::from(r.fault.is_some());
         if let Some(frame) = &r.frame {
             self.corners_at_start.get_or_insert(frame.visible_count());
-            let rho = r
+            let rho = c
                 .e_i
-                .zip(r.e_i_rate)
+                .zip(c.e_i_rate)
                 .map(|(e, rate)| (e.norm_squared() + rate.norm_squared()).sqrt());
             self.samples.push(Sample {
-                x: r.x.norm(),
+                x: c.x.norm(),
                 rho,
-                e_i: r.e_i.map(|e| e.norm()),
+                e_i: c.e_i.map(|e| e.norm()),
                 e_p,
             });
         }
-        if let Some(reason) = reason {
-            self.switches.push(Switch {
-                t: r.t,
-                to: r.decision.mode,
-                reason,
-            });
-        }
-        let v = r.v_d.or(r.v_v).unwrap_or(f64::NAN);
-        if r.decision.mode == Mode::Ibvs && !r.halted {
+        self.switches.extend(Switch::of(r));
+        // A halted step runs no law, so it has no Lyapunov value.
+        let v = c.v_d.or(c.v_v).unwrap_or(f64::NAN);
+        if c.mode == Mode::Ibvs && !c.halted {
             let starts = self.intervals.last().is_none_or(|i| i.mode != Mode::Ibvs);
             let sums = self.ibvs_accel.get_or_insert((0.0, 0.0, 0));
             if starts {
                 *sums = (0.0, 0.0, 0);
             }
-            sums.0 += r.accel.fixed_rows::<3>(0).norm_squared();
-            sums.1 += r.accel.fixed_rows::<3>(3).norm_squared();
+            sums.0 += c.accel.fixed_rows::<3>(0).norm_squared();
+            sums.1 += c.accel.fixed_rows::<3>(3).norm_squared();
             sums.2 += 1;
         }
         match self.intervals.last_mut() {
-            Some(last) if last.mode == r.decision.mode => {
+            Some(last) if last.mode == c.mode => {
                 last.end = r.t;
                 last.v_end = v;
                 last.e_p_end = e_p;
-                if let (Some(ends), Some(now)) = (&mut last.v_measured, r.v_v_measured) {
+                if let (Some(ends), Some(now)) = (&mut last.v_measured, c.v_v_measured) {
                     ends[1] = now;
                 }
             }
             _ => self.intervals.push(Interval {
-                mode: r.decision.mode,
+                mode: c.mode,
                 start: r.t,
                 end: r.t,
                 v_start: v,
                 v_end: v,
                 e_p_start: e_p,
                 e_p_end: e_p,
-                v_measured: r.v_v_measured.map(|v| [v, v]),
+                v_measured: c.v_v_measured.map(|v| [v, v]),
             }),
         }
-        let finite = r.x.iter().all(|v| v.is_finite())
-            && r.accel.iter().all(|v| v.is_finite())
+        let finite = c.x.iter().all(|v| v.is_finite())
+            && c.accel.iter().all(|v| v.is_finite())
             && r.qdot_command.iter().all(|v| v.is_finite())
-            && v.is_finite();
+            && (v.is_finite() || c.halted);
         self.nan |= !finite;
     }
 
-    /// Mark the run as stopped early, with the reason.
-    pub fn mark_stopped(&mut self, reason: String) {
-        self.stopped = Some(reason);
-    }
-
-    /// Mark the run as diverged.
-    pub fn mark_diverged(&mut self) {
-        self.diverged = true;
+    /// Mark the run as stopped before its duration, and why.
+    pub fn mark_stopped(&mut self, stop: Stop) {
+        self.stop = Some(stop);
     }
 
     /// The summary of everything recorded, with the theory's `conditions`; a run converged
@@ -217,8 +444,14 @@ impl SummaryBuilder {
                 .map(|v| v.iter().sum::<f64>() / v.len() as f64)
         };
         let e_p = mean(&|s| Some(s.e_p)).unwrap_or(f64::NAN);
-        let converged =
-            !self.nan && !self.diverged && self.stopped.is_none() && e_p <= converged_pose_error;
+        let bound = converged_pose_error;
+        let outcome = match self.stop {
+            Some(Stop::Halted { t, corners }) => Outcome::Halted { t, corners },
+            None | Some(Stop::Diverged { .. }) if self.nan => Outcome::NonFinite,
+            Some(Stop::Diverged { t, e_p }) => Outcome::Diverged { t, e_p },
+            None if e_p <= bound => Outcome::Converged { e_p, bound },
+            None => Outcome::Far { e_p, bound },
+        };
         Summary {
             scene: scene.to_owned(),
             duration: self.last_t,
@@ -234,10 +467,10 @@ impl SummaryBuilder {
                 e_p,
             },
             nan: self.nan,
-            diverged: self.diverged,
-            stopped: self.stopped,
+            stop: self.stop,
             converged_pose_error,
-            converged,
+            converged: matches!(outcome, Outcome::Converged { .. }),
+            outcome,
             last_ibvs_accel_rms: self.ibvs_accel.map(|(linear, angular, n)| {
                 let n = n.max(1) as f64;
                 [(linear / n).sqrt(), (angular / n).sqrt()]
@@ -246,29 +479,6 @@ impl SummaryBuilder {
             faulted_frames: self.faulted_frames,
             theory: conditions,
         }
-    }
-}
-
-impl Summary {
-    /// Why the run did not converge (empty when it did).
-    pub fn verdict(&self) -> String {
-        if self.converged {
-            return String::new();
-        }
-        if let Some(reason) = &self.stopped {
-            return format!("stopped: {reason}");
-        }
-        if self.nan {
-            return "a NaN appeared in the state or a command".to_owned();
-        }
-        if self.diverged {
-            return "‖e_p‖ exceeded limits.max_pose_error".to_owned();
-        }
-        format!(
-            "final ‖e_p‖ = {} > limits.converged_pose_error = {}",
-            number(self.final_norms.e_p),
-            self.converged_pose_error
-        )
     }
 }
 
@@ -297,7 +507,7 @@ impl fmt::Display for Summary {
             writeln!(f, "no switch")?;
         }
         for s in &self.switches {
-            writeln!(f, "switch at {:8.3} s to {:?}: {}", s.t, s.to, s.reason)?;
+            writeln!(f, "switch at {:8.3} s to {:?}: {s}", s.t, s.to)?;
         }
         let n = &self.final_norms;
         writeln!(
@@ -318,30 +528,19 @@ impl fmt::Display for Summary {
         if self.nan {
             writeln!(f, "NaN detected")?;
         }
-        if let Some(reason) = &self.stopped {
-            writeln!(f, "stopped: {reason}")?;
-        }
-        if self.diverged {
-            writeln!(
-                f,
-                "diverged: ‖e_p‖ exceeded the scene's limits.max_pose_error"
-            )?;
+        if let Some(stop) = &self.stop {
+            writeln!(f, "stopped: {stop}")?;
         }
         if !self.theory.is_empty() {
             writeln!(f, "the paper's conditions on this run:")?;
         }
         for c in &self.theory {
-            writeln!(f, "  {:5} {}: {}", c.verdict.as_str(), c.label, c.detail)?;
+            let verdict: &str = c.verdict.into();
+            writeln!(f, "  {verdict:5} {}: {}", c.key.label(), c.detail)?;
         }
-        if self.converged {
-            writeln!(
-                f,
-                "converged: final ‖e_p‖ = {} ≤ limits.converged_pose_error = {}",
-                number(n.e_p),
-                self.converged_pose_error
-            )?;
-        } else {
-            writeln!(f, "did not converge: {}", self.verdict())?;
+        match self.outcome {
+            Outcome::Converged { .. } => writeln!(f, "{}", self.outcome)?,
+            _ => writeln!(f, "did not converge: {}", self.outcome)?,
         }
         Ok(())
     }

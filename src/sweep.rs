@@ -8,14 +8,15 @@ mod outputs;
 pub mod spec;
 
 pub use findings::{summary_markdown, wilson};
-pub use outputs::{Row, finish, merge, read_rows, write_rows};
+pub use outputs::{Ending, Row, finish, merge, read_rows, write_rows};
 pub use spec::{Sample, SweepError, SweepSpec};
 
-use crate::closed_loop::{Controller, SetupError, Simulation, demonstration_for};
-use crate::dmp::{self, Weights};
+use crate::closed_loop::{SetupError, StepRecord, demonstration_for};
+use crate::run::{Run, Tap};
 use crate::scene::Scene;
 use crate::telemetry::{Sinks, Telemetry};
-use indicatif::{ProgressBar, ProgressStyle};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::dmp::Weights;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -31,8 +32,6 @@ pub struct Options {
     pub jobs: Option<usize>,
     /// `(i, n)`: run only the runs `k` with `k mod n = i`.
     pub shard: Option<(usize, usize)>,
-    /// Show a progress bar (else plain progress lines).
-    pub progress_bar: bool,
     /// Keep the runs the output folder's journal already holds (a killed sweep goes on).
     pub resume: bool,
 }
@@ -50,12 +49,13 @@ pub enum RunError {
     #[error(transparent)]
     Output(#[from] outputs::OutputError),
     /// The thread pool could not be built.
-    #[error("cannot start {jobs} worker threads: {message}")]
+    #[error("cannot start {jobs} worker threads")]
     Threads {
         /// Requested threads.
         jobs: usize,
         /// Why.
-        message: String,
+        #[source]
+        source: rayon::ThreadPoolBuildError,
     },
 }
 
@@ -71,41 +71,31 @@ fn run_one(
     columns: &[String],
 ) -> (Row, Vec<[f32; 3]>) {
     let mut row = Row::new(sample, controller, columns);
-    let mut sim = match Simulation::with_weights(scene.clone(), weights.clone()) {
-        Ok(sim) => sim,
+    let run = match Run::with_weights(scene.clone(), controller, weights.clone()) {
+        Ok(run) => run,
         Err(error) => {
             row.set_up_failed(&error);
             return (row, Vec::new());
         }
     };
-    sim.controller = controller;
     let tolerance = scene.limits.converged_pose_error;
     let mut path = Vec::new();
     let mut inside_since: Option<f64> = None;
-    let observed = Telemetry::open("sweep", &Sinks::default()).map_err(|e| e.to_string());
-    let summary = observed.and_then(|mut telemetry| {
-        crate::run::run_observed(
-            &mut sim,
-            scene.duration,
-            &mut telemetry,
-            &AtomicBool::new(false),
-            &mut |r| {
-                if r.e_p.norm() > tolerance {
-                    inside_since = None;
-                } else if inside_since.is_none() {
-                    inside_since = Some(r.t);
-                }
-                if r.step.is_multiple_of(PATH_STRIDE) {
-                    let p = r.arm.world_from_camera.translation.vector;
-                    path.push([p.x as f32, p.y as f32, p.z as f32]);
-                }
-            },
-        )
-        .map_err(|e| e.to_string())
-    });
-    match summary {
-        Ok(summary) => row.fill(&summary, inside_since),
-        Err(message) => row.reason = message,
+    let mut watch = |r: &StepRecord| {
+        if r.control.e_p.norm() > tolerance {
+            inside_since = None;
+        } else if inside_since.is_none() {
+            inside_since = Some(r.t);
+        }
+        if r.step.is_multiple_of(PATH_STRIDE) {
+            let p = r.arm.world_from_camera.translation.vector;
+            path.push([p.x as f32, p.y as f32, p.z as f32]);
+        }
+    };
+    let ended = run.run(scene.duration, &AtomicBool::new(false), &mut [&mut watch]);
+    match ended {
+        Ok(ended) => row.fill(&ended.summary, inside_since),
+        Err(error) => row.failed(&error),
     }
     (row, path)
 }
@@ -117,37 +107,48 @@ fn weights_for(spec: &SweepSpec, scene: &Scene, shared: &Weights) -> Result<Weig
         return Ok(shared.clone());
     }
     let demonstration = demonstration_for(scene, None, scene.dmp.tau, 50.0)?;
-    dmp::fit(
-        &demonstration,
-        (&scene.dmp).into(),
-        scene.dmp.basis_p,
-        scene.dmp.basis_o,
-    )
-    .map_err(|source| SetupError::Fit {
-        file: "the demonstration generated for the run's start".into(),
-        source,
-    })
+    scene
+        .dmp
+        .fit(&demonstration)
+        .map_err(|source| SetupError::Fit {
+            file: "the demonstration generated for the run's start".into(),
+            source,
+        })
 }
 
-fn progress(total: usize, bar: bool) -> ProgressBar {
-    if !bar {
-        return ProgressBar::hidden();
-    }
-    let style =
-        ProgressStyle::with_template("{bar:30} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-    ProgressBar::new(total as u64).with_style(style)
+/// How far a sweep is, after each finished run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Runs finished by this start (each with every controller).
+    pub done: usize,
+    /// Runs this start has to run.
+    pub total: usize,
+    /// (run, controller) pairs finished.
+    pub pairs: usize,
+    /// Of them, how many converged.
+    pub converged: usize,
+    /// Wall time since the runs began, seconds.
+    pub elapsed: f64,
 }
 
-/// Run the sweep file at `path` with `options`; writes `runs.csv` and `paths.csv` into the
-/// output folder, the recordings of the first failures under `failures/`, then the summary,
-/// figures and the sweep's recording ([`finish`]). Returns the rows, in run order.
-pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
+/// Run the sweep file at `path` with `options`, telling `progress` after each run; writes
+/// `runs.csv` and `paths.csv` into the output folder, the recordings of the first failures under
+/// `failures/`, then the summary, figures and the sweep's recording ([`finish`]). Returns the
+/// rows, in run order.
+pub fn run(
+    path: &Path,
+    options: &Options,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<Vec<Row>, RunError> {
     let (mut spec, base) = spec::load(path)?;
     if let Some(runs) = options.runs {
         spec.runs = runs;
     }
-    let shared = Simulation::new(base.clone())?.weights;
+    let shared = Run::new(base.clone(), Controller::Switched)?
+        .simulation()
+        .controller()
+        .weights()
+        .clone();
     let columns = spec.columns();
     let (shard, shards) = options.shard.unwrap_or((0, 1));
     let identity = journal::Identity::new(path, spec.seed, spec.runs, (shard, shards))?;
@@ -170,11 +171,7 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
-        .map_err(|e| RunError::Threads {
-            jobs,
-            message: e.to_string(),
-        })?;
-    let bar = progress(indices.len(), options.progress_bar);
+        .map_err(|source| RunError::Threads { jobs, source })?;
     let (done, converged) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let started = std::time::Instant::now();
     let results: Result<Vec<journal::Finished>, outputs::OutputError> = pool.install(|| {
@@ -198,25 +195,21 @@ pub fn run(path: &Path, options: &Options) -> Result<Vec<Row>, RunError> {
                         })
                         .collect(),
                 };
-                let ok = out.iter().filter(|(r, _)| r.converged).count();
+                let ok = out.iter().filter(|(r, _)| r.converged()).count();
                 let ok = converged.fetch_add(ok, Ordering::Relaxed) + ok;
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                let pairs = n * spec.controllers.len();
-                bar.set_message(format!("{ok}/{pairs} (run, controller) pairs converged"));
-                bar.inc(1);
-                if !options.progress_bar && (n % 10 == 0 || n == indices.len()) {
-                    let rate = n as f64 / started.elapsed().as_secs_f64().max(1e-9);
-                    println!(
-                        "{n}/{} runs, {ok}/{pairs} (run, controller) pairs converged, {rate:.2} runs/s",
-                        indices.len()
-                    );
-                }
+                progress(&Progress {
+                    done: n,
+                    total: indices.len(),
+                    pairs: n * spec.controllers.len(),
+                    converged: ok,
+                    elapsed: started.elapsed().as_secs_f64(),
+                });
                 journal.record(&out)?;
                 Ok(out)
             })
             .collect()
     });
-    bar.finish();
     let mut runs: Vec<journal::Finished> = finished;
     runs.extend(results?);
     // Stable: a run's rows stay in the sweep file's controller order.
@@ -243,7 +236,7 @@ fn record_failures(
     if folder.is_dir() {
         std::fs::remove_dir_all(&folder).map_err(outputs::io(&folder))?;
     }
-    let mut failed: Vec<&Row> = rows.iter().filter(|r| !r.converged).collect();
+    let mut failed: Vec<&Row> = rows.iter().filter(|r| !r.converged()).collect();
     failed.sort_by_key(|r| (r.controller != Controller::Switched, r.run));
     for row in failed.into_iter().take(spec.failure_recordings) {
         std::fs::create_dir_all(&folder).map_err(outputs::io(&folder))?;
@@ -251,28 +244,21 @@ fn record_failures(
         let Ok(weights) = weights_for(spec, &scene, shared) else {
             continue;
         };
-        let Ok(mut sim) = Simulation::with_weights(scene.clone(), weights) else {
+        let Ok(run) = Run::with_weights(scene.clone(), row.controller, weights) else {
             continue;
         };
-        sim.controller = row.controller;
         let file = folder.join(format!("run{}_{}.rrd", row.run, row.controller_name()));
         let name = format!("sweep run {} ({})", row.run, row.controller_name());
         let sinks = Sinks {
             save: Some(file.clone()),
             ..Sinks::default()
         };
-        let mut telemetry = Telemetry::open(&name, &sinks).map_err(outputs::telemetry(&file))?;
+        let mut telemetry =
+            Telemetry::open(&name, &sinks).map_err(outputs::recording_error(&file))?;
         // The run's own outcome is already in the row; only the recording matters here.
-        crate::run::run(
-            &mut sim,
-            scene.duration,
-            &mut telemetry,
-            &AtomicBool::new(false),
-        )
-        .map_err(|e| outputs::OutputError::Recording {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let taps: &mut [&mut dyn Tap] = &mut [&mut telemetry];
+        run.run(scene.duration, &AtomicBool::new(false), taps)
+            .map_err(outputs::recording_error(&file))?;
     }
     Ok(())
 }

@@ -13,6 +13,10 @@ pub use sinks::{Sinks, TelemetryError, WebServe, WebViewer, file_sink, has_displ
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;
+use crate::run::{Event, Message, Step, Tap, Topic};
+use crate::summary::Summary;
+use crate::world::Fixture;
+use dmp_ibvs_control::supervisor::Mode;
 use nalgebra::{Isometry3, Point2};
 use rerun::RecordingStream;
 use std::time::{Duration, Instant};
@@ -54,11 +58,49 @@ pub struct Telemetry {
     web: Option<WebViewer>,
     /// Simulated time and index of the last logged step.
     last_step: Option<(f64, i64)>,
+    /// What the scene holds that steps refer to, from [`Tap::start`].
+    scene: SceneLayout,
     present: Vec<bool>,
-    /// `world/robot/<link>` of each arm link, in the arm's order (built at the first step).
-    link_paths: Vec<String>,
     columns: columns::Columns,
     frames: u64,
+}
+
+/// What telemetry keeps of the static scene to log the steps: the names behind the indices of
+/// a step's record.
+#[derive(Default)]
+struct SceneLayout {
+    /// `world/robot/<link>` of each arm link but the fixed root, in the arm's order.
+    link_paths: Vec<String>,
+    /// The world's fixtures, in its order.
+    fixtures: Vec<Fixture>,
+    /// Whether the marker moves (its pose is then logged every step).
+    marker_moves: bool,
+    /// A camera frame's JPEG is logged every this many frames (`vision.image_log_hz`); none
+    /// when `None`.
+    image_every: Option<u64>,
+}
+
+impl SceneLayout {
+    fn of(sim: &Simulation) -> Self {
+        let scene = sim.scene();
+        let image_log_hz = scene.vision.image_log_hz;
+        let every = (scene.rates.camera_hz / image_log_hz.max(1e-9))
+            .round()
+            .max(1.0) as u64;
+        Self {
+            link_paths: sim
+                .world()
+                .arm
+                .links
+                .iter()
+                .skip(1)
+                .map(|link| format!("world/robot/{}", link.name))
+                .collect(),
+            fixtures: sim.world().fixtures.clone(),
+            marker_moves: sim.marker().moves(),
+            image_every: (image_log_hz > 0.0).then_some(every),
+        }
+    }
 }
 
 /// JPEG bytes of a rendered gray frame.
@@ -91,14 +133,14 @@ fn transform(iso: &Isometry3<f64>) -> rerun::Transform3D {
 /// Buffer the poses of the marker and of the goal c* that moves with it.
 fn buffer_marker(
     columns: &mut columns::Columns,
-    sim: &Simulation,
     world_from_marker: &Isometry3<f64>,
+    world_from_goal: &Isometry3<f64>,
     t: f64,
     step: i64,
 ) {
     let (translation, rotation) = translation_rotation(world_from_marker);
     columns.transform("world/marker", t, step, translation, rotation);
-    let (translation, rotation) = translation_rotation(&sim.world_from_goal);
+    let (translation, rotation) = translation_rotation(world_from_goal);
     columns.transform("world/goal_camera", t, step, translation, rotation);
 }
 
@@ -176,55 +218,36 @@ impl Telemetry {
             sent: Instant::now(),
             web: None,
             last_step: None,
+            scene: SceneLayout::default(),
             present: Vec::new(),
-            link_paths: Vec::new(),
             columns: columns::Columns::default(),
             frames: 0,
         }
     }
 
-    /// Log what does not change: the scene geometry, link shapes, series names.
-    pub fn log_static(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
-        static_scene::log(&self.rec, sim)?;
-        self.present = vec![false; sim.world.fixtures.len()];
-        Ok(())
-    }
-
-    /// Log one control step and what the theory said of it, after [`Self::log_static`]: poses
-    /// and signals go to column buffers sent as [`Delivery`] says, camera frames and fixture
-    /// changes are logged at once.
-    pub fn log_step(
+    /// Log one control step and what the theory said of it: poses and signals go to column
+    /// buffers sent as [`Delivery`] says, camera frames and fixture changes are logged at once.
+    fn log_step(
         &mut self,
-        sim: &Simulation,
         r: &StepRecord,
         theory: &crate::theory::Sample,
     ) -> Result<(), TelemetryError> {
-        if !self.rec.is_enabled() {
-            return Ok(());
-        }
         let (t, step) = (r.t, r.step as i64);
         self.last_step = Some((t, step));
-        let links = &sim.world.arm.links;
-        if self.link_paths.len() != links.len() {
-            self.link_paths = links
-                .iter()
-                .map(|link| format!("world/robot/{}", link.name))
-                .collect();
-        }
         let c = &mut self.columns;
         // The root link is fixed: its pose went out once, as static.
-        let paths = links.iter().zip(&self.link_paths);
-        for (link, path) in paths.skip(1).filter(|_| sim.world.arm_present) {
-            if let Some(pose) = sim.world.body_pose(link.body) {
-                let (translation, rotation) = translation_rotation(&pose);
+        for (pose, path) in r.link_poses.iter().zip(&self.scene.link_paths) {
+            if let Some(pose) = pose {
+                let (translation, rotation) = translation_rotation(pose);
                 c.transform(path, t, step, translation, rotation);
             }
         }
         let (translation, rotation) = translation_rotation(&r.arm.world_from_camera);
         c.transform("world/camera", t, step, translation, rotation);
-        if sim.marker.moves() {
-            buffer_marker(c, sim, &r.world_from_marker, t, step);
+        if self.scene.marker_moves {
+            buffer_marker(c, &r.world_from_marker, &r.world_from_goal, t, step);
         }
+        let control = &r.control;
         c.scalars("signals/q", t, step, r.arm.q.iter().copied());
         c.scalars("signals/qdot", t, step, r.arm.qdot.iter().copied());
         c.scalars(
@@ -233,38 +256,53 @@ impl Telemetry {
             step,
             r.qdot_command.iter().copied(),
         );
-        c.scalars("signals/e_p", t, step, r.e_p.iter().copied());
+        c.scalars("signals/e_p", t, step, control.e_p.iter().copied());
         c.scalars(
             "signals/xi",
             t,
             step,
-            r.x.fixed_rows::<6>(6).iter().copied(),
+            control.x.fixed_rows::<6>(6).iter().copied(),
         );
-        c.scalars("signals/accel", t, step, r.accel.iter().copied());
-        if let Some(e_i) = r.e_i {
+        c.scalars("signals/accel", t, step, control.accel.iter().copied());
+        if let Some(e_i) = control.e_i {
             c.scalars("signals/e_i", t, step, e_i.iter().copied());
         }
-        if let Some(v_d) = r.v_d {
+        if let Some(v_d) = control.v_d {
             c.scalars("signals/V_d", t, step, [v_d]);
             c.scalars("signals/log10_V_d", t, step, [log10(v_d)]);
         }
-        if let Some(v_v) = r.v_v {
+        if let Some(v_v) = control.v_v {
             c.scalars("signals/V_v", t, step, [v_v]);
             c.scalars("signals/log10_V_v", t, step, [log10(v_v)]);
         }
-        c.scalars("signals/mode", t, step, [r.decision.mode.as_signal()]);
-        c.scalars("signals/usable", t, step, [f64::from(u8::from(r.usable))]);
-        let s = &r.supervisor;
+        c.scalars("signals/mode", t, step, [control.mode.as_signal()]);
+        c.scalars(
+            "signals/usable",
+            t,
+            step,
+            [f64::from(u8::from(control.usable))],
+        );
+        let s = &control.supervisor;
         c.scalars(
             "signals/supervisor",
             t,
             step,
             [f64::from(s.n_sigma), s.t_e, s.t_c],
         );
-        c.scalars("signals/compensation_left", t, step, [r.compensation_left]);
+        c.scalars(
+            "signals/compensation_left",
+            t,
+            step,
+            [control.compensation_left],
+        );
         c.scalars("signals/sigma_min", t, step, [r.sigma_min]);
         c.scalars("signals/dls_damping", t, step, [r.damping]);
-        c.scalars("signals/phase", t, step, [r.phase.0, r.phase.1]);
+        c.scalars(
+            "signals/phase",
+            t,
+            step,
+            [control.phase.z_p, control.phase.z_o],
+        );
         buffer_theory(c, theory, t, step);
         let full = c.end_row();
         let since = self.sent.elapsed();
@@ -278,10 +316,16 @@ impl Telemetry {
         let rec = &self.rec;
         rec.set_duration_secs(SIM_TIME, t);
         rec.set_time_sequence(STEP, step);
-        for (index, fixture) in sim.world.fixtures.iter().enumerate() {
-            let present = fixture.is_present(t);
+        let fixtures = self.scene.fixtures.iter().zip(&r.fixtures);
+        for (index, (fixture, state)) in fixtures.enumerate() {
+            let present = state.present;
             if present != self.present[index] || (r.step == 0 && fixture.is_occluder()) {
-                static_scene::log_fixture(rec, sim, fixture, present)?;
+                static_scene::log_fixture(
+                    rec,
+                    fixture,
+                    state.world_from_fixture.as_ref(),
+                    present,
+                )?;
                 if fixture.is_occluder() {
                     let state = if present { "covering" } else { "away" };
                     rec.log(
@@ -293,7 +337,7 @@ impl Telemetry {
             }
         }
         if let Some(frame) = &r.camera_frame {
-            self.log_camera_frame(sim, frame)?;
+            self.log_camera_frame(frame)?;
         }
         self.log_frame_verdict(r)?;
         let rec = &self.rec;
@@ -359,16 +403,16 @@ impl Telemetry {
     /// detected corners, the projected ones, and the candidates ArUco turned down.
     fn log_camera_frame(
         &mut self,
-        sim: &Simulation,
         frame: &crate::closed_loop::CameraFrame,
     ) -> Result<(), TelemetryError> {
         let rec = &self.rec;
         self.frames += 1;
-        let every = (sim.scene.rates.camera_hz / sim.scene.vision.image_log_hz.max(1e-9))
-            .round()
-            .max(1.0) as u64;
-        if sim.scene.vision.image_log_hz > 0.0 && (self.frames - 1).is_multiple_of(every) {
-            let jpeg = encode_jpeg(frame).map_err(|e| TelemetryError::Flush(e.to_string()))?;
+        if self
+            .scene
+            .image_every
+            .is_some_and(|every| (self.frames - 1).is_multiple_of(every))
+        {
+            let jpeg = encode_jpeg(frame).map_err(TelemetryError::Jpeg)?;
             rec.log(
                 "world/camera/image",
                 &rerun::EncodedImage::from_file_contents(jpeg)
@@ -414,39 +458,68 @@ impl Telemetry {
 
     /// Log where the marker and the goal c* are now, at the last logged step, and send it: a
     /// nudge between steps shows at once.
-    pub fn log_marker_moved(&mut self, sim: &Simulation) -> Result<(), TelemetryError> {
+    pub fn log_marker_moved(
+        &mut self,
+        world_from_marker: &Isometry3<f64>,
+        world_from_goal: &Isometry3<f64>,
+    ) -> Result<(), TelemetryError> {
         if let Some((t, step)) = self.last_step {
-            let world_from_marker = sim.marker.world_from_marker_at(sim.world.time);
-            buffer_marker(&mut self.columns, sim, &world_from_marker, t, step);
+            buffer_marker(
+                &mut self.columns,
+                world_from_marker,
+                world_from_goal,
+                t,
+                step,
+            );
         }
         self.send_now()
     }
 
-    /// Log a switch (or a hold) with its reason on the event log and the mode lane.
-    pub fn log_event(
-        &self,
-        r: &StepRecord,
-        text: &str,
-        switched: bool,
-    ) -> Result<(), TelemetryError> {
-        let level = if switched { "INFO" } else { "DEBUG" };
-        self.rec.log(
-            "events/switch",
-            &rerun::TextLog::new(format!("t = {:.3} s: {text}", r.t)).with_level(level),
-        )?;
-        if switched && let Some(v_sigma) = r.v_d.or(r.v_v) {
+    /// Log a step's events on the event log, and the mode lane at a switch and at the start.
+    fn log_events(&self, r: &StepRecord, events: &[Event]) -> Result<(), TelemetryError> {
+        for event in events {
+            let (text, level) = match event {
+                Event::Start => ("start".to_owned(), "DEBUG"),
+                Event::Switch(switch) => (switch.to_string(), "INFO"),
+                Event::Held(left) => (
+                    format!(
+                        "features usable but DMP held by the average dwell-time condition for {left:.3} s more"
+                    ),
+                    "DEBUG",
+                ),
+                Event::Stop(stop) => (stop.to_string(), "WARN"),
+            };
+            self.rec.log(
+                "events/switch",
+                &rerun::TextLog::new(format!("t = {:.3} s: {text}", r.t)).with_level(level),
+            )?;
+        }
+        let switched = events.iter().any(|e| matches!(e, Event::Switch(_)));
+        if switched && let Some(v_sigma) = r.control.v_d.or(r.control.v_v) {
             self.rec.log(
                 "signals/log10_V_switch",
                 &rerun::Scalars::single(log10(v_sigma)),
             )?;
         }
         if switched || r.step == 0 {
-            let state = match r.decision.mode {
-                crate::supervisor::Mode::Dmp => "DMP",
-                crate::supervisor::Mode::Ibvs => "IBVS",
+            let state = match r.control.mode {
+                Mode::Dmp => "DMP",
+                Mode::Ibvs => "IBVS",
             };
             self.rec
                 .log("events/mode", &rerun::StateChange::single(state))?;
+        }
+        Ok(())
+    }
+
+    /// Log start-up (or gain-change) messages, a WARN for each condition that does not hold.
+    fn log_messages(&self, messages: &[Message]) -> Result<(), TelemetryError> {
+        for m in messages {
+            let path = match m.topic {
+                Topic::Gains => "events/startup",
+                Topic::Theory => "events/theory",
+            };
+            self.log_text(path, &m.text, if m.holds { "INFO" } else { "WARN" })?;
         }
         Ok(())
     }
@@ -486,7 +559,7 @@ impl Telemetry {
         self.sent = Instant::now();
         self.rec
             .flush_async()
-            .map_err(|e| TelemetryError::Flush(e.to_string()))
+            .map_err(|e| TelemetryError::Flush(Box::new(e)))
     }
 
     /// Send the buffered columns and flush every sink; files get their footer when the stream
@@ -495,6 +568,36 @@ impl Telemetry {
         self.columns.flush(&self.rec)?;
         self.rec
             .flush_blocking()
-            .map_err(|e| TelemetryError::Flush(e.to_string()))
+            .map_err(|e| TelemetryError::Flush(Box::new(e)))
+    }
+}
+
+impl Tap for Telemetry {
+    fn start(&mut self, sim: &Simulation, messages: &[Message]) -> Result<(), TelemetryError> {
+        static_scene::log(&self.rec, sim)?;
+        self.scene = SceneLayout::of(sim);
+        self.present = vec![false; self.scene.fixtures.len()];
+        self.log_messages(messages)
+    }
+
+    fn step(&mut self, step: &Step<'_>) -> Result<(), TelemetryError> {
+        if !self.rec.is_enabled() {
+            return Ok(());
+        }
+        self.log_step(step.record, step.theory)?;
+        for text in &step.theory.violations {
+            self.log_text("events/theory", text, "WARN")?;
+        }
+        self.log_events(step.record, step.events)
+    }
+
+    fn messages(&mut self, messages: &[Message]) -> Result<(), TelemetryError> {
+        self.log_messages(messages)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), TelemetryError> {
+        let logged = self.log_text("events/summary", &summary.to_string(), "INFO");
+        let flushed = self.flush();
+        logged.and(flushed)
     }
 }

@@ -103,7 +103,7 @@ pub enum WindowError {
 /// Why the run has stopped for good, if it has.
 fn end_reason(state: &RunState) -> Option<String> {
     match state {
-        RunState::Ended(why) => Some(why.clone()),
+        RunState::Ended(why) => Some(why.to_string()),
         RunState::Failed(why) => Some(format!("it failed: {why}")),
         RunState::Paused | RunState::Running => None,
     }

@@ -8,9 +8,12 @@ mod session;
 pub mod interrupt;
 pub mod panel;
 
-use crate::closed_loop::{Controller, Gain};
+use crate::closed_loop::Gain;
+use crate::run::GainCondition;
 use crate::scene::FeatureSource;
-use crate::supervisor::Mode;
+use crate::summary::{Stop, Switch};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
 use rerun::sink::LogSink;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
@@ -99,7 +102,7 @@ pub enum RunState {
     /// Simulated time runs.
     Running,
     /// The run cannot go on (IBVS alone without features, or diverged); Reset starts again.
-    Ended(String),
+    Ended(Stop),
     /// The loop failed (telemetry, vision) or the simulation thread panicked; the recording
     /// holds what happened up to then.
     Failed(String),
@@ -150,12 +153,12 @@ pub struct Status {
     pub corners_visible: usize,
     /// Whether the features are usable (all four corners, e_i within [ι̲, ῑ]).
     pub usable: bool,
-    /// The last switch: its time and reason.
-    pub last_switch: Option<(f64, String)>,
+    /// The last switch, with its time and reason.
+    pub last_switch: Option<Switch>,
     /// Every gain and its value.
     pub gains: Vec<(Gain, f64)>,
     /// The gain conditions (eq:DMP_gain_cond), (eq:IBVS_gain_cond), each with whether it holds.
-    pub conditions: Vec<(String, bool)>,
+    pub conditions: Vec<(GainCondition, bool)>,
     /// The theorems' conditions as the run so far says (see [`crate::theory`]).
     pub theory: Vec<crate::theory::Condition>,
     /// Whether the sheet covers the marker.
@@ -169,9 +172,18 @@ pub struct Status {
 /// The workbench could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum WorkbenchError {
-    /// The scene did not load or build.
-    #[error("{0}")]
-    Scene(String),
+    /// The scene did not load.
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    /// The scene could not be simulated.
+    #[error(transparent)]
+    Setup(#[from] crate::closed_loop::SetupError),
+    /// Its recording could not be opened.
+    #[error(transparent)]
+    Telemetry(#[from] crate::telemetry::TelemetryError),
+    /// Its run could not start.
+    #[error(transparent)]
+    Run(#[from] crate::run::RunError),
     /// The thread could not be started.
     #[error("cannot start the simulation thread: {0}")]
     Thread(#[from] std::io::Error),

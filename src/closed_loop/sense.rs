@@ -1,67 +1,158 @@
-//! Stage 2 of a control step, the camera: when a frame is due, the marker corners from the
-//! feature source (projection, or a rendered frame through the ArUco detector), then the faults
-//! injected on purpose, the trust gates, the latency, the hold over short gaps; then `e_i` and
-//! ė̂_i for the supervisor and IBVS.
+//! Stage 2 of a control step, camera & features: when a frame is due, the marker corners from
+//! the feature source (projection, or a rendered frame through the ArUco detector), then the
+//! faults injected on purpose, the trust gates, the latency and the hold over short gaps. What
+//! it hands the controller is the frame's news: features found, not found, or no new frame.
 
-use super::Simulation;
-use super::record::{CameraFrame, Sensed};
-use crate::faults::Frame;
+use super::record::{CameraFrame, VisionTimings};
+use crate::camera::{Marker, Pinhole};
+use crate::faults::{Faults, Frame};
 use crate::features::{self, CornerStatus, Measurement};
-use crate::ibvs;
-use crate::vision::{Track, VisionError};
-use nalgebra::{Isometry3, Point3, Vector6};
+use crate::vision::trust::{RejectedCorners, TrustGates};
+use crate::vision::{Detector, Renderer, Track, VisionError};
+use crate::world::World;
+use dmp_ibvs_control::controller::Camera;
+use nalgebra::{Isometry3, Point3};
 
-impl Simulation {
+/// The renderer, detector and trust gates of the `detected` feature source.
+pub(super) struct Vision {
+    pub(super) renderer: Renderer,
+    pub(super) detector: Detector,
+    pub(super) gates: TrustGates,
+    /// Where the detector looks next (`vision.search = "track"`); `None` searches every
+    /// frame whole.
+    pub(super) track: Option<Track>,
+}
+
+/// What the camera stage produced this step.
+pub(super) struct Sensed {
+    /// The features of the camera frame taken at this step, if one was due.
+    pub(super) frame: Option<Measurement>,
+    /// The rendered frame (`features = "detected"`).
+    pub(super) camera_frame: Option<CameraFrame>,
+    /// A fault injected into this frame.
+    pub(super) fault: Option<crate::faults::Fault>,
+    /// A detection the trust gates rejected.
+    pub(super) rejection: Option<RejectedCorners>,
+    /// The news for the controller.
+    pub(super) camera: Camera,
+    /// The corners' projection at this step without occlusion (the truth the theory compares
+    /// the estimates with).
+    pub(super) truth: Measurement,
+}
+
+/// The camera and the feature pipeline behind it.
+pub(super) struct Sensing {
+    pub(super) pinhole: Pinhole,
+    vision: Option<Vision>,
+    faults: Faults,
+    camera_hz: f64,
+    hold_frames: usize,
+    /// The features held from the latest camera frame.
+    measurement: Measurement,
+    frames_taken: u64,
+    /// Camera frames in a row without complete features.
+    frames_missing: usize,
+    pub(super) timings: VisionTimings,
+}
+
+impl Sensing {
+    /// The camera `pinhole` with `vision` (detected features) or without (projected), holding
+    /// `measurement` until the first frame.
+    pub(super) fn new(
+        scene: &crate::scene::Scene,
+        pinhole: Pinhole,
+        vision: Option<Vision>,
+        measurement: Measurement,
+    ) -> Self {
+        Self {
+            pinhole,
+            vision,
+            faults: Faults::new(&scene.faults),
+            camera_hz: scene.rates.camera_hz,
+            hold_frames: scene.vision.hold_frames,
+            measurement,
+            frames_taken: 0,
+            frames_missing: 0,
+            timings: VisionTimings::default(),
+        }
+    }
+
     /// The detector's track of the marker (detected features with `vision.search = "track"`).
-    pub fn track(&self) -> Option<&Track> {
+    pub(super) fn track(&self) -> Option<&Track> {
         self.vision.as_ref()?.track.as_ref()
     }
 
-    /// Take a camera frame if one is due at `t` and update the held features and ė̂_i.
+    /// The features held from the latest camera frame.
+    pub(super) fn measurement(&self) -> &Measurement {
+        &self.measurement
+    }
+
+    /// Take a camera frame of `marker` (as it is at `t`) in `world` if one is due at `t`.
     pub(super) fn sense(
         &mut self,
         t: f64,
+        world: &World,
+        marker: &Marker,
         world_from_camera: &Isometry3<f64>,
-        xi_c: &Vector6<f64>,
     ) -> Result<Sensed, VisionError> {
-        let due = t + 1e-9 >= self.frames_taken as f64 / self.scene.rates.camera_hz;
+        let marker = marker.at(t);
+        let truth = features::project(
+            &self.pinhole,
+            &world_from_camera.inverse(),
+            &marker.corners_in_world(),
+        );
+        let mut sensed = Sensed {
+            frame: None,
+            camera_frame: None,
+            fault: None,
+            rejection: None,
+            camera: Camera::NoNewFrame,
+            truth,
+        };
+        let due = t + 1e-9 >= self.frames_taken as f64 / self.camera_hz;
         if !due {
-            return Ok(Sensed::default());
+            return Ok(sensed);
         }
         self.frames_taken += 1;
         self.timings.frames += 1;
-        let marker = self.marker.at(t);
-        let projected = features::measure(&self.world, &self.pinhole, &marker, world_from_camera);
-        let (measurement, sensed) = if self.vision.is_some() {
-            self.detect(world_from_camera, &marker.world_from_marker, &projected)?
-        } else {
-            self.corrupt_projection(&projected)
+        let projected = features::measure(world, &self.pinhole, &marker, world_from_camera);
+        let (measurement, fault, rejection) = match &mut self.vision {
+            Some(vision) => {
+                let seen = vision.detect(
+                    world,
+                    &self.pinhole,
+                    world_from_camera,
+                    &marker.world_from_marker,
+                    &projected,
+                    &mut self.faults,
+                    &mut self.timings,
+                )?;
+                sensed.camera_frame = Some(seen.camera_frame);
+                (seen.measurement, seen.fault, seen.rejection)
+            }
+            None => {
+                let (measurement, fault) = self.corrupt_projection(&projected);
+                (measurement, fault, None)
+            }
         };
         // The fault and the rejection travel with their frame through the latency.
         let frame = self.faults.delay(Frame {
             measurement,
-            fault: sensed.fault,
-            rejection: sensed.rejection,
+            fault,
+            rejection,
         });
-        let mut sensed = Sensed {
-            fault: frame.fault,
-            rejection: frame.rejection,
-            ..sensed
-        };
-        let measurement = frame.measurement;
-        let Some(measurement) = self.hold(measurement) else {
+        sensed.fault = frame.fault;
+        sensed.rejection = frame.rejection;
+        let Some(measurement) = self.hold(frame.measurement) else {
             // A missing frame within `vision.hold_frames`: the features of the last complete
             // frame stay, as between camera frames.
             sensed.frame = Some(self.measurement.clone());
             return Ok(sensed);
         };
-        if measurement.is_complete() {
-            let e_i = self.ibvs.error(&measurement.s);
-            let model = ibvs::model_feature_rate(&self.ibvs, &measurement.s, xi_c);
-            self.rate_estimator.update(t, &e_i, &model);
-        } else {
-            self.rate_estimator.reset();
-        }
+        sensed.camera = match measurement.is_complete() {
+            true => Camera::Found(measurement.s),
+            false => Camera::NotFound,
+        };
         self.measurement = measurement.clone();
         sensed.frame = Some(measurement);
         Ok(sensed)
@@ -75,7 +166,7 @@ impl Simulation {
             return Some(measurement);
         }
         self.frames_missing += 1;
-        if self.frames_missing <= self.scene.vision.hold_frames && self.measurement.is_complete() {
+        if self.frames_missing <= self.hold_frames && self.measurement.is_complete() {
             return None;
         }
         Some(measurement)
@@ -83,7 +174,10 @@ impl Simulation {
 
     /// The `projected` source: the projection's corners when all four are in view, with the
     /// faults applied to them.
-    fn corrupt_projection(&mut self, projected: &Measurement) -> (Measurement, Sensed) {
+    fn corrupt_projection(
+        &mut self,
+        projected: &Measurement,
+    ) -> (Measurement, Option<crate::faults::Fault>) {
         let mut corners = projected.is_complete().then_some(projected.pixels);
         let fault = self.faults.corrupt(&mut corners);
         let measurement = match (fault, corners) {
@@ -95,50 +189,55 @@ impl Simulation {
                 projected.depths,
             ),
         };
-        (
-            measurement,
-            Sensed {
-                fault,
-                ..Sensed::default()
-            },
-        )
+        (measurement, fault)
     }
+}
 
+/// What the detector made of a rendered frame.
+struct Seen {
+    measurement: Measurement,
+    camera_frame: CameraFrame,
+    fault: Option<crate::faults::Fault>,
+    rejection: Option<RejectedCorners>,
+}
+
+impl Vision {
     /// The `detected` source: render the frame, run the detector, inject faults, and hand on
     /// the corners only when the trust gates pass them.
+    #[allow(clippy::too_many_arguments)]
     fn detect(
         &mut self,
+        world: &World,
+        pinhole: &Pinhole,
         world_from_camera: &Isometry3<f64>,
         world_from_marker: &Isometry3<f64>,
         projected: &Measurement,
-    ) -> Result<(Measurement, Sensed), VisionError> {
-        let Some(vision) = &mut self.vision else {
-            return Ok((projected.clone(), Sensed::default()));
-        };
+        faults: &mut Faults,
+        timings: &mut VisionTimings,
+    ) -> Result<Seen, VisionError> {
         let started = std::time::Instant::now();
         let eye = Point3::from(world_from_camera.translation.vector);
-        let (table, objects) = self.world.surfaces(&eye);
-        let image =
-            vision
-                .renderer
-                .render(world_from_camera, world_from_marker, &table, &objects)?;
+        let (table, objects) = world.surfaces(&eye);
+        let image = self
+            .renderer
+            .render(world_from_camera, world_from_marker, &table, &objects)?;
         let rendered = std::time::Instant::now();
-        let detection = match &vision.track {
-            Some(track) => vision.detector.detect_tracked(&image, track)?,
-            None => vision.detector.detect(&image)?,
+        let detection = match &self.track {
+            Some(track) => self.detector.detect_tracked(&image, track)?,
+            None => self.detector.detect(&image)?,
         };
         let mut corners = detection.corners;
-        let fault = self.faults.corrupt(&mut corners);
+        let fault = faults.corrupt(&mut corners);
         let mut rejection = None;
         if let Some(recorded) = corners {
-            let ideal = vision.detector.ideal_pixels(&recorded)?;
-            if let Err(reason) = vision.gates.check(&image, &recorded, &ideal)? {
+            let ideal = self.detector.ideal_pixels(&recorded)?;
+            if let Err(reason) = self.gates.check(&image, &recorded, &ideal)? {
                 rejection = Some((reason, ideal));
                 corners = None;
             }
         }
         // The track follows accepted corners only: a dropped or rejected detection is lost.
-        if let Some(track) = &mut vision.track {
+        if let Some(track) = &mut self.track {
             track.update(corners.as_ref());
         }
         let absent = match (&rejection, fault) {
@@ -146,27 +245,24 @@ impl Simulation {
             (None, Some(_)) => CornerStatus::Dropped,
             (None, None) => CornerStatus::Hidden,
         };
-        let measurement = vision
+        let measurement = self
             .detector
             .measurement(corners.as_ref(), projected, absent)?;
-        self.timings.render += rendered - started;
-        self.timings.detect += rendered.elapsed();
+        timings.render += rendered - started;
+        timings.detect += rendered.elapsed();
         use opencv::prelude::MatTraitConstManual as _;
         let camera_frame = CameraFrame {
             image: image.data_bytes()?.to_vec(),
-            width: self.pinhole.width,
-            height: self.pinhole.height,
+            width: pinhole.width,
+            height: pinhole.height,
             detection,
             projected: projected.clone(),
         };
-        Ok((
+        Ok(Seen {
             measurement,
-            Sensed {
-                frame: None,
-                camera_frame: Some(camera_frame),
-                fault,
-                rejection,
-            },
-        ))
+            camera_frame,
+            fault,
+            rejection,
+        })
     }
 }

@@ -1,27 +1,53 @@
 //! Building a [`Simulation`] from a scene: the world, the fitted DMP, the goal frames, the
 //! feature source; and the shipped demonstration's recipe.
 
-use super::record::{Controller, Timings};
-use super::{Phase, Plant, Simulation, Vision};
+use super::Simulation;
+use super::plant::Plant;
+use super::sense::{Sensing, Vision};
+use super::target::Target;
 use crate::camera::{Marker, Pinhole};
-use crate::demonstration::{Demonstration, DemonstrationError, SamplingError};
-use crate::dmp::{self, FitError, Weights};
-use crate::faults::Faults;
 use crate::features;
-use crate::handover::Handover;
-use crate::ibvs::{FeatureRateEstimator, Ibvs};
-use crate::pose::placed;
-use crate::scene::{FeatureSource, PlantKind, Scene, Search};
-use crate::state;
-use crate::supervisor::Supervisor;
-use crate::twist::TwistIntegrator;
+use crate::scene::{FeatureSource, Scene, Search};
 use crate::vision::render::Degradation;
 use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, Track, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
-use crate::world::free_camera::FreeCamera;
+use dmp_ibvs_control::controller::{Controller, Goal, Params, SwitchedController};
+use dmp_ibvs_control::demonstration::{Demonstration, DemonstrationError, SamplingError};
+use dmp_ibvs_control::dmp::{FitError, Weights};
+use dmp_ibvs_control::pose::placed;
 use nalgebra::{Isometry3, Vector3};
+
+/// What part of a run's set-up failed: the kind of a [`SetupError`].
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SetupFailure {
+    /// The arm could not be built.
+    Arm,
+    /// The demonstration could not be read.
+    Demonstration,
+    /// No demonstration can be generated at this duration and rate.
+    Sampling,
+    /// The DMP could not be fitted.
+    Fit,
+    /// OpenCV could not build the renderer or the detector.
+    Vision,
+}
+
+impl From<&SetupError> for SetupFailure {
+    fn from(error: &SetupError) -> Self {
+        match error {
+            SetupError::Arm(_) => SetupFailure::Arm,
+            SetupError::Demonstration(_) => SetupFailure::Demonstration,
+            SetupError::Sampling(_) => SetupFailure::Sampling,
+            SetupError::Fit { .. } => SetupFailure::Fit,
+            SetupError::Vision(_) => SetupFailure::Vision,
+        }
+    }
+}
 
 /// A scene that cannot be simulated.
 #[derive(Debug, thiserror::Error)]
@@ -99,107 +125,99 @@ pub fn demonstration_for(
 }
 
 impl Simulation {
-    /// Build the world, fit the DMP to the scene's demonstration and record `s_i^*` at the goal.
-    pub fn new(scene: Scene) -> Result<Self, SetupError> {
+    /// Build the world, fit the DMP to the scene's demonstration and record `s_i^*` at the goal;
+    /// `controller` runs (the switched system or a baseline).
+    pub fn new(scene: Scene, controller: Controller) -> Result<Self, SetupError> {
         let demonstration = Demonstration::read(&scene.dmp.demonstration)?;
-        let weights = dmp::fit(
-            &demonstration,
-            (&scene.dmp).into(),
-            scene.dmp.basis_p,
-            scene.dmp.basis_o,
-        )
-        .map_err(|source| SetupError::Fit {
-            file: scene.dmp.demonstration.display().to_string(),
-            source,
-        })?;
-        Self::with_weights(scene, weights)
+        let weights = scene
+            .dmp
+            .fit(&demonstration)
+            .map_err(|source| SetupError::Fit {
+                file: scene.dmp.demonstration.display().to_string(),
+                source,
+            })?;
+        Self::with_weights(scene, controller, weights)
     }
 
     /// Build with already fitted weights.
-    pub fn with_weights(scene: Scene, weights: Weights) -> Result<Self, SetupError> {
+    pub fn with_weights(
+        scene: Scene,
+        controller: Controller,
+        weights: Weights,
+    ) -> Result<Self, SetupError> {
         // Checks `robot.initial_q` against the joint limits too (a sweep varies it).
-        let mut world = World::new(&scene)?;
+        let world = World::new(&scene)?;
         let pinhole = Pinhole::from(&scene.camera);
         let marker = Marker::from(&scene.marker);
         let world_from_goal = world_from_goal(&scene, &marker);
-        let goal_in_marker = marker_from_goal(&scene);
-        let world_from_dmp_goal = world_from_dmp_goal(&scene, &marker);
         let at_goal = features::project(
             &pinhole,
             &world_from_goal.inverse(),
             &marker.corners_in_world(),
         );
-        let ibvs = Ibvs::new(&scene.ibvs, at_goal.s, at_goal.depths);
-        let arm = world.arm_state();
-        let plant = match scene.robot.kind {
-            PlantKind::Arm => Plant::Arm,
-            PlantKind::FreeCamera => {
-                world.arm_present = false;
-                Plant::FreeCamera {
-                    camera: FreeCamera {
-                        world_from_camera: arm.world_from_camera,
-                    },
-                    at_rest: Box::new(arm.clone()),
-                }
-            }
+        let params = Params {
+            ibvs: scene.ibvs.clone(),
+            supervisor: scene.supervisor.clone(),
+            handover: scene.handover.clone(),
+            phase: scene.dmp.phase,
+            epsilon_2: scene.dmp.epsilon_2,
+            focal_px: pinhole.fx,
+            controller,
         };
-        let measurement = features::measure(&world, &pinhole, &marker, &arm.world_from_camera);
-        let vision = match scene.features {
-            FeatureSource::Projected => None,
-            FeatureSource::Detected => {
-                let v = &scene.vision;
-                let detector = Detector::new(&pinhole, &marker, v.distortion, v.corner_refinement)?;
-                let gates = TrustGates::new(
-                    &v.trust,
-                    &pinhole,
-                    &marker,
-                    detector.dictionary(),
-                    v.distortion,
-                    detector.subpix_window(),
-                )?;
-                let degradation = Degradation {
-                    noise_sigma: v.noise_sigma,
-                    blur_sigma: v.blur_sigma,
-                    brightness: v.brightness,
-                    distortion: v.distortion,
-                    seed: v.seed,
-                };
-                let renderer =
-                    Renderer::new(&pinhole, &marker, detector.dictionary(), degradation)?;
-                Some(Vision {
-                    renderer,
-                    detector,
-                    gates,
-                    track: (v.search == Search::Track).then(|| Track::new(v.find_scale)),
-                })
-            }
+        let goal = Goal {
+            s_star: at_goal.s,
+            z_star: at_goal.depths,
         };
+        let plant = Plant::new(&scene, world);
+        let start = plant.read();
+        let measurement =
+            features::measure(plant.world(), &pinhole, &marker, &start.world_from_camera);
+        let sensing = Sensing::new(&scene, pinhole, vision(&scene, &pinhole)?, measurement);
         Ok(Self {
-            timings: Timings::default(),
-            vision,
-            p_d: state::dmp_lyapunov_matrix(&weights.gains, scene.dmp.epsilon_2),
-            rate_estimator: FeatureRateEstimator::new(&scene.ibvs, pinhole.fx),
-            faults: Faults::new(&scene.faults),
-            handover: Handover::new(&scene.handover),
-            supervisor: Supervisor::new(&scene.supervisor),
-            integrator: TwistIntegrator::default(),
-            phase: Phase { z_p: 1.0, z_o: 1.0 },
-            measurement,
-            step: 0,
-            frames_taken: 0,
-            frames_missing: 0,
-            previous_mode: None,
-            controller: Controller::Switched,
-            scene,
-            world,
+            target: Target {
+                world_from_dmp_goal: world_from_dmp_goal(&scene, &marker),
+                marker_from_goal: marker_from_goal(&scene),
+                marker,
+            },
+            controller: SwitchedController::new(params, weights, goal),
             plant,
-            pinhole,
-            marker,
-            world_from_goal,
-            marker_from_goal: goal_in_marker,
-            world_from_dmp_goal,
-            ibvs,
-            weights,
+            sensing,
+            step: 0,
+            control_time: std::time::Duration::ZERO,
+            scene,
         })
     }
+}
+
+/// The renderer, detector and trust gates of the `detected` feature source (none for
+/// `projected`).
+fn vision(scene: &Scene, pinhole: &Pinhole) -> Result<Option<Vision>, VisionError> {
+    if scene.features == FeatureSource::Projected {
+        return Ok(None);
+    }
+    let marker = Marker::from(&scene.marker);
+    let v = &scene.vision;
+    let detector = Detector::new(pinhole, &marker, v.distortion, v.corner_refinement)?;
+    let gates = TrustGates::new(
+        &v.trust,
+        pinhole,
+        &marker,
+        detector.dictionary(),
+        v.distortion,
+        detector.subpix_window(),
+    )?;
+    let degradation = Degradation {
+        noise_sigma: v.noise_sigma,
+        blur_sigma: v.blur_sigma,
+        brightness: v.brightness,
+        distortion: v.distortion,
+        seed: v.seed,
+    };
+    let renderer = Renderer::new(pinhole, &marker, detector.dictionary(), degradation)?;
+    Ok(Some(Vision {
+        renderer,
+        detector,
+        gates,
+        track: (v.search == Search::Track).then(|| Track::new(v.find_scale)),
+    }))
 }

@@ -1,12 +1,11 @@
 //! Gains and thresholds changed while the loop runs (the workbench's sliders), and what a
 //! person does to the scene: a sheet held over the marker, the marker nudged.
 
-use super::Simulation;
-use crate::demonstration::Demonstration;
-use crate::dmp::{self, Gains};
+use super::{SetupError, Simulation};
 use crate::scene::{self, DmpSpec, Invalid, Occluder, Scene};
-use crate::state;
-use crate::twist;
+use dmp_ibvs_control::controller::{Controller, Tuning};
+use dmp_ibvs_control::demonstration::{Demonstration, DemonstrationError};
+use dmp_ibvs_control::dmp::FitError;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use std::ops::RangeInclusive;
 
@@ -17,11 +16,16 @@ pub const HAND_SHEET: &str = "hand_sheet";
 const SHEET_HEIGHT: f64 = 0.05;
 
 /// A gain or threshold that can change while the loop runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, strum::EnumIter, strum::IntoStaticStr,
+)]
+#[strum(serialize_all = "snake_case")]
 pub enum Gain {
     /// k_p of (eq:IBVS_control).
+    #[strum(serialize = "k_p")]
     KP,
     /// k_v of (eq:IBVS_control).
+    #[strum(serialize = "k_v")]
     KV,
     /// α_v of (eq:DMP_pos).
     AlphaV,
@@ -41,66 +45,59 @@ pub enum Gain {
     TauA,
 }
 
+/// What the workbench knows of a gain: its symbol, its scene key and its slider's range.
+struct GainSpec {
+    symbol: &'static str,
+    scene_key: &'static str,
+    range: RangeInclusive<f64>,
+}
+
 impl Gain {
     /// Every gain, in the panel's order.
-    pub const ALL: [Gain; 10] = [
-        Gain::KP,
-        Gain::KV,
-        Gain::AlphaV,
-        Gain::BetaV,
-        Gain::AlphaW,
-        Gain::BetaW,
-        Gain::Tau,
-        Gain::IotaUpperX,
-        Gain::IotaUpperY,
-        Gain::TauA,
-    ];
+    pub fn all() -> impl Iterator<Item = Gain> {
+        <Gain as strum::IntoEnumIterator>::iter()
+    }
+
+    /// The one table of the gains' names and ranges (both ῑ components share
+    /// `supervisor.iota_upper`).
+    fn spec(self) -> GainSpec {
+        let (symbol, scene_key, range) = match self {
+            Gain::KP => ("k_p", "ibvs.k_p", 0.0..=20.0),
+            Gain::KV => ("k_v", "ibvs.k_v", 0.0..=20.0),
+            Gain::AlphaV => ("α_v", "dmp.alpha_v", 0.1..=400.0),
+            Gain::BetaV => ("β_v", "dmp.beta_v", 0.1..=100.0),
+            Gain::AlphaW => ("α_ω", "dmp.alpha_w", 0.1..=400.0),
+            Gain::BetaW => ("β_ω", "dmp.beta_w", 0.1..=100.0),
+            Gain::Tau => ("τ", "dmp.tau", 0.5..=60.0),
+            Gain::IotaUpperX => ("ῑ_x", "supervisor.iota_upper", 0.01..=2.0),
+            Gain::IotaUpperY => ("ῑ_y", "supervisor.iota_upper", 0.01..=2.0),
+            Gain::TauA => ("τ_a", "supervisor.tau_a", 0.0..=60.0),
+        };
+        GainSpec {
+            symbol,
+            scene_key,
+            range,
+        }
+    }
 
     /// The paper's symbol.
     pub fn symbol(self) -> &'static str {
-        match self {
-            Gain::KP => "k_p",
-            Gain::KV => "k_v",
-            Gain::AlphaV => "α_v",
-            Gain::BetaV => "β_v",
-            Gain::AlphaW => "α_ω",
-            Gain::BetaW => "β_ω",
-            Gain::Tau => "τ",
-            Gain::IotaUpperX => "ῑ_x",
-            Gain::IotaUpperY => "ῑ_y",
-            Gain::TauA => "τ_a",
-        }
+        self.spec().symbol
     }
 
-    /// A name fit for an entity path.
+    /// A name fit for an entity path (`signals/ui/<key>`).
     pub fn key(self) -> &'static str {
-        match self {
-            Gain::KP => "k_p",
-            Gain::KV => "k_v",
-            Gain::AlphaV => "alpha_v",
-            Gain::BetaV => "beta_v",
-            Gain::AlphaW => "alpha_w",
-            Gain::BetaW => "beta_w",
-            Gain::Tau => "tau",
-            Gain::IotaUpperX => "iota_upper_x",
-            Gain::IotaUpperY => "iota_upper_y",
-            Gain::TauA => "tau_a",
-        }
+        self.into()
     }
 
-    /// Its key in a scene file (both ῑ components share `supervisor.iota_upper`).
+    /// Its key in a scene file.
     pub fn scene_key(self) -> &'static str {
-        match self {
-            Gain::KP => "ibvs.k_p",
-            Gain::KV => "ibvs.k_v",
-            Gain::AlphaV => "dmp.alpha_v",
-            Gain::BetaV => "dmp.beta_v",
-            Gain::AlphaW => "dmp.alpha_w",
-            Gain::BetaW => "dmp.beta_w",
-            Gain::Tau => "dmp.tau",
-            Gain::IotaUpperX | Gain::IotaUpperY => "supervisor.iota_upper",
-            Gain::TauA => "supervisor.tau_a",
-        }
+        self.spec().scene_key
+    }
+
+    /// The slider's range.
+    pub fn range(self) -> RangeInclusive<f64> {
+        self.spec().range
     }
 
     /// What scene validation demands of this value in `scene`, by the very checks it runs:
@@ -121,23 +118,31 @@ impl Gain {
             None => Ok(()),
         }
     }
-
-    /// The slider's range.
-    pub fn range(self) -> RangeInclusive<f64> {
-        match self {
-            Gain::KP | Gain::KV => 0.0..=20.0,
-            Gain::AlphaV | Gain::AlphaW => 0.1..=400.0,
-            Gain::BetaV | Gain::BetaW => 0.1..=100.0,
-            Gain::Tau => 0.5..=60.0,
-            Gain::IotaUpperX | Gain::IotaUpperY => 0.01..=2.0,
-            Gain::TauA => 0.0..=60.0,
-        }
-    }
 }
 
-/// A gain that could not be applied.
+/// What a person changes in a running simulation, from the next step on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Change {
+    /// A gain or threshold.
+    Gain(Gain, f64),
+    /// Hold the hand-held sheet over the marker where it is now (`true`), or take it away (see
+    /// [`with_hand_sheet`]).
+    Cover(bool),
+    /// Move the marker by `(dx, dy)` metres along world x, y and turn it by `yaw` radians about
+    /// its normal. The goal c* moves and turns with it; the DMP is not told.
+    NudgeMarker {
+        /// Along world x, metres.
+        dx: f64,
+        /// Along world y, metres.
+        dy: f64,
+        /// About the marker's normal, radians.
+        yaw: f64,
+    },
+}
+
+/// A change that could not be applied; nothing changed.
 #[derive(Debug, thiserror::Error)]
-pub enum TuningError {
+pub enum ChangeError {
     /// Refused by the check scene validation makes of the same key (the same message).
     #[error(transparent)]
     Invalid(#[from] Invalid),
@@ -153,16 +158,31 @@ pub enum TuningError {
         /// Upper bound.
         upper: f64,
     },
+    /// The demonstration could not be read again to refit the DMP with the new gains.
+    #[error("refitting the DMP with {symbol} = {value}")]
+    Demonstration {
+        /// The gain's symbol.
+        symbol: &'static str,
+        /// The value asked for.
+        value: f64,
+        /// Why.
+        #[source]
+        source: DemonstrationError,
+    },
     /// The DMP could not be refitted with the new gains.
-    #[error("refitting the DMP with {symbol} = {value}: {message}")]
+    #[error("refitting the DMP with {symbol} = {value}")]
     Refit {
         /// The gain's symbol.
         symbol: &'static str,
         /// The value asked for.
         value: f64,
         /// Why.
-        message: String,
+        #[source]
+        source: FitError,
     },
+    /// The scene has no hand-held sheet to hold.
+    #[error("this scene has no hand-held sheet")]
+    NoSheet,
 }
 
 /// The scene with the hand-held sheet added, absent until [`Simulation::cover_marker`]: an A4
@@ -180,13 +200,22 @@ pub fn with_hand_sheet(mut scene: Scene) -> Scene {
 }
 
 impl Simulation {
+    /// A simulation a person works in: the scene with the hand-held sheet (see
+    /// [`with_hand_sheet`]) and a marker that may be nudged (its pose is logged every step).
+    pub fn interactive(scene: Scene, controller: Controller) -> Result<Self, SetupError> {
+        let mut sim = Self::new(with_hand_sheet(scene), controller)?;
+        sim.target.marker.movable = true;
+        Ok(sim)
+    }
+
     /// The current value of a gain.
     pub fn gain(&self, gain: Gain) -> f64 {
-        let g = &self.weights.gains;
-        let iota = self.scene.supervisor.iota_upper;
+        let c = &self.controller;
+        let g = &c.weights().gains;
+        let iota = c.params().supervisor.iota_upper;
         match gain {
-            Gain::KP => self.ibvs.k_p,
-            Gain::KV => self.ibvs.k_v,
+            Gain::KP => c.ibvs().k_p,
+            Gain::KV => c.ibvs().k_v,
             Gain::AlphaV => g.alpha_v,
             Gain::BetaV => g.beta_v,
             Gain::AlphaW => g.alpha_w,
@@ -194,47 +223,62 @@ impl Simulation {
             Gain::Tau => g.tau,
             Gain::IotaUpperX => iota[0],
             Gain::IotaUpperY => iota[1],
-            Gain::TauA => self.supervisor.tau_a,
+            Gain::TauA => c.supervisor().tau_a,
         }
     }
 
-    /// Change a gain from the next step on. A DMP gain refits the weights to the scene's
-    /// demonstration (eq:Optimization depends on the gains) and recomputes P_d of
-    /// (eq:DMP_Lyapunov); nothing changes when that fails. A value a scene file may not hold
-    /// is refused with scene validation's message ([`Gain::validate`]), then one outside the
-    /// slider's range.
-    pub fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), TuningError> {
+    /// Apply what a person changes, from the next step on; on an error nothing changed.
+    pub fn apply(&mut self, change: Change) -> Result<(), ChangeError> {
+        match change {
+            Change::Gain(gain, value) => self.set_gain(gain, value),
+            Change::Cover(covered) => self.cover_marker(covered),
+            Change::NudgeMarker { dx, dy, yaw } => {
+                self.nudge_marker(dx, dy, yaw);
+                Ok(())
+            }
+        }
+    }
+
+    /// A gain changed. A DMP gain refits the weights to the scene's demonstration
+    /// (eq:Optimization depends on the gains), which recomputes P_d of (eq:DMP_Lyapunov). A
+    /// value a scene file may not hold is refused with scene validation's message
+    /// ([`Gain::validate`]), then one outside the slider's range.
+    fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), ChangeError> {
         gain.validate(value, &self.scene)?;
         let range = gain.range();
         if !range.contains(&value) {
-            return Err(TuningError::OutOfRange {
+            return Err(ChangeError::OutOfRange {
                 symbol: gain.symbol(),
                 value,
                 lower: *range.start(),
                 upper: *range.end(),
             });
         }
-        match gain {
+        let s = &mut self.scene;
+        let tuning = match gain {
             Gain::KP => {
-                self.ibvs.k_p = value;
-                self.scene.ibvs.k_p = value;
+                s.ibvs.k_p = value;
+                Tuning::KP(value)
             }
             Gain::KV => {
-                self.ibvs.k_v = value;
-                self.scene.ibvs.k_v = value;
+                s.ibvs.k_v = value;
+                Tuning::KV(value)
             }
-            Gain::IotaUpperX => self.scene.supervisor.iota_upper[0] = value,
-            Gain::IotaUpperY => self.scene.supervisor.iota_upper[1] = value,
+            Gain::IotaUpperX | Gain::IotaUpperY => {
+                s.supervisor.iota_upper[usize::from(gain == Gain::IotaUpperY)] = value;
+                Tuning::IotaUpper(s.supervisor.iota_upper)
+            }
             Gain::TauA => {
-                self.supervisor.tau_a = value;
-                self.scene.supervisor.tau_a = Some(value);
+                s.supervisor.tau_a = Some(value);
+                Tuning::TauA(value)
             }
             Gain::AlphaV => return self.refit(gain, value, |d| d.alpha_v = value),
             Gain::BetaV => return self.refit(gain, value, |d| d.beta_v = value),
             Gain::AlphaW => return self.refit(gain, value, |d| d.alpha_w = value),
             Gain::BetaW => return self.refit(gain, value, |d| d.beta_w = value),
             Gain::Tau => return self.refit(gain, value, |d| d.tau = value),
-        }
+        };
+        self.controller.retune(tuning);
         Ok(())
     }
 
@@ -245,54 +289,64 @@ impl Simulation {
         gain: Gain,
         value: f64,
         set: impl FnOnce(&mut DmpSpec),
-    ) -> Result<(), TuningError> {
+    ) -> Result<(), ChangeError> {
         let mut spec = self.scene.dmp.clone();
         set(&mut spec);
-        let gains = Gains::from(&spec);
-        let refit_error = |message: String| TuningError::Refit {
-            symbol: gain.symbol(),
-            value,
-            message,
-        };
-        let demonstration =
-            Demonstration::read(&spec.demonstration).map_err(|e| refit_error(e.to_string()))?;
-        self.weights = dmp::fit(&demonstration, gains.clone(), spec.basis_p, spec.basis_o)
-            .map_err(|e| refit_error(e.to_string()))?;
-        self.p_d = state::dmp_lyapunov_matrix(&gains, spec.epsilon_2);
+        let (symbol, value) = (gain.symbol(), value);
+        let demonstration = Demonstration::read(&spec.demonstration).map_err(|source| {
+            ChangeError::Demonstration {
+                symbol,
+                value,
+                source,
+            }
+        })?;
+        let weights = spec
+            .fit(&demonstration)
+            .map_err(|source| ChangeError::Refit {
+                symbol,
+                value,
+                source,
+            })?;
+        self.controller.retune(Tuning::Weights(Box::new(weights)));
         self.scene.dmp = spec;
         Ok(())
     }
 
-    /// Hold the hand-held sheet over the marker where it is now, or take it away, from the next
-    /// step on. Returns whether the scene has the sheet (see [`with_hand_sheet`]).
-    pub fn cover_marker(&mut self, covered: bool) -> bool {
-        let world_from_marker = self.marker.world_from_marker_at(self.world.time);
+    /// Hold the hand-held sheet over the marker where it is now, or take it away.
+    fn cover_marker(&mut self, covered: bool) -> Result<(), ChangeError> {
+        let world_from_marker = self.target.marker.world_from_marker_at(self.time());
         let world_from_sheet =
             world_from_marker * Isometry3::from(Translation3::new(0.0, 0.0, SHEET_HEIGHT));
-        self.world
-            .hold_occluder(HAND_SHEET, &world_from_sheet, covered)
+        let held = self
+            .plant
+            .world_mut()
+            .hold_occluder(HAND_SHEET, &world_from_sheet, covered);
+        if held {
+            Ok(())
+        } else {
+            Err(ChangeError::NoSheet)
+        }
     }
 
     /// Move the marker by `(dx, dy)` metres along world x, y and turn it by `yaw` radians about
-    /// its normal, from the next step on. The goal c* moves and turns with it; the DMP is not
-    /// told. The loop's one state kept in c*, the integrated twist ξ_{c*} (see [`crate::twist`]),
-    /// is re-expressed in the new c*, so the camera's twist in world (and in the camera frame)
-    /// goes on where it was instead of turning with the marker.
-    pub fn nudge_marker(&mut self, dx: f64, dy: f64, yaw: f64) {
-        let world_from_old_goal = self.world_from_goal;
-        self.marker.nudge(dx, dy, yaw);
-        self.world_from_goal =
-            self.marker.world_from_marker_at(self.world.time) * self.marker_from_goal;
+    /// its normal. The loop's one state kept in c*, the twist ξ_{c*} (see
+    /// [`dmp_ibvs_control::twist`]), is re-expressed in the new c*, so the camera's twist in
+    /// world (and in the camera frame) goes on where it was instead of turning with the marker.
+    fn nudge_marker(&mut self, dx: f64, dy: f64, yaw: f64) {
+        let t = self.time();
+        let world_from_old_goal = self.target.world_from_goal(t);
+        self.target.marker.nudge(dx, dy, yaw);
+        let world_from_goal = self.target.world_from_goal(t);
         let new_goal_from_old_goal =
-            self.world_from_goal.rotation.inverse() * world_from_old_goal.rotation;
-        self.integrator.xi_goal =
-            twist::rotate_twist(&new_goal_from_old_goal, &self.integrator.xi_goal);
+            world_from_goal.rotation.inverse() * world_from_old_goal.rotation;
+        self.plant.turn_goal(&new_goal_from_old_goal);
     }
 
     /// Where the marker is now, world frame, metres.
     pub fn marker_position(&self) -> Vector3<f64> {
-        self.marker
-            .world_from_marker_at(self.world.time)
+        self.target
+            .marker
+            .world_from_marker_at(self.time())
             .translation
             .vector
     }
@@ -345,7 +399,7 @@ mod tests {
             .unwrap_or_else(|| panic!("{} = {value}: the scene loader accepts it", gain.symbol()));
         let before = sim.gain(gain);
         let refused = sim
-            .set_gain(gain, value)
+            .apply(Change::Gain(gain, value))
             .err()
             .unwrap_or_else(|| panic!("{} = {value}: set_gain accepts it", gain.symbol()));
         let (loaded, refused) = (loaded.to_string(), refused.to_string());
@@ -364,8 +418,8 @@ mod tests {
     #[test]
     fn set_gain_refuses_what_scene_validation_refuses_with_the_same_message() {
         let scene = scene::load(Path::new(EXP1)).expect("exp1.toml");
-        let mut sim = Simulation::new(scene).expect("simulation");
-        for gain in Gain::ALL {
+        let mut sim = Simulation::new(scene, Controller::Switched).expect("simulation");
+        for gain in Gain::all() {
             for value in [0.0, -1.0, f64::NAN] {
                 let text = scene_text(&sim, gain, value, &[]);
                 both_refuse(&mut sim, gain, value, &text);
@@ -378,14 +432,14 @@ mod tests {
         let lower = [0.02, 0.03];
         let mut scene = scene::load(Path::new(EXP1)).expect("exp1.toml");
         scene.supervisor.iota_lower = Some(lower);
-        let mut sim = Simulation::new(scene).expect("simulation");
+        let mut sim = Simulation::new(scene, Controller::Switched).expect("simulation");
         let extra = [("iota_lower", toml::Value::from(lower.to_vec()))];
         for (gain, value) in [(Gain::IotaUpperX, 0.015), (Gain::IotaUpperY, 0.03)] {
             let text = scene_text(&sim, gain, value, &extra);
             both_refuse(&mut sim, gain, value, &text);
         }
         assert!(
-            sim.set_gain(Gain::IotaUpperX, 0.05).is_ok(),
+            sim.apply(Change::Gain(Gain::IotaUpperX, 0.05)).is_ok(),
             "above ι̲ is fine"
         );
     }

@@ -20,7 +20,7 @@ const COLORS: [RGBColor; 8] = [
 ];
 
 type Panel<'a> = DrawingArea<SVGBackend<'a>, Shift>;
-type PlotResult = Result<(), Box<dyn std::error::Error>>;
+type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 /// Contiguous runs of `Some` samples, as (t, value) polylines.
 fn segments(t: &[f64], values: &[Option<f64>]) -> Vec<Vec<(f64, f64)>> {

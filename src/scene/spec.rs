@@ -1,5 +1,10 @@
 //! The scene schema: one struct per TOML table, with defaults from the paper where it gives them.
 
+use dmp_ibvs_control::demonstration::Demonstration;
+use dmp_ibvs_control::dmp::{self, DmpPhase, FitError, Gains, Weights};
+use dmp_ibvs_control::handover::HandoverSpec;
+use dmp_ibvs_control::ibvs::IbvsSpec;
+use dmp_ibvs_control::supervisor::SupervisorSpec;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -58,17 +63,6 @@ pub struct Scene {
     /// Hand-over options beyond the paper (off by default).
     #[serde(default)]
     pub handover: HandoverSpec,
-}
-
-/// Hand-over options beyond the paper (see `handover.rs`); the defaults are Algorithm 1 as
-/// printed.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct HandoverSpec {
-    /// Features must stay usable this long before the supervisor sees them usable, seconds.
-    pub usable_dwell: f64,
-    /// Bound on the twist the DMP inherits from IBVS, [linear m/s, angular rad/s].
-    pub max_twist: Option<[f64; 2]>,
 }
 
 /// The feature source.
@@ -292,12 +286,12 @@ impl Robot {
             0.0,
             self.base_height.unwrap_or(DEFAULT_BASE_HEIGHT),
         ]);
-        crate::pose::placed(position, self.base_rpy)
+        dmp_ibvs_control::pose::placed(position, self.base_rpy)
     }
 
     /// The camera's optical frame in `camera_link`'s frame.
     pub fn link_from_camera(&self) -> nalgebra::Isometry3<f64> {
-        crate::pose::placed(self.camera_position, self.camera_rpy)
+        dmp_ibvs_control::pose::placed(self.camera_position, self.camera_rpy)
     }
 }
 
@@ -421,22 +415,6 @@ pub struct Occluder {
     pub windows: Vec<[f64; 2]>,
 }
 
-/// How the DMP's canonical systems (eq:Canonical System) run while IBVS is active.
-///
-/// The paper sets `z(t0) = 1` at the DMP's activation `t0` for its analysis (Assumption 4),
-/// which read literally restarts the phase at every DMP activation; an implementation may as
-/// well keep one phase for the whole run. Both readings are offered.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DmpPhase {
-    /// `z` decays with run time, whichever controller is active.
-    Continuous,
-    /// `z` is held while IBVS is active and resumes where it stopped.
-    Paused,
-    /// `z` is reset to 1 at every DMP activation (the paper's `z(t0) = 1` read literally).
-    Restart,
-}
-
 /// DMP parameters (paper: Experiment 1).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -486,6 +464,26 @@ pub struct DmpSpec {
     pub trained_marker_rpy: Option<[f64; 3]>,
 }
 
+impl DmpSpec {
+    /// The DMP's gains.
+    pub fn gains(&self) -> Gains {
+        Gains {
+            alpha_v: self.alpha_v,
+            beta_v: self.beta_v,
+            alpha_w: self.alpha_w,
+            beta_w: self.beta_w,
+            alpha_zp: self.alpha_zp,
+            alpha_zo: self.alpha_zo,
+            tau: self.tau,
+        }
+    }
+
+    /// Fit the weights (eq:Optimization) to `demonstration` with these gains and basis counts.
+    pub fn fit(&self, demonstration: &Demonstration) -> Result<Weights, FitError> {
+        dmp::fit(demonstration, self.gains(), self.basis_p, self.basis_o)
+    }
+}
+
 fn d_alpha_v() -> f64 {
     140.0
 }
@@ -509,108 +507,6 @@ fn d_basis() -> usize {
 }
 fn d_phase() -> DmpPhase {
     DmpPhase::Continuous
-}
-
-/// How ė̂_i of Eq. (eq:IBVS_control) is obtained (the Remark after Assumption 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FeatureRate {
-    /// Finite difference of successive camera frames, low-pass filtered.
-    FiniteDifference,
-    /// `L̂_i ξ_c` from the interaction matrix and the commanded camera twist.
-    Model,
-    /// A Kalman filter on `e_i` predicting with `L̂_i ξ_c` plus an estimated bias.
-    Kalman,
-}
-
-/// IBVS parameters (paper: k_p = 5, k_v = 10).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct IbvsSpec {
-    /// k_p.
-    pub k_p: f64,
-    /// k_v.
-    pub k_v: f64,
-    /// Source of ė̂_i.
-    pub feature_rate: FeatureRate,
-    /// Time constant of the first-order filter on the finite difference, seconds.
-    pub rate_filter: f64,
-    /// ε_1 of Q in (eq:IBVS_Lyapunov).
-    pub epsilon_1: f64,
-    /// Feed the Kalman estimator's filtered `ê_i` to (eq:IBVS_control) instead of the measured
-    /// `e_i` (the features measured through the filter; `false` is the paper's law literally).
-    pub filtered_error: bool,
-    /// σ of the corner measurements the Kalman estimator assumes, pixels.
-    pub kalman_measurement_px: f64,
-    /// σ of the Kalman estimator's bias random walk, (1/s)/√s in normalised coordinates.
-    pub kalman_rate_noise: f64,
-}
-
-impl Default for IbvsSpec {
-    fn default() -> Self {
-        Self {
-            k_p: 5.0,
-            k_v: 10.0,
-            feature_rate: FeatureRate::Kalman,
-            rate_filter: 0.05,
-            epsilon_1: 1.0,
-            filtered_error: true,
-            kalman_measurement_px: 3.0,
-            kalman_rate_noise: 0.0003,
-        }
-    }
-}
-
-/// How Algorithm 1 counts switches (the paper's printed algorithm and its reported Experiment 2
-/// disagree; see the README).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SupervisorReading {
-    /// Algorithm 1 exactly as printed: N_σ = 0 and t_e = 0 at the start.
-    AsPrinted,
-    /// The initial DMP activation counts as a switch (N_σ starts at 1) and t_e starts at the
-    /// first switch; this reproduces the paper's reported 57.08 s in Experiment 2.
-    InitialSwitch,
-}
-
-/// Algorithm 1's constants.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SupervisorSpec {
-    /// ῑ per corner (x, y), normalised image coordinates; ι̲ = −ῑ unless `iota_lower` is set.
-    pub iota_upper: [f64; 2],
-    /// ι̲ per corner (x, y); defaults to −ῑ.
-    pub iota_lower: Option<[f64; 2]>,
-    /// μ = κ̄ / κ̲ of (eq:Multiple_Lyapunov_Functions).
-    pub mu: f64,
-    /// Decay rate β̲.
-    pub beta: f64,
-    /// ε as a fraction of β̲ (paper: 0.01).
-    pub epsilon_fraction: f64,
-    /// N̄, switches over which the dwell-time condition is enforced.
-    pub n_bar: u32,
-    /// N_0, the chatter bound.
-    pub n_0: u32,
-    /// τ_a set directly, seconds; when absent, τ_a = ln μ / (β̲ − ε) as Algorithm 1 computes it.
-    pub tau_a: Option<f64>,
-    /// How switches are counted.
-    pub reading: SupervisorReading,
-}
-
-impl Default for SupervisorSpec {
-    fn default() -> Self {
-        Self {
-            iota_upper: [0.85, 0.42],
-            iota_lower: None,
-            mu: 10.67,
-            beta: 0.77,
-            epsilon_fraction: 0.01,
-            n_bar: 5,
-            n_0: 2,
-            tau_a: None,
-            reading: SupervisorReading::AsPrinted,
-        }
-    }
 }
 
 /// Damped least-squares parameters.

@@ -4,73 +4,19 @@
 
 use super::spec::{MotionSpec, Scene};
 
-/// A range violation: the key and what is wrong.
-#[derive(Debug, thiserror::Error)]
-#[error("key `{key}`: {message}")]
-pub struct Invalid {
-    /// Dotted key path.
-    pub key: String,
-    /// Explanation.
-    pub message: String,
-}
+pub use dmp_ibvs_control::check::{
+    Invalid, check, check_switch_counts, iota_lower_below_upper, positive,
+};
 
 /// The largest image side a scene may ask for: every camera frame is rendered and searched,
 /// so an unbounded resolution allocates without bound (8192 × 8192 is 64 MB a frame).
 pub const MAX_IMAGE_SIDE: u32 = 8192;
-
-fn check(ok: bool, key: impl Into<String>, message: impl Into<String>) -> Result<(), Invalid> {
-    if ok {
-        Ok(())
-    } else {
-        Err(Invalid {
-            key: key.into(),
-            message: message.into(),
-        })
-    }
-}
-
-/// `value` must be finite and above zero (every gain, time constant and threshold of the
-/// controllers).
-pub fn positive(value: f64, key: &str) -> Result<(), Invalid> {
-    check(
-        value.is_finite() && value > 0.0,
-        key,
-        format!("must be a positive number, got {value}"),
-    )
-}
 
 fn finite(values: &[f64], key: &str) -> Result<(), Invalid> {
     check(
         values.iter().all(|v| v.is_finite()),
         key,
         "must hold finite numbers",
-    )
-}
-
-/// Algorithm 1's counts as the paper sets them: N_0 ≥ 1 (line 1) and N̄ > N_0. With N_0 ≥ N̄ the
-/// compensation `(N_σ − N_0)·τ_a − t_e` set at `N_σ ≥ N̄` (line 20) is never positive, so the
-/// supervisor would never hold the DMP and the dwell-time condition would not be enforced; the
-/// paper's N̄ = 5, N_0 = 2 allow 3·τ_a over N̄ switches. The error names `supervisor.n_0`.
-pub fn check_switch_counts(n_bar: u32, n_0: u32) -> Result<(), Invalid> {
-    if n_0 >= 1 && n_0 < n_bar {
-        Ok(())
-    } else {
-        Err(Invalid {
-            key: "supervisor.n_0".into(),
-            message: format!(
-                "N_0 must be at least 1 and below N̄ (the paper: N̄ = 5, N_0 = 2), got N̄ = {n_bar}, \
-                 N_0 = {n_0}: with N_0 ≥ N̄ the compensation (N_σ − N_0)·τ_a − t_e is never positive"
-            ),
-        })
-    }
-}
-
-/// ι̲ must lie below ῑ element-wise (Algorithm 1's band of usable image errors).
-pub fn iota_lower_below_upper(lower: [f64; 2], upper: [f64; 2]) -> Result<(), Invalid> {
-    check(
-        lower[0] < upper[0] && lower[1] < upper[1],
-        "supervisor.iota_lower",
-        "must be below supervisor.iota_upper element-wise",
     )
 }
 

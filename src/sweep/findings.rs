@@ -2,11 +2,13 @@
 //! times to converge, switch counts, stop reasons), one success figure per controller and
 //! `sweep.rrd`, the camera paths coloured by outcome beside the marker.
 
-use super::outputs::{OutputError, Row, controller_name};
-use crate::closed_loop::Controller;
+use super::outputs::{Ending, OutputError, Row, recording_error};
+use crate::closed_loop::SetupFailure;
 use crate::scene::Scene;
-use crate::theory::{CONDITION_KEYS, Verdict};
+use crate::theory::{ConditionKey, Verdict};
+use dmp_ibvs_control::controller::Controller;
 use plotters::prelude::*;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// 95 % Wilson score interval of `k` successes in `n`.
@@ -30,17 +32,6 @@ fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
     sorted.get(index).copied()
 }
 
-/// The kind of a stop reason, for counting: the text before any parenthesis, without its
-/// numbers (`final ‖e_p‖ > limits.converged_pose_error`).
-fn reason_kind(reason: &str) -> String {
-    let text = reason.split('(').next().unwrap_or(reason);
-    let words: Vec<&str> = text
-        .split_whitespace()
-        .filter(|w| w.trim_end_matches([',', ';', 's']).parse::<f64>().is_err())
-        .collect();
-    words.join(" ").replace(" = ", " ").replace(" =", "")
-}
-
 /// `summary.md`: per controller, the success rate with its 95 % Wilson interval, the median and
 /// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons. Runs
 /// that could not be set up ([`Row::is_set_up_failure`]) are counted in their own column with
@@ -51,21 +42,15 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     );
     let mut reasons = String::new();
     let mut set_up = String::new();
-    for controller in [Controller::Switched, Controller::Dmp, Controller::Ibvs] {
+    for controller in controllers_of(rows) {
         let all: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-        if all.is_empty() {
-            continue;
-        }
         let (failed, mine): (Vec<&Row>, Vec<&Row>) =
             all.iter().partition(|r| r.is_set_up_failure());
-        for (kind, c) in count_kinds(&failed) {
-            set_up.push_str(&format!(
-                "- {}: {c} × {kind}\n",
-                controller_name(controller)
-            ));
+        for line in ending_lines(&failed) {
+            set_up.push_str(&format!("- {controller}: {line}\n"));
         }
         let n = mine.len();
-        let k = mine.iter().filter(|r| r.converged).count();
+        let k = mine.iter().filter(|r| r.converged()).count();
         let (low, high) = wilson(k, n);
         let mut times: Vec<f64> = mine.iter().filter_map(|r| r.time_to_converge).collect();
         times.sort_by(f64::total_cmp);
@@ -74,8 +59,7 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         let show = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.2}"));
         let count = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.0}"));
         out.push_str(&format!(
-            "| {} | {n} | {} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
-            controller_name(controller),
+            "| {controller} | {n} | {} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
             failed.len(),
             100.0 * k as f64 / n.max(1) as f64,
             100.0 * low,
@@ -87,12 +71,9 @@ pub fn summary_markdown(rows: &[Row]) -> String {
             count(quantile(&switches, 0.9)),
             count(quantile(&switches, 1.0)),
         ));
-        let unconverged: Vec<&Row> = mine.iter().copied().filter(|r| !r.converged).collect();
-        for (kind, c) in count_kinds(&unconverged) {
-            reasons.push_str(&format!(
-                "- {}: {c} × {kind}\n",
-                controller_name(controller)
-            ));
+        let unconverged: Vec<&Row> = mine.iter().copied().filter(|r| !r.converged()).collect();
+        for line in ending_lines(&unconverged) {
+            reasons.push_str(&format!("- {controller}: {line}\n"));
         }
     }
     if !reasons.is_empty() {
@@ -107,10 +88,17 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     out
 }
 
+/// The controllers the rows hold, in the summary's order.
+fn controllers_of(rows: &[Row]) -> Vec<Controller> {
+    <Controller as strum::IntoEnumIterator>::iter()
+        .filter(|c| rows.iter().any(|r| r.controller == *c))
+        .collect()
+}
+
 /// Per condition of the paper's theorems and per controller: in how many runs it failed, and
 /// how many of those converged all the same.
 fn theory_markdown(rows: &[Row]) -> String {
-    let controllers: Vec<Controller> = [Controller::Switched, Controller::Dmp, Controller::Ibvs]
+    let controllers: Vec<Controller> = controllers_of(rows)
         .into_iter()
         .filter(|c| {
             rows.iter()
@@ -124,19 +112,19 @@ fn theory_markdown(rows: &[Row]) -> String {
         "\nThe paper's conditions: runs in which each failed (of them, how many converged); n/a = its premise was false or it never applied.\n\n| condition |",
     );
     for c in &controllers {
-        out.push_str(&format!(" {} |", controller_name(*c)));
+        out.push_str(&format!(" {c} |"));
     }
     out.push_str(&format!("\n|---|{}\n", "---|".repeat(controllers.len())));
-    for (k, key) in CONDITION_KEYS.iter().enumerate() {
+    for (k, key) in ConditionKey::all().enumerate() {
         out.push_str(&format!("| `{key}` |"));
         for c in &controllers {
             let runs: Vec<&Row> = rows
                 .iter()
                 .filter(|r| r.controller == *c && r.theory.len() > k)
                 .collect();
-            let verdict = |v: Verdict| runs.iter().filter(move |r| r.theory[k].0 == v);
+            let verdict = |v: Verdict| runs.iter().filter(move |r| r.theory[k].verdict == v);
             let failed = verdict(Verdict::Fails).count();
-            let converged = verdict(Verdict::Fails).filter(|r| r.converged).count();
+            let converged = verdict(Verdict::Fails).filter(|r| r.converged()).count();
             let absent = verdict(Verdict::NotApplicable).count();
             out.push_str(&format!(
                 " {failed} of {} ({converged} converged); n/a {absent} |",
@@ -148,17 +136,58 @@ fn theory_markdown(rows: &[Row]) -> String {
     out
 }
 
-/// The rows' reasons by kind ([`reason_kind`]), in order of first appearance, with counts.
-fn count_kinds(rows: &[&Row]) -> Vec<(String, usize)> {
-    let mut kinds: Vec<(String, usize)> = Vec::new();
-    for r in rows {
-        let kind = reason_kind(&r.reason);
-        match kinds.iter_mut().find(|(k, _)| *k == kind) {
-            Some((_, c)) => *c += 1,
-            None => kinds.push((kind, 1)),
-        }
+/// What a set-up failure of this kind is, for counts of runs.
+fn set_up_failure(kind: SetupFailure) -> &'static str {
+    match kind {
+        SetupFailure::Arm => "the arm could not be built",
+        SetupFailure::Demonstration => "the demonstration could not be read",
+        SetupFailure::Sampling => "no demonstration could be generated",
+        SetupFailure::Fit => "the DMP could not be fitted",
+        SetupFailure::Vision => "OpenCV could not build the renderer or the detector",
     }
+}
+
+/// The rows counted by how they ended, in order of first appearance, each kind with the range
+/// of its number (the time of a stop, the final ‖e_p‖), or the first row's reason where the
+/// kind has no number.
+fn ending_lines(rows: &[&Row]) -> Vec<String> {
+    let mut kinds: BTreeMap<Ending, (usize, Vec<&Row>)> = BTreeMap::new();
+    for (order, row) in rows.iter().enumerate() {
+        kinds
+            .entry(row.ending)
+            .or_insert((order, Vec::new()))
+            .1
+            .push(row);
+    }
+    let mut kinds: Vec<(Ending, (usize, Vec<&Row>))> = kinds.into_iter().collect();
+    kinds.sort_by_key(|(_, (first, _))| *first);
     kinds
+        .into_iter()
+        .map(|(ending, (_, rows))| {
+            let count = rows.len();
+            let first = rows.first().map_or("", |r| r.reason.as_str());
+            let values: Vec<f64> = rows.iter().filter_map(|r| r.value).collect();
+            match ending {
+                Ending::Ran(kind) => format!("{count} × {}", kind.summarize(&values)),
+                Ending::SetUpFailed(kind) => format!(
+                    "{count} × set-up failed, {}: {first}{}",
+                    set_up_failure(kind),
+                    others(count)
+                ),
+                Ending::Failed => {
+                    format!("{count} × failed while running: {first}{}", others(count))
+                }
+            }
+        })
+        .collect()
+}
+
+/// ` (and n more)` after the first of `count` reasons.
+fn others(count: usize) -> String {
+    match count {
+        0 | 1 => String::new(),
+        n => format!(" (and {} more)", n - 1),
+    }
 }
 
 /// The two columns that vary most (largest spread relative to their mean magnitude), if any.
@@ -183,12 +212,12 @@ pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<()
     let dims = most_varied(columns, rows);
     let axis = |r: &Row, k: usize| dims.get(k).map_or(r.run as f64, |&c| r.values[c]);
     let name = |k: usize| dims.get(k).map_or("run", |&c| columns[c].as_str());
-    for controller in [Controller::Switched, Controller::Dmp, Controller::Ibvs] {
+    for controller in controllers_of(rows) {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-        if mine.is_empty() || dims.is_empty() {
+        if dims.is_empty() {
             continue;
         }
-        let file = out.join(format!("success_{}.svg", controller_name(controller)));
+        let file = out.join(format!("success_{controller}.svg"));
         let bounds = |k: usize| {
             let v: Vec<f64> = mine.iter().map(|r| axis(r, k)).collect();
             let (lo, hi) = v
@@ -199,17 +228,13 @@ pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<()
             let pad = ((hi - lo) * 0.05).max(1e-6);
             (lo - pad)..(hi + pad)
         };
-        let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let draw = || -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             let root = SVGBackend::new(&file, (640, 480)).into_drawing_area();
             root.fill(&WHITE)?;
-            let k = mine.iter().filter(|r| r.converged).count();
+            let k = mine.iter().filter(|r| r.converged()).count();
             let mut chart = ChartBuilder::on(&root)
                 .caption(
-                    format!(
-                        "{}: {k} of {} converged (green)",
-                        controller_name(controller),
-                        mine.len()
-                    ),
+                    format!("{controller}: {k} of {} converged (green)", mine.len()),
                     ("sans-serif", 18),
                 )
                 .margin(12)
@@ -222,7 +247,7 @@ pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<()
                 .y_desc(name(1))
                 .draw()?;
             chart.draw_series(mine.iter().map(|r| {
-                let colour = if r.converged {
+                let colour = if r.converged() {
                     RGBColor(30, 160, 60)
                 } else {
                     RGBColor(220, 40, 40)
@@ -232,9 +257,9 @@ pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<()
             root.present()?;
             Ok(())
         };
-        draw().map_err(|e| OutputError::Recording {
+        draw().map_err(|source| OutputError::Recording {
             file: file.clone(),
-            message: e.to_string(),
+            source,
         })?;
     }
     Ok(())
@@ -249,10 +274,7 @@ pub(super) fn recording(
     paths: &[Vec<[f32; 3]>],
 ) -> Result<(), OutputError> {
     let file = out.join("sweep.rrd");
-    let fail = |e: rerun::RecordingStreamError| OutputError::Recording {
-        file: file.clone(),
-        message: e.to_string(),
-    };
+    let fail = |e: rerun::RecordingStreamError| recording_error(&file)(e);
     let rec = rerun::RecordingStreamBuilder::new("dmp-ibvs sweep")
         .save(&file)
         .map_err(fail)?;
@@ -269,7 +291,7 @@ pub(super) fn recording(
     rec.log_static("world/marker", &rerun::LineStrips3D::new([outline]))
         .map_err(fail)?;
     for (row, path) in rows.iter().zip(paths) {
-        let colour = if row.converged {
+        let colour = if row.converged() {
             [30, 160, 60]
         } else {
             [220, 40, 40]
@@ -288,19 +310,18 @@ pub(super) fn recording(
         &rerun::TextDocument::from_markdown(summary_markdown(rows)),
     )
     .map_err(fail)?;
-    rec.flush_blocking().map_err(|e| OutputError::Recording {
-        file: file.clone(),
-        message: e.to_string(),
-    })?;
+    rec.flush_blocking().map_err(recording_error(&file))?;
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::summary::OutcomeKind;
     use crate::sweep::Sample;
+    use crate::theory::Cell;
 
-    fn row(run: usize, converged: bool, reason: &str) -> Row {
+    fn row(run: usize, kind: OutcomeKind, value: f64) -> Row {
         let mut row = Row::new(
             &Sample {
                 run,
@@ -309,7 +330,15 @@ mod tests {
             Controller::Switched,
             &[],
         );
-        row.converged = converged;
+        row.ending = Ending::Ran(kind);
+        row.value = Some(value);
+        row
+    }
+
+    fn set_up_failure(run: usize, reason: &str) -> Row {
+        let mut row = row(run, OutcomeKind::Far, 0.0);
+        row.ending = Ending::SetUpFailed(SetupFailure::Arm);
+        row.value = None;
         row.reason = reason.to_owned();
         row
     }
@@ -318,12 +347,13 @@ mod tests {
     /// failure of the controller in the rate (it used to give 1 of 3, 33.3 %).
     #[test]
     fn set_up_failures_are_counted_apart_from_the_rate() {
-        let mut outside = row(2, false, "");
-        outside.set_up_failed(&"key `robot.initial_q`: joint right_e1 lies outside its limits");
         let rows = [
-            row(0, true, "converged"),
-            row(1, false, "diverged"),
-            outside,
+            row(0, OutcomeKind::Converged, 0.001),
+            row(1, OutcomeKind::Diverged, 3.25),
+            set_up_failure(
+                2,
+                "key `robot.initial_q`: joint right_e1 lies outside its limits",
+            ),
         ];
         let summary = summary_markdown(&rows);
         assert!(
@@ -332,7 +362,31 @@ mod tests {
         );
         assert!(summary.contains("could not be set up"), "{summary}");
         assert!(
-            summary.contains("1 × set-up: key `robot.initial_q`"),
+            summary
+                .contains("1 × set-up failed, the arm could not be built: key `robot.initial_q`"),
+            "{summary}"
+        );
+    }
+
+    /// The runs that did not converge are counted by their outcome's kind, and the line says
+    /// the range of their numbers again (their reasons are never read for it).
+    #[test]
+    fn unconverged_runs_are_counted_by_kind_with_their_numbers() {
+        let rows = [
+            row(0, OutcomeKind::Halted, 14.93),
+            row(1, OutcomeKind::Far, 0.0213),
+            row(2, OutcomeKind::Halted, 0.0),
+            row(3, OutcomeKind::Far, 0.347),
+        ];
+        let summary = summary_markdown(&rows);
+        assert!(
+            summary.contains("- switched: 2 × stopped: IBVS-only: the features are not usable at t = 0.000–14.930 s;"),
+            "{summary}"
+        );
+        assert!(
+            summary.contains(
+                "- switched: 2 × final ‖e_p‖ = 0.0213–0.3470 > limits.converged_pose_error"
+            ),
             "{summary}"
         );
     }
@@ -342,23 +396,22 @@ mod tests {
     #[test]
     fn the_summary_counts_the_runs_in_which_each_condition_failed() {
         let verdicts = |fails: &[usize]| {
-            (0..CONDITION_KEYS.len())
-                .map(|k| {
-                    let v = if fails.contains(&k) {
+            (0..ConditionKey::COUNT)
+                .map(|k| Cell {
+                    verdict: if fails.contains(&k) {
                         Verdict::Fails
                     } else {
                         Verdict::Holds
-                    };
-                    (v, Some(1.0))
+                    },
+                    value: Some(1.0),
                 })
                 .collect::<Vec<_>>()
         };
-        let mut a = row(0, true, "converged");
+        let mut a = row(0, OutcomeKind::Converged, 0.001);
         a.theory = verdicts(&[3]);
-        let mut b = row(1, false, "diverged");
+        let mut b = row(1, OutcomeKind::Diverged, 3.0);
         b.theory = verdicts(&[3, 8]);
-        let mut c = row(2, false, "");
-        c.set_up_failed(&"outside");
+        let c = set_up_failure(2, "outside");
         let summary = summary_markdown(&[a, b, c]);
         assert!(
             summary.contains("| `ibvs_gain_cond` | 2 of 2 (1 converged); n/a 0 |"),

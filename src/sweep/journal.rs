@@ -1,18 +1,19 @@
 //! The record of a sweep while it runs, so that a killed sweep resumes where it stopped
 //! (`sweep --resume`) and shards of different sweeps are not merged: `sweep.json` names the
-//! sweep (its file's contents, seed, runs, shard and the code's version), `journal.txt` holds
-//! every finished run whole: its rows and paths in the lines of `runs.csv` and `paths.csv`,
-//! then an end mark. A kill can tear only the last run's block, which a resume drops.
+//! sweep (its file's contents, seed, runs, shard and the code's version), `journal.csv` holds
+//! `runs.csv`'s header, then every finished run whole: its rows (`R` and the fields of
+//! `runs.csv`), its paths (`P` and those of `paths.csv`), then an end mark (`E` and the run's
+//! index). A kill can tear only the last run's block, which a resume drops.
 
 use super::outputs::{
-    self, FIXED_FIELDS, OutputError, Row, fields_in, io, parse_path, parse_row, path_line, row_line,
+    self, Layout, OutputError, Row, csv_text, io, line_of, parse_path, path_record, row_record,
 };
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 const IDENTITY: &str = "sweep.json";
-const JOURNAL: &str = "journal.txt";
+const JOURNAL: &str = "journal.csv";
 
 /// What makes two sweeps the same sweep.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -110,13 +111,13 @@ pub struct Journal {
 /// A finished run: its rows (one per controller) and their camera paths.
 pub type Finished = Vec<(Row, Vec<[f32; 3]>)>;
 
-/// Open the journal in `out` for the sweep `identity` whose `runs.csv` starts with `header`.
-/// With `resume`, the runs an earlier start finished are returned (and must belong to the same
+/// Open the journal in `out` for the sweep `identity` whose `runs.csv` has `header`. With
+/// `resume`, the runs an earlier start finished are returned (and must belong to the same
 /// sweep); without it the journal starts empty.
 pub fn open(
     out: &Path,
     identity: &Identity,
-    header: &str,
+    header: &[String],
     controllers: usize,
     resume: bool,
 ) -> Result<(Journal, Vec<Finished>), OutputError> {
@@ -142,9 +143,13 @@ pub fn open(
             message: e.to_string(),
         })?,
     )?;
-    let mut text = header.to_owned();
+    let csv_error = |source| OutputError::Csv {
+        file: file.clone(),
+        source,
+    };
+    let mut text = csv_text(header, std::iter::empty::<()>()).map_err(csv_error)?;
     for run in &finished {
-        text.push_str(&block(run));
+        text.push_str(&block(run).map_err(csv_error)?);
     }
     outputs::write_whole(&file, &text)?;
     let writer = std::fs::OpenOptions::new()
@@ -160,24 +165,19 @@ pub fn open(
     ))
 }
 
-/// A run's block: `R` + its rows' lines, `P` + its paths' lines, `E` + its index.
-fn block(run: &Finished) -> String {
-    let mut text = String::new();
-    for (row, _) in run {
-        text.push_str("R ");
-        text.push_str(&row_line(row));
-    }
-    for (row, path) in run {
-        text.push_str("P ");
-        text.push_str(&path_line(row, path));
-    }
+/// A run's block: `R` + its rows, `P` + its paths, `E` + its index.
+fn block(run: &Finished) -> Result<String, csv::Error> {
+    let rows = run.iter().map(|(row, _)| ("R", row_record(row)));
+    let mut text = csv_text(&[], rows)?;
+    let paths = run.iter().map(|(row, path)| ("P", path_record(row, path)));
+    text.push_str(&csv_text(&[], paths)?);
     let index = run.first().map_or(0, |(row, _)| row.run);
-    text.push_str(&format!("E {index}\n"));
-    text
+    text.push_str(&csv_text(&[], [("E", index)])?);
+    Ok(text)
 }
 
 /// The whole blocks of a journal; a torn last block is dropped.
-fn read(file: &Path, header: &str, controllers: usize) -> Result<Vec<Finished>, OutputError> {
+fn read(file: &Path, header: &[String], controllers: usize) -> Result<Vec<Finished>, OutputError> {
     let Ok(text) = std::fs::read_to_string(file) else {
         return Ok(Vec::new());
     };
@@ -186,50 +186,53 @@ fn read(file: &Path, header: &str, controllers: usize) -> Result<Vec<Finished>, 
         line,
         message,
     };
-    let mut lines = text.split_inclusive('\n').enumerate();
-    match lines.next() {
-        Some((_, first)) if first == header => {}
-        // Killed while the header was written: nothing had run.
-        Some((_, first)) if !first.ends_with('\n') => return Ok(Vec::new()),
+    // A torn last line is not a record: only whole lines are read.
+    let whole = &text[..text.rfind('\n').map_or(0, |end| end + 1)];
+    let mut csv = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(whole.as_bytes());
+    let mut records = csv.records();
+    let first = match records.next() {
+        // Killed while the header was written, or before: nothing had run.
         None => return Ok(Vec::new()),
-        Some(_) => {
-            return Err(bad(
-                1,
-                "its header is another sweep's runs.csv header".into(),
-            ));
-        }
+        Some(first) => first.map_err(|e| bad(line_of(e.position()), e.to_string()))?,
+    };
+    if first.iter().ne(header.iter().map(String::as_str)) {
+        return Err(bad(
+            1,
+            "its header is another sweep's runs.csv header".into(),
+        ));
     }
-    let width = fields_in(header);
-    let columns = width - FIXED_FIELDS;
+    let layout = Layout::of(&first).map_err(|m| bad(1, m))?;
     let (mut finished, mut rows, mut paths) = (Vec::new(), Vec::new(), Vec::new());
-    for (i, line) in lines {
-        let n = i + 1;
-        if !line.ends_with('\n') {
-            break;
-        }
-        let line = line.trim_end_matches('\n');
-        if let Some(row) = line.strip_prefix("R ") {
-            rows.push(parse_row(row, width, columns).map_err(|m| bad(n, m))?);
-        } else if let Some(path) = line.strip_prefix("P ") {
-            let row = rows
-                .get(paths.len())
-                .ok_or_else(|| bad(n, "a path before its row".into()))?;
-            paths.push(parse_path(path, row).map_err(|m| bad(n, m))?);
-        } else if line.starts_with("E ") {
-            if rows.len() != controllers || paths.len() != controllers {
-                return Err(bad(
-                    n,
-                    format!("a run with {} rows and {} paths", rows.len(), paths.len()),
-                ));
+    for record in records {
+        let record = record.map_err(|e| bad(line_of(e.position()), e.to_string()))?;
+        let n = line_of(record.position());
+        let rest: csv::StringRecord = record.iter().skip(1).collect();
+        match record.get(0) {
+            Some("R") => rows.push(layout.row(&rest).map_err(|m| bad(n, m))?),
+            Some("P") => {
+                let row = rows
+                    .get(paths.len())
+                    .ok_or_else(|| bad(n, "a path before its row".into()))?;
+                paths.push(parse_path(&rest, row).map_err(|m| bad(n, m))?);
             }
-            finished.push(
-                std::mem::take(&mut rows)
-                    .into_iter()
-                    .zip(std::mem::take(&mut paths))
-                    .collect(),
-            );
-        } else {
-            return Err(bad(n, "not a journal line".into()));
+            Some("E") => {
+                if rows.len() != controllers || paths.len() != controllers {
+                    return Err(bad(
+                        n,
+                        format!("a run with {} rows and {} paths", rows.len(), paths.len()),
+                    ));
+                }
+                finished.push(
+                    std::mem::take(&mut rows)
+                        .into_iter()
+                        .zip(std::mem::take(&mut paths))
+                        .collect(),
+                );
+            }
+            _ => return Err(bad(n, "not a journal line".into())),
         }
     }
     Ok(finished)
@@ -238,12 +241,14 @@ fn read(file: &Path, header: &str, controllers: usize) -> Result<Vec<Finished>, 
 impl Journal {
     /// Append a finished run, whole, in one write.
     pub fn record(&self, run: &Finished) -> Result<(), OutputError> {
+        let text = block(run).map_err(|source| OutputError::Csv {
+            file: self.file.clone(),
+            source,
+        })?;
         let mut writer = self
             .writer
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        writer
-            .write_all(block(run).as_bytes())
-            .map_err(io(&self.file))
+        writer.write_all(text.as_bytes()).map_err(io(&self.file))
     }
 }

@@ -1,14 +1,29 @@
 //! What a sweep writes: `runs.csv` (a row per run and controller), `paths.csv` (the camera's
 //! path of each), and from those the findings ([`super::findings`]). `sweep-merge` reads the
-//! CSVs of several shards back and writes the same outputs.
+//! CSVs of several shards back and writes the same outputs. Both files are read and written
+//! with the `csv` crate and serde, by their header's column names.
 
 use super::findings::{figures, recording, summary_markdown};
 use super::spec::Sample;
-use crate::closed_loop::Controller;
+use crate::closed_loop::{SetupError, SetupFailure};
 use crate::scene::{self, Scene};
-use crate::summary::Summary;
-use crate::theory::{CONDITION_KEYS, Verdict, csv_cell};
+use crate::summary::{OutcomeKind, Summary};
+use crate::theory::{Cell, ConditionKey};
+use dmp_ibvs_control::controller::Controller;
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// How a row's run ended: its outcome, or why it did not run to one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Ending {
+    /// Ran to its outcome.
+    Ran(OutcomeKind),
+    /// The run could not be set up (a start outside the joint limits, a demonstration that
+    /// cannot be generated or fitted): not a controller outcome.
+    SetUpFailed(SetupFailure),
+    /// The run failed while it ran (the renderer or the detector).
+    Failed,
+}
 
 /// One run with one controller.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,23 +34,22 @@ pub struct Row {
     pub controller: Controller,
     /// The varied values (columns of the sweep).
     pub values: Vec<f64>,
-    /// Final ‖e_p‖ within the scene's `limits.converged_pose_error`, run to the end.
-    pub converged: bool,
+    /// How it ended.
+    pub ending: Ending,
+    /// The number the ending turns on (the final ‖e_p‖, or the time of a stop).
+    pub value: Option<f64>,
     /// Final ‖x‖, ‖ρ‖, ‖e_i‖, ‖e_p‖ (mean of the last 5 camera frames).
     pub norms: [Option<f64>; 4],
     /// Switches of σ.
     pub switches: usize,
     /// Time from which ‖e_p‖ stayed within the bound, s (converged runs).
     pub time_to_converge: Option<f64>,
-    /// `converged`, or why not.
+    /// What the ending says, with its numbers, for a person (never read back for meaning).
     pub reason: String,
-    /// Each theory condition's verdict and number, in [`CONDITION_KEYS`]'s order (empty for a
-    /// run that could not be set up).
-    pub theory: Vec<(Verdict, Option<f64>)>,
+    /// Each theory condition's verdict and number, in [`ConditionKey`]'s order (empty for a
+    /// run that did not run).
+    pub theory: Vec<Cell>,
 }
-
-/// The start of the reason of a run that could not be set up.
-pub const SET_UP_PREFIX: &str = "set-up: ";
 
 impl Row {
     /// An empty row for a run (filled by [`Row::fill`], or left with a set-up failure).
@@ -45,7 +59,8 @@ impl Row {
             run: sample.run,
             controller,
             values: sample.values.clone(),
-            converged: false,
+            ending: Ending::Failed,
+            value: None,
             norms: [None; 4],
             switches: 0,
             time_to_converge: None,
@@ -58,65 +73,200 @@ impl Row {
     /// ‖e_p‖ stayed within the bound to the end, if it did.
     pub fn fill(&mut self, summary: &Summary, inside_since: Option<f64>) {
         let n = &summary.final_norms;
-        self.converged = summary.converged;
+        self.ending = Ending::Ran(summary.outcome.into());
+        self.value = summary.outcome.value();
         self.norms = [Some(n.x), n.rho, n.e_i, Some(n.e_p)];
         self.switches = summary.switches.len();
         self.time_to_converge = inside_since.filter(|_| summary.converged);
-        self.reason = if summary.converged {
-            "converged".to_owned()
-        } else {
-            summary.verdict()
-        };
-        self.theory = summary
-            .theory
-            .iter()
-            .map(|c| (c.verdict, c.value))
-            .collect();
+        self.reason = summary.outcome.to_string();
+        self.theory = summary.theory.iter().map(|c| c.cell()).collect();
     }
 
-    /// Mark this row as a run that could not be set up (a start outside the joint limits, a
-    /// demonstration that cannot be generated or fitted): not a controller outcome.
-    pub fn set_up_failed(&mut self, error: &impl std::fmt::Display) {
-        self.converged = false;
-        self.reason = format!("{SET_UP_PREFIX}{error}");
+    /// Mark this row as a run that could not be set up: not a controller outcome.
+    pub fn set_up_failed(&mut self, error: &SetupError) {
+        self.ending = Ending::SetUpFailed(error.into());
+        self.reason = error.to_string();
     }
 
-    /// Whether the run could not be set up (its reason starts with `SET_UP_PREFIX`, `set-up: `); such a
-    /// row is counted apart from the controllers' outcomes.
+    /// Mark this row as a run that failed while it ran.
+    pub fn failed(&mut self, error: &impl fmt::Display) {
+        self.ending = Ending::Failed;
+        self.reason = error.to_string();
+    }
+
+    /// Whether the run converged.
+    pub fn converged(&self) -> bool {
+        self.ending == Ending::Ran(OutcomeKind::Converged)
+    }
+
+    /// Whether the run could not be set up; such a row is counted apart from the controllers'
+    /// outcomes.
     pub fn is_set_up_failure(&self) -> bool {
-        self.reason.starts_with(SET_UP_PREFIX)
+        matches!(self.ending, Ending::SetUpFailed(_))
     }
 
     /// The controller as the sweep file names it.
     pub fn controller_name(&self) -> &'static str {
-        controller_name(self.controller)
+        self.controller.into()
+    }
+
+    /// The row's key columns.
+    fn key(&self) -> Key {
+        Key {
+            run: self.run,
+            controller: self.controller,
+        }
+    }
+
+    /// The row's outcome columns.
+    fn outcomes(&self) -> Outcomes {
+        let [x, rho, e_i, e_p] = self.norms;
+        let (outcome, setup_failure) = match self.ending {
+            Ending::Ran(kind) => (kind.into(), None),
+            Ending::SetUpFailed(failure) => ("set_up_failed", Some(failure)),
+            Ending::Failed => ("failed", None),
+        };
+        Outcomes {
+            outcome: outcome.to_owned(),
+            setup_failure,
+            value: self.value,
+            x,
+            rho,
+            e_i,
+            e_p,
+            switches: self.switches,
+            time_to_converge: self.time_to_converge,
+            reason: self.reason.clone(),
+        }
     }
 }
 
-pub(super) fn controller_name(c: Controller) -> &'static str {
-    match c {
-        Controller::Switched => "switched",
-        Controller::Dmp => "dmp",
-        Controller::Ibvs => "ibvs",
+/// The columns that name a row.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Key {
+    run: usize,
+    controller: Controller,
+}
+
+/// The columns after the varied ones.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Outcomes {
+    /// An [`OutcomeKind`], `set_up_failed` or `failed`.
+    outcome: String,
+    setup_failure: Option<SetupFailure>,
+    value: Option<f64>,
+    x: Option<f64>,
+    rho: Option<f64>,
+    e_i: Option<f64>,
+    e_p: Option<f64>,
+    switches: usize,
+    time_to_converge: Option<f64>,
+    reason: String,
+}
+
+/// [`Outcomes`]' column names, in order.
+const OUTCOME_COLUMNS: [&str; 10] = [
+    "outcome",
+    "setup_failure",
+    "value",
+    "x",
+    "rho",
+    "e_i",
+    "e_p",
+    "switches",
+    "time_to_converge",
+    "reason",
+];
+
+impl Outcomes {
+    fn ending(&self) -> Result<Ending, String> {
+        match (self.outcome.as_str(), self.setup_failure) {
+            ("set_up_failed", Some(failure)) => Ok(Ending::SetUpFailed(failure)),
+            ("set_up_failed", None) => Err("a set-up failure without its `setup_failure`".into()),
+            ("failed", _) => Ok(Ending::Failed),
+            (kind, _) => kind
+                .parse::<OutcomeKind>()
+                .map(Ending::Ran)
+                .map_err(|_| format!("`{kind}` is not an outcome")),
+        }
     }
 }
 
-fn controller_from(name: &str) -> Option<Controller> {
-    [Controller::Switched, Controller::Dmp, Controller::Ibvs]
-        .into_iter()
-        .find(|c| controller_name(*c) == name)
+/// A camera path: the points of `paths.csv`'s `points` column, `x y z;x y z;…`, metres.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Path3(pub Vec<[f32; 3]>);
+
+impl fmt::Display for Path3 {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, p) in self.0.iter().enumerate() {
+            let separator = if k == 0 { "" } else { ";" };
+            write!(f, "{separator}{:.4} {:.4} {:.4}", p[0], p[1], p[2])?;
+        }
+        Ok(())
+    }
+}
+
+impl std::str::FromStr for Path3 {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let mut path = Vec::new();
+        for point in text.split(';').filter(|p| !p.is_empty()) {
+            let xyz: Vec<f32> = point
+                .split(' ')
+                .map(str::parse::<f32>)
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("`{point}` is not a point"))?;
+            let [x, y, z] = xyz[..] else {
+                return Err(format!("`{point}` is not x y z"));
+            };
+            path.push([x, y, z]);
+        }
+        Ok(Path3(path))
+    }
+}
+
+impl serde::Serialize for Path3 {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Path3 {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// A line of `paths.csv`.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct PathLine {
+    run: usize,
+    controller: Controller,
+    points: Path3,
 }
 
 /// An output that could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     /// A file could not be written or read.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot write or read it")]
     Io {
         /// The file.
         file: PathBuf,
         /// Why.
+        #[source]
         source: std::io::Error,
+    },
+    /// A CSV could not be written or read as CSV.
+    #[error("{file}: not CSV")]
+    Csv {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        #[source]
+        source: csv::Error,
     },
     /// A CSV of a shard is not what a sweep writes.
     #[error("{file}:{line}: {message}")]
@@ -129,12 +279,13 @@ pub enum OutputError {
         message: String,
     },
     /// A recording could not be written.
-    #[error("{file}: {message}")]
+    #[error("{file}: cannot write the recording")]
     Recording {
         /// The file.
         file: PathBuf,
         /// Why.
-        message: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The base scene named in `meta.json` cannot be loaded.
     #[error(transparent)]
@@ -147,35 +298,185 @@ pub fn io(file: &Path) -> impl FnOnce(std::io::Error) -> OutputError + use<> {
     move |source| OutputError::Io { file, source }
 }
 
-/// Map a telemetry error on `file`.
-pub fn telemetry(
+/// Map an error writing the recording `file`.
+pub fn recording_error<E: std::error::Error + Send + Sync + 'static>(
     file: &Path,
-) -> impl FnOnce(crate::telemetry::TelemetryError) -> OutputError + use<> {
+) -> impl FnOnce(E) -> OutputError + use<E> {
     let file = file.to_path_buf();
     move |e| OutputError::Recording {
         file,
-        message: e.to_string(),
+        source: Box::new(e),
     }
 }
 
-fn cell(v: Option<f64>) -> String {
-    v.map_or_else(String::new, |v| format!("{v}"))
+/// The header of `runs.csv` for the sweep's varied columns: run and controller, the varied
+/// values, the outcomes, then a `theory_<key>` column per condition of [`ConditionKey`].
+pub fn runs_header(columns: &[String]) -> Vec<String> {
+    ["run", "controller"]
+        .iter()
+        .map(|c| (*c).to_owned())
+        .chain(columns.iter().cloned())
+        .chain(OUTCOME_COLUMNS.iter().map(|c| (*c).to_owned()))
+        .chain(ConditionKey::all().map(|k| format!("theory_{k}")))
+        .collect()
 }
 
-/// Write `runs.csv` and `paths.csv` (and `meta.json`: the base scene, for `sweep-merge`).
+/// A row as `runs.csv` holds it, for a CSV writer's `serialize`: the key, the varied values,
+/// the outcomes and the theory's cells (empty for a run that did not run).
+pub fn row_record(row: &Row) -> impl serde::Serialize + use<> {
+    let theory: Vec<String> = (0..ConditionKey::COUNT)
+        .map(|k| row.theory.get(k).map(Cell::to_string).unwrap_or_default())
+        .collect();
+    (row.key(), row.values.clone(), row.outcomes(), theory)
+}
+
+/// A row's path as `paths.csv` holds it.
+pub fn path_record(row: &Row, path: &[[f32; 3]]) -> impl serde::Serialize + use<> {
+    PathLine {
+        run: row.run,
+        controller: row.controller,
+        points: Path3(path.to_vec()),
+    }
+}
+
+/// The layout of a `runs.csv` header: its varied columns and where the theory's are.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    header: csv::StringRecord,
+    /// The varied columns' names.
+    pub columns: Vec<String>,
+    theory: Vec<Option<usize>>,
+}
+
+impl Layout {
+    /// The layout of `header`, or what is wrong with it.
+    pub fn of(header: &csv::StringRecord) -> Result<Self, String> {
+        let names: Vec<&str> = header.iter().collect();
+        let first_outcome = names.iter().position(|n| *n == OUTCOME_COLUMNS[0]);
+        let (Some(["run", "controller"]), Some(end)) = (names.get(..2), first_outcome) else {
+            return Err("not a sweep's runs.csv header".into());
+        };
+        if !OUTCOME_COLUMNS
+            .iter()
+            .all(|c| names.get(end..).is_some_and(|rest| rest.contains(c)))
+        {
+            return Err("not a sweep's runs.csv header".into());
+        }
+        Ok(Self {
+            columns: names[2..end].iter().map(|n| (*n).to_owned()).collect(),
+            // A `runs.csv` written before the theory's columns has none.
+            theory: ConditionKey::all()
+                .map(|k| {
+                    let name = format!("theory_{k}");
+                    names.iter().position(|n| *n == name)
+                })
+                .collect(),
+            header: header.clone(),
+        })
+    }
+
+    /// A record of this layout as a row.
+    pub fn row(&self, record: &csv::StringRecord) -> Result<Row, String> {
+        if record.len() != self.header.len() {
+            return Err(format!(
+                "{} fields, the header has {}",
+                record.len(),
+                self.header.len()
+            ));
+        }
+        let key: Key = record
+            .deserialize(Some(&self.header))
+            .map_err(|e| e.to_string())?;
+        let outcomes: Outcomes = record
+            .deserialize(Some(&self.header))
+            .map_err(|e| e.to_string())?;
+        let values = (2..2 + self.columns.len())
+            .map(|k| {
+                let text = &record[k];
+                text.parse::<f64>()
+                    .map_err(|_| format!("`{text}` is not a number ({})", self.columns[k - 2]))
+            })
+            .collect::<Result<Vec<f64>, _>>()?;
+        let theory = self
+            .theory
+            .iter()
+            .filter_map(|k| k.map(|k| &record[k]))
+            .filter(|cell| !cell.is_empty())
+            .map(|cell| cell.parse::<Cell>().map_err(|e| e.to_string()))
+            .collect::<Result<_, _>>()?;
+        Ok(Row {
+            run: key.run,
+            controller: key.controller,
+            values,
+            ending: outcomes.ending()?,
+            value: outcomes.value,
+            norms: [outcomes.x, outcomes.rho, outcomes.e_i, outcomes.e_p],
+            switches: outcomes.switches,
+            time_to_converge: outcomes.time_to_converge,
+            reason: outcomes.reason,
+            theory,
+        })
+    }
+}
+
+/// The points of a `paths.csv` record, checked to belong to `row`.
+pub fn parse_path(record: &csv::StringRecord, row: &Row) -> Result<Vec<[f32; 3]>, String> {
+    let line: PathLine = record.deserialize(None).map_err(|e| e.to_string())?;
+    if line.run != row.run || line.controller != row.controller {
+        return Err(format!(
+            "run {} {} does not match runs.csv's row",
+            line.run, line.controller
+        ));
+    }
+    Ok(line.points.0)
+}
+
+/// The 1-based line of a CSV error or record.
+pub fn line_of(position: Option<&csv::Position>) -> usize {
+    position.map_or(0, |p| usize::try_from(p.line()).unwrap_or(usize::MAX))
+}
+
+/// CSV text of `records` after `header` (none when empty).
+pub fn csv_text<T: serde::Serialize>(
+    header: &[String],
+    records: impl IntoIterator<Item = T>,
+) -> Result<String, csv::Error> {
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_writer(Vec::new());
+    if !header.is_empty() {
+        writer.write_record(header)?;
+    }
+    for record in records {
+        writer.serialize(record)?;
+    }
+    let bytes = writer.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Write `runs.csv` and `paths.csv`.
 pub fn write_rows(
     out: &Path,
     columns: &[String],
     rows: &[Row],
     paths: &[Vec<[f32; 3]>],
 ) -> Result<(), OutputError> {
-    let mut csv = runs_header(columns);
-    let mut path_csv = String::from("run,controller,points\n");
-    for (row, path) in rows.iter().zip(paths) {
-        csv.push_str(&row_line(row));
-        path_csv.push_str(&path_line(row, path));
-    }
-    for (name, text) in [("runs.csv", csv), ("paths.csv", path_csv)] {
+    let csv_error = |name: &str| {
+        let file = out.join(name);
+        move |source| OutputError::Csv { file, source }
+    };
+    let runs = csv_text(&runs_header(columns), rows.iter().map(row_record))
+        .map_err(csv_error("runs.csv"))?;
+    let path_header = ["run", "controller", "points"].map(str::to_owned);
+    let path_text = csv_text(
+        &path_header,
+        rows.iter()
+            .zip(paths)
+            .map(|(row, path)| path_record(row, path)),
+    )
+    .map_err(csv_error("paths.csv"))?;
+    for (name, text) in [("runs.csv", runs), ("paths.csv", path_text)] {
         write_whole(&out.join(name), &text)?;
     }
     Ok(())
@@ -191,95 +492,11 @@ pub fn write_whole(file: &Path, text: &str) -> Result<(), OutputError> {
     std::fs::rename(&temporary, file).map_err(io(file))
 }
 
-/// The header of `runs.csv` for the sweep's varied columns: the outcomes, then a
-/// `theory_<key>` column per condition of [`CONDITION_KEYS`].
-pub fn runs_header(columns: &[String]) -> String {
-    format!(
-        "run,controller,{}converged,x,rho,e_i,e_p,switches,time_to_converge,stop_reason{}\n",
-        columns.iter().map(|c| format!("{c},")).collect::<String>(),
-        CONDITION_KEYS
-            .iter()
-            .map(|k| format!(",theory_{k}"))
-            .collect::<String>()
-    )
-}
-
-/// A `theory_<key>` cell of `runs.csv` read back ([`csv_cell`]'s format); `None` when empty.
-fn parse_theory_cell(text: &str) -> Result<Option<(Verdict, Option<f64>)>, String> {
-    if text.is_empty() {
-        return Ok(None);
-    }
-    let (verdict, value) = text.split_once(':').unwrap_or((text, ""));
-    let verdict = [Verdict::Holds, Verdict::Fails, Verdict::NotApplicable]
-        .into_iter()
-        .find(|v| v.as_str() == verdict)
-        .ok_or_else(|| format!("`{text}` is not a theory verdict"))?;
-    let value = match value {
-        "" => None,
-        v => Some(v.parse().map_err(|_| format!("`{v}` is not a number"))?),
-    };
-    Ok(Some((verdict, value)))
-}
-
-/// A row's line of `runs.csv`.
-pub fn row_line(row: &Row) -> String {
-    let values: String = row.values.iter().map(|v| format!("{v},")).collect();
-    let [x, rho, e_i, e_p] = row.norms.map(cell);
-    let theory: String = (0..CONDITION_KEYS.len())
-        .map(|k| {
-            let cell = row.theory.get(k).map(|(v, n)| csv_cell(*v, *n));
-            format!(",{}", cell.unwrap_or_default())
-        })
-        .collect();
-    format!(
-        "{},{},{values}{},{x},{rho},{e_i},{e_p},{},{},\"{}\"{theory}\n",
-        row.run,
-        row.controller_name(),
-        row.converged,
-        row.switches,
-        cell(row.time_to_converge),
-        row.reason.replace('"', "'").replace(['\r', '\n'], " ")
-    )
-}
-
-/// A row's line of `paths.csv`: its camera path.
-pub fn path_line(row: &Row, path: &[[f32; 3]]) -> String {
-    let points: Vec<String> = path
-        .iter()
-        .map(|p| format!("{:.4} {:.4} {:.4}", p[0], p[1], p[2]))
-        .collect();
-    format!(
-        "{},{},{}\n",
-        row.run,
-        row.controller_name(),
-        points.join(";")
-    )
-}
-
-/// The outcomes of `runs.csv` after the varied columns, before the theory's.
-const OUTCOME_FIELDS: usize = 8;
-
-/// The fields of `runs.csv` beside the varied columns: run and controller before them, the
-/// eight outcomes and the theory's conditions after.
-pub const FIXED_FIELDS: usize = 2 + OUTCOME_FIELDS + CONDITION_KEYS.len();
-
-/// How many fields a CSV line has.
-pub fn fields_in(line: &str) -> usize {
-    fields(line.trim_end_matches('\n')).len()
-}
-
-/// Split a CSV line at commas outside double quotes.
-fn fields(line: &str) -> Vec<String> {
-    let (mut out, mut current, mut quoted) = (Vec::new(), String::new(), false);
-    for c in line.chars() {
-        match c {
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(std::mem::take(&mut current)),
-            _ => current.push(c),
-        }
-    }
-    out.push(current);
-    out
+/// A CSV reader of `file`'s text.
+fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes())
 }
 
 /// Read `runs.csv` and `paths.csv` back from a sweep's (or a shard's) folder: the column names,
@@ -293,94 +510,20 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<String>, Vec<Row>, Vec<Vec<[f32; 3]>
         line,
         message,
     };
-    let mut lines = text.lines();
-    let header = fields(lines.next().unwrap_or_default());
-    if header.len() < 2 + OUTCOME_FIELDS || header[0] != "run" || header[1] != "controller" {
-        return Err(bad(1, "not a sweep's runs.csv header".into()));
-    }
-    // A `runs.csv` written before the theory's columns has none.
-    let theory = header
-        .iter()
-        .rev()
-        .take_while(|h| h.starts_with("theory_"))
-        .count();
-    if header.len() < 2 + OUTCOME_FIELDS + theory {
-        return Err(bad(1, "not a sweep's runs.csv header".into()));
-    }
-    let columns: Vec<String> = header[2..header.len() - OUTCOME_FIELDS - theory].to_vec();
+    let mut csv = reader(&text);
+    let header = csv
+        .headers()
+        .map_err(|e| bad(line_of(e.position()), e.to_string()))?
+        .clone();
+    let layout = Layout::of(&header).map_err(|m| bad(1, m))?;
     let mut rows = Vec::new();
-    for (i, line) in lines.enumerate() {
-        rows.push(parse_row(line, header.len(), columns.len()).map_err(|m| bad(i + 2, m))?);
+    for record in csv.records() {
+        let record = record.map_err(|e| bad(line_of(e.position()), e.to_string()))?;
+        let line = line_of(record.position());
+        rows.push(layout.row(&record).map_err(|m| bad(line, m))?);
     }
     let paths = read_paths(dir, &rows)?;
-    Ok((columns, rows, paths))
-}
-
-/// A line of `runs.csv` with `width` fields, `columns` of them varied values.
-pub fn parse_row(line: &str, width: usize, columns: usize) -> Result<Row, String> {
-    let f = fields(line);
-    if f.len() != width {
-        return Err(format!("{} fields, the header has {width}", f.len()));
-    }
-    let number = |s: &str| -> Result<Option<f64>, String> {
-        if s.is_empty() {
-            return Ok(None);
-        }
-        s.parse()
-            .map(Some)
-            .map_err(|_| format!("`{s}` is not a number"))
-    };
-    let values = f[2..2 + columns]
-        .iter()
-        .map(|s| number(s)?.ok_or_else(|| "a varied value is empty".to_owned()))
-        .collect::<Result<Vec<f64>, _>>()?;
-    let rest = &f[2 + columns..];
-    Ok(Row {
-        run: f[0].parse().map_err(|_| "bad run index".to_owned())?,
-        controller: controller_from(&f[1])
-            .ok_or_else(|| format!("unknown controller `{}`", f[1]))?,
-        values,
-        converged: rest[0] == "true",
-        norms: [
-            number(&rest[1])?,
-            number(&rest[2])?,
-            number(&rest[3])?,
-            number(&rest[4])?,
-        ],
-        switches: rest[5].parse().map_err(|_| "bad switch count".to_owned())?,
-        time_to_converge: number(&rest[6])?,
-        reason: rest[7].clone(),
-        theory: rest[OUTCOME_FIELDS..]
-            .iter()
-            .filter_map(|cell| parse_theory_cell(cell).transpose())
-            .collect::<Result<_, _>>()?,
-    })
-}
-
-/// The points of a line of `paths.csv`, checked to belong to `row`.
-pub fn parse_path(line: &str, row: &Row) -> Result<Vec<[f32; 3]>, String> {
-    let f = fields(line);
-    let [run, controller, points] = f.as_slice() else {
-        return Err("expected run,controller,points".into());
-    };
-    if *run != row.run.to_string() || controller != row.controller_name() {
-        return Err(format!(
-            "run {run} {controller} does not match runs.csv's row"
-        ));
-    }
-    let mut path = Vec::new();
-    for point in points.split(';').filter(|p| !p.is_empty()) {
-        let xyz: Vec<f32> = point
-            .split(' ')
-            .map(|v| v.parse::<f32>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| format!("`{point}` is not a point"))?;
-        let [x, y, z] = xyz[..] else {
-            return Err(format!("`{point}` is not x y z"));
-        };
-        path.push([x, y, z]);
-    }
-    Ok(path)
+    Ok((layout.columns, rows, paths))
 }
 
 /// `paths.csv`: one line per row of `runs.csv`, in the same order.
@@ -392,22 +535,26 @@ fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputErro
         line,
         message,
     };
-    let lines: Vec<&str> = text.lines().skip(1).collect();
-    if lines.len() != rows.len() {
+    let records = reader(&text)
+        .into_records()
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| bad(line_of(e.position()), e.to_string()))?;
+    if records.len() != rows.len() {
         return Err(bad(
             1,
             format!(
                 "{} paths for the {} rows of runs.csv",
-                lines.len(),
+                records.len(),
                 rows.len()
             ),
         ));
     }
-    lines
+    records
         .iter()
         .zip(rows)
-        .enumerate()
-        .map(|(i, (line, row))| parse_path(line, row).map_err(|m| bad(i + 2, m)))
+        .map(|(record, row)| {
+            parse_path(record, row).map_err(|m| bad(line_of(record.position()), m))
+        })
         .collect()
 }
 
@@ -480,4 +627,63 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<Row>, OutputError> {
     let scene = scene::load(&base)?;
     finish(out, &scene)?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::theory::Verdict;
+
+    fn row(reason: &str) -> Row {
+        Row {
+            run: 3,
+            controller: Controller::Dmp,
+            values: vec![0.25, -1e-3],
+            ending: Ending::Ran(OutcomeKind::Far),
+            value: Some(0.3),
+            norms: [Some(1.0), None, Some(0.5), Some(0.3)],
+            switches: 2,
+            time_to_converge: None,
+            reason: reason.to_owned(),
+            theory: vec![
+                Cell {
+                    verdict: Verdict::Holds,
+                    value: Some(1.5)
+                };
+                ConditionKey::COUNT
+            ],
+        }
+    }
+
+    /// A row, quotes, commas and line breaks in its reason included, reads back as written.
+    #[test]
+    fn a_row_round_trips_through_runs_csv() {
+        let columns = vec!["dq0".to_owned(), "k_p".to_owned()];
+        let written = row("final ‖e_p‖ = 0.3, \"far\"\nsee run 3");
+        let text = csv_text(&runs_header(&columns), [row_record(&written)]).expect("csv");
+        let mut csv = reader(&text);
+        let layout = Layout::of(&csv.headers().expect("header").clone()).expect("layout");
+        assert_eq!(layout.columns, columns);
+        let record = csv.records().next().expect("a record").expect("parsed");
+        assert_eq!(layout.row(&record), Ok(written));
+    }
+
+    /// A set-up failure keeps its kind, and a bad outcome is refused with its text.
+    #[test]
+    fn endings_read_back_and_bad_ones_are_named() {
+        let mut failed = row("outside");
+        failed.ending = Ending::SetUpFailed(SetupFailure::Arm);
+        failed.values.clear();
+        failed.theory.clear();
+        let text = csv_text(&runs_header(&[]), [row_record(&failed)]).expect("csv");
+        let mut csv = reader(&text);
+        let layout = Layout::of(&csv.headers().expect("header").clone()).expect("layout");
+        let record = csv.records().next().expect("a record").expect("parsed");
+        assert_eq!(layout.row(&record).map(|r| r.ending), Ok(failed.ending));
+        let bad = text.replace("set_up_failed", "exploded");
+        let mut csv = reader(&bad);
+        let record = csv.records().next().expect("a record").expect("parsed");
+        let error = layout.row(&record).expect_err("refused");
+        assert!(error.contains("`exploded` is not an outcome"), "{error}");
+    }
 }

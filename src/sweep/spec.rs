@@ -1,9 +1,10 @@
 //! Sweep files (`sweeps/*.toml`): a base scene, the controllers to compare, a seed, and what
 //! varies and how. Errors name the file, the key and the line, as scene files do.
 
-use crate::closed_loop::Controller;
-use crate::rng::Rng;
-use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError, SupervisorReading};
+use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::rng::Rng;
+use dmp_ibvs_control::supervisor::SupervisorReading;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -383,11 +384,10 @@ mod tests {
     use super::{SweepError, load, union_length};
     use crate::scene::SceneError;
 
-    /// Write `text` as a sweep file next to the shipped ones' base scene and load it.
+    /// Write `text` as a sweep file in a folder of its own and load it.
     fn load_text(name: &str, text: &str) -> Result<(), SweepError> {
-        let folder = std::env::temp_dir().join(format!("dmp-ibvs-spec-{}", std::process::id()));
-        std::fs::create_dir_all(&folder).expect("temp folder");
-        let path = folder.join(name);
+        let folder = tempfile::tempdir().expect("temp folder");
+        let path = folder.path().join(name);
         let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/exp2.toml");
         std::fs::write(&path, format!("scene = \"{scene}\"\n{text}")).expect("write");
         load(&path).map(|_| ())

@@ -39,7 +39,7 @@ pub fn default_blueprint_messages()
     default_blueprint().send(&memory, activation)?;
     memory
         .flush_blocking()
-        .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+        .map_err(|e| TelemetryError::Flush(Box::new(e)))?;
     let mut command = None;
     let mut messages = Vec::new();
     for message in storage.take() {
@@ -49,9 +49,7 @@ pub fn default_blueprint_messages()
             _ => {}
         }
     }
-    let command = command.ok_or_else(|| {
-        TelemetryError::Flush("the SDK sent the blueprint without its activation".into())
-    })?;
+    let command = command.ok_or(TelemetryError::NoBlueprintActivation)?;
     if let Some(lane) = messages.iter().find_map(state_timeline_path) {
         let time_axis = TimeAxis::new().with_link(LinkAxis::LinkToGlobal);
         let timepoint = [(rerun::Timeline::new_sequence("blueprint"), 0)];
@@ -59,7 +57,7 @@ pub fn default_blueprint_messages()
             .with_archetype(RowId::new(), timepoint, &time_axis)
             .build()
             .and_then(|chunk| chunk.to_arrow_msg())
-            .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+            .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
         messages.push(LogMsg::ArrowMsg(command.blueprint_id.clone(), chunk));
     }
     Ok((messages, command))

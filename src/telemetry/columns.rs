@@ -106,7 +106,7 @@ impl Columns {
             let values = std::mem::take(&mut series.values);
             let columns = rerun::Scalars::new(values)
                 .columns(std::iter::repeat_n(series.width, rows))
-                .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+                .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
             rec.send_columns(path.as_str(), series.index.take(), columns)?;
         }
         for (path, series) in &mut self.transforms {
@@ -117,7 +117,7 @@ impl Columns {
                 .with_many_translation(std::mem::take(&mut series.translations))
                 .with_many_quaternion(std::mem::take(&mut series.quaternions))
                 .columns_of_unit_batches()
-                .map_err(|e| TelemetryError::Flush(e.to_string()))?;
+                .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
             rec.send_columns(path.as_str(), series.index.take(), columns)?;
         }
         Ok(())

@@ -57,19 +57,23 @@ impl WebViewer {
     }
 }
 
+/// A source error of another crate, kept whole.
+pub type Source = Box<dyn std::error::Error + Send + Sync>;
+
 /// Telemetry could not be set up or written.
 #[derive(Debug, thiserror::Error)]
 pub enum TelemetryError {
     /// The SDK refused a log call or the stream could not be created.
-    #[error("rerun: {0}")]
+    #[error("rerun")]
     Recording(#[from] rerun::RecordingStreamError),
     /// The `.rrd` file could not be created.
-    #[error("{file}: cannot create the recording: {message}")]
+    #[error("{file}: cannot create the recording")]
     File {
         /// The file.
         file: PathBuf,
         /// Why.
-        message: String,
+        #[source]
+        source: Source,
     },
     /// `--spawn` without a display: the viewer would die silently.
     #[error(
@@ -77,8 +81,8 @@ pub enum TelemetryError {
     )]
     NoDisplay,
     /// The viewer could not be started.
-    #[error("cannot start the rerun viewer: {0} (is `rerun` on PATH? `make viewer` installs it)")]
-    Spawn(String),
+    #[error("cannot start the rerun viewer (is `rerun` on PATH? `make viewer` installs it)")]
+    Spawn(#[source] Source),
     /// Nothing listens at the `--connect` address.
     #[error("--connect {url}: no Rerun viewer answers at {address}; start one with `rerun` first")]
     Unreachable {
@@ -88,38 +92,55 @@ pub enum TelemetryError {
         address: String,
     },
     /// The URL is not a Rerun gRPC proxy URL.
-    #[error(
-        "--connect {url}: not a Rerun URL ({message}); expected e.g. rerun+http://127.0.0.1:9876/proxy"
-    )]
+    #[error("--connect {url}: not a Rerun URL; expected e.g. rerun+http://127.0.0.1:9876/proxy")]
     Url {
         /// The URL given.
         url: String,
         /// Why.
-        message: String,
+        #[source]
+        source: Source,
     },
-    /// Flushing failed.
-    #[error("rerun: flush failed: {0}")]
-    Flush(String),
+    /// The URL names no `host:port`.
+    #[error(
+        "--connect {url}: no host:port in the URL; expected e.g. rerun+http://127.0.0.1:9876/proxy"
+    )]
+    NoAddress {
+        /// The URL given.
+        url: String,
+    },
+    /// Sending or flushing towards a sink failed.
+    #[error("rerun: flush failed")]
+    Flush(#[source] Source),
+    /// A batch of columns could not be serialised.
+    #[error("rerun: cannot serialise a column batch")]
+    Columns(#[source] Source),
+    /// The SDK sent the blueprint without its activation command.
+    #[error("rerun: the SDK sent the blueprint without its activation")]
+    NoBlueprintActivation,
+    /// A camera frame could not be encoded as JPEG.
+    #[error("encoding a camera frame as JPEG")]
+    Jpeg(#[source] opencv::Error),
     /// A `--serve-web` port cannot be bound.
-    #[error("--serve-web: cannot listen on {address} ({flag}): {message}")]
+    #[error("--serve-web: cannot listen on {address} ({flag})")]
     Listen {
         /// The flag that names the port.
         flag: &'static str,
         /// The address.
         address: SocketAddr,
         /// Why.
-        message: String,
+        #[source]
+        source: std::io::Error,
     },
     /// The web viewer could not be served.
-    #[error("--serve-web: cannot serve the web viewer: {0}")]
-    WebViewer(String),
+    #[error("--serve-web: cannot serve the web viewer")]
+    WebViewer(#[source] Source),
 }
 
 /// A sink writing an `.rrd` file at `path`.
 pub fn file_sink(path: &Path) -> Result<FileSink, TelemetryError> {
     FileSink::new(path.to_path_buf()).map_err(|e| TelemetryError::File {
         file: path.to_path_buf(),
-        message: e.to_string(),
+        source: Box::new(e),
     })
 }
 
@@ -144,9 +165,8 @@ fn check_reachable(url: &str) -> Result<(), TelemetryError> {
         url: url.to_owned(),
         address: address.to_owned(),
     };
-    let address = address_of(url).ok_or_else(|| TelemetryError::Url {
+    let address = address_of(url).ok_or_else(|| TelemetryError::NoAddress {
         url: url.to_owned(),
-        message: "no host:port".into(),
     })?;
     let resolved = address
         .to_socket_addrs()
@@ -167,7 +187,7 @@ fn grpc_sink(url: &str) -> Result<GrpcSink, TelemetryError> {
         .parse::<rerun::external::re_uri::ProxyUri>()
         .map_err(|e| TelemetryError::Url {
             url: url.to_owned(),
-            message: e.to_string(),
+            source: Box::new(e),
         })?;
     Ok(GrpcSink::new(uri))
 }
@@ -177,10 +197,10 @@ fn grpc_sink(url: &str) -> Result<GrpcSink, TelemetryError> {
 fn check_free(flag: &'static str, address: SocketAddr) -> Result<(), TelemetryError> {
     TcpListener::bind(address)
         .map(drop)
-        .map_err(|e| TelemetryError::Listen {
+        .map_err(|source| TelemetryError::Listen {
             flag,
             address,
-            message: e.to_string(),
+            source,
         })
 }
 
@@ -196,7 +216,7 @@ impl WebServe {
             self.grpc_port,
             rerun::ServerOptions::default(),
         )
-        .map_err(|e| TelemetryError::WebViewer(e.to_string()))?;
+        .map_err(|e| TelemetryError::WebViewer(Box::new(e)))?;
         let stream = format!("rerun+http://{grpc}/proxy");
         let server = rerun::web_viewer::WebViewerConfig {
             bind_ip: self.bind.to_string(),
@@ -206,7 +226,7 @@ impl WebServe {
             ..Default::default()
         }
         .host_web_viewer()
-        .map_err(|e| TelemetryError::WebViewer(e.to_string()))?;
+        .map_err(|e| TelemetryError::WebViewer(Box::new(e)))?;
         let encoded: String = stream
             .bytes()
             .map(|b| match b {
@@ -258,7 +278,7 @@ impl Sinks {
                 return Err(TelemetryError::NoDisplay);
             }
             let options = rerun::SpawnOptions::default();
-            rerun::spawn(&options).map_err(|e| TelemetryError::Spawn(e.to_string()))?;
+            rerun::spawn(&options).map_err(|e| TelemetryError::Spawn(Box::new(e)))?;
             let url = format!("rerun+http://{}/proxy", options.connect_addr());
             sinks.push(Box::new(grpc_sink(&url)?));
         }
@@ -319,7 +339,7 @@ mod tests {
     fn a_url_without_port_is_rejected() {
         assert!(matches!(
             check_reachable("rerun+http://localhost/proxy"),
-            Err(TelemetryError::Url { .. })
+            Err(TelemetryError::NoAddress { .. })
         ));
     }
 }

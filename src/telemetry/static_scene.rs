@@ -42,16 +42,17 @@ fn series_names(joints: &[crate::world::arm::Joint]) -> Vec<String> {
 pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError> {
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     // The URDF's root link is fixed at the base pose: its transform goes out once.
-    if let Some(root) = sim.world.arm.links.first() {
+    let world = sim.world();
+    if let Some(root) = world.arm.links.first() {
         rec.log_static(
             format!("world/robot/{}", root.name),
-            &transform(&sim.world.world_from_base),
+            &transform(&world.world_from_base),
         )?;
     }
-    if sim.world.arm_present {
-        super::robot::log(rec, &sim.world)?;
+    if world.arm_present {
+        super::robot::log(rec, world)?;
     }
-    let marker = &sim.marker;
+    let marker = sim.marker();
     let h = (marker.side / 2.0) as f32;
     // The quiet zone is one cell wide around the black square.
     let cells = marker.cells() as f32;
@@ -78,7 +79,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
             .with_colors([[20, 20, 20]])
             .with_radii([0.004]),
     )?;
-    let c = &sim.pinhole;
+    let c = sim.pinhole();
     let pinhole = rerun::Pinhole::from_focal_length_and_resolution(
         [c.fx as f32, c.fy as f32],
         [c.width as f32, c.height as f32],
@@ -89,13 +90,13 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
         &pinhole.clone().with_image_plane_distance(0.12),
     )?;
     if !marker.moves() {
-        rec.log_static("world/goal_camera", &transform(&sim.world_from_goal))?;
+        rec.log_static("world/goal_camera", &transform(&sim.world_from_goal()))?;
     }
-    if sim.world_from_dmp_goal != sim.world_from_goal {
+    if sim.world_from_dmp_goal() != sim.world_from_goal() {
         // Experiment 3: the goal the DMP was trained for, where the marker used to be.
         rec.log_static(
             "world/dmp_goal_camera",
-            &transform(&sim.world_from_dmp_goal),
+            &transform(&sim.world_from_dmp_goal()),
         )?;
         rec.log_static(
             "world/dmp_goal_camera/axes",
@@ -108,9 +109,9 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     )?;
     let desired: Vec<_> = (0..4)
         .map(|j| {
-            sim.pinhole.pixel_from_normalized(&nalgebra::Point2::new(
-                sim.ibvs.s_star[2 * j],
-                sim.ibvs.s_star[2 * j + 1],
+            c.pixel_from_normalized(&nalgebra::Point2::new(
+                sim.controller().ibvs().s_star[2 * j],
+                sim.controller().ibvs().s_star[2 * j + 1],
             ))
         })
         .collect();
@@ -121,12 +122,13 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
             .with_colors([[60, 120, 255]])
             .with_radii([5.0]),
     )?;
-    for fixture in &sim.world.fixtures {
+    for fixture in &world.fixtures {
         if !matches!(fixture.role, Role::Occluder { .. }) {
-            log_fixture(rec, sim, fixture, true)?;
+            let pose = world.collider(fixture.collider).map(|(_, pose)| pose);
+            log_fixture(rec, fixture, pose.as_ref(), true)?;
         }
     }
-    let names = series_names(&sim.world.arm.joints);
+    let names = series_names(&world.arm.joints);
     let joints: Vec<&str> = names.iter().map(String::as_str).collect();
     named_series(rec, "signals/q", &joints)?;
     named_series(rec, "signals/qdot", &joints)?;
@@ -218,8 +220,8 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
 /// Log a fixture's box, or clear it when it is absent (occluders outside their windows).
 pub fn log_fixture(
     rec: &RecordingStream,
-    sim: &Simulation,
     fixture: &Fixture,
+    world_from_fixture: Option<&Isometry3<f64>>,
     present: bool,
 ) -> Result<(), TelemetryError> {
     let (folder, color) = match fixture.role {
@@ -232,12 +234,12 @@ pub fn log_fixture(
         rec.log(path, &rerun::Clear::flat())?;
         return Ok(());
     }
-    let Some((_, pose)) = sim.world.collider(fixture.collider) else {
+    let Some(pose) = world_from_fixture else {
         return Ok(());
     };
     let half = fixture.size / 2.0;
     let boxes = rerun::Boxes3D::from_centers_and_half_sizes(
-        [center(&pose)],
+        [center(pose)],
         [[half.x as f32, half.y as f32, half.z as f32]],
     )
     .with_quaternions([quaternion(&pose.rotation)])

@@ -1,14 +1,15 @@
 //! The tap: one step's record in, the theory's values and any new violation out.
 
-use super::dmp_bound::DmpConstants;
-use super::ibvs_bound::{IbvsSample, IbvsTheory};
-use super::switched::{DwellTime, MeasuredMu};
-use crate::closed_loop::{Simulation, StepRecord};
-use crate::dmp::Weights;
-use crate::features::{self, FeatureVector};
-use crate::scene::SupervisorSpec;
-use crate::state::{self, DmpGainCheck};
-use crate::supervisor::Mode;
+use super::ConditionKey;
+use crate::closed_loop::StepRecord;
+use dmp_ibvs_control::controller::{Controller, SwitchedController};
+use dmp_ibvs_control::dmp::Weights;
+use dmp_ibvs_control::features::FeatureVector;
+use dmp_ibvs_control::state::{self, DmpGainCheck};
+use dmp_ibvs_control::supervisor::{Mode, SupervisorSpec};
+use dmp_ibvs_control::theory::dmp_bound::DmpConstants;
+use dmp_ibvs_control::theory::ibvs_bound::{IbvsSample, IbvsTheory};
+use dmp_ibvs_control::theory::switched::{DwellTime, MeasuredMu};
 use nalgebra::SMatrix;
 
 mod conditions;
@@ -108,24 +109,25 @@ pub struct Monitor {
     dwell: DwellTime,
     n_0: u32,
     x_norm: f64,
-    failing: Vec<&'static str>,
+    failing: Vec<ConditionKey>,
     /// Whether the switched system runs (a baseline runs one subsystem).
     switched: bool,
 }
 
 impl Monitor {
-    /// The constants of `sim`'s scene; nothing observed yet.
-    pub fn new(sim: &Simulation) -> Self {
-        let supervisor = crate::supervisor::Supervisor::new(&sim.scene.supervisor);
-        let epsilon_2 = sim.scene.dmp.epsilon_2;
+    /// The constants of `controller` stepped every `control_dt` seconds; nothing observed yet.
+    pub fn new(controller: &SwitchedController, control_dt: f64) -> Self {
+        let params = controller.params();
+        let weights = controller.weights();
+        let epsilon_2 = params.epsilon_2;
         Self {
-            weights: sim.weights.clone(),
-            dmp_gain: DmpGainCheck::new(&sim.weights.gains, epsilon_2),
-            dmp: DmpConstants::new(&sim.weights, epsilon_2),
-            p_d: state::dmp_lyapunov_matrix(&sim.weights.gains, epsilon_2),
-            ibvs_theory: IbvsTheory::new(&sim.ibvs),
-            supervisor: sim.scene.supervisor.clone(),
-            control_dt: sim.control_dt(),
+            weights: weights.clone(),
+            dmp_gain: DmpGainCheck::new(&weights.gains, epsilon_2),
+            dmp: DmpConstants::new(weights, epsilon_2),
+            p_d: state::dmp_lyapunov_matrix(&weights.gains, epsilon_2),
+            ibvs_theory: IbvsTheory::new(controller.ibvs()),
+            supervisor: params.supervisor.clone(),
+            control_dt,
             previous_truth: None,
             dmp_start: None,
             ibvs_start: None,
@@ -133,19 +135,19 @@ impl Monitor {
             forcing: Worst::default(),
             v_v: Worst::default(),
             mu: MeasuredMu::default(),
-            dwell: DwellTime::new(supervisor.tau_a),
-            n_0: supervisor.n_0,
+            dwell: DwellTime::new(controller.supervisor().tau_a),
+            n_0: controller.supervisor().n_0,
             x_norm: f64::NAN,
             failing: Vec::new(),
-            switched: sim.controller == crate::closed_loop::Controller::Switched,
+            switched: params.controller == Controller::Switched,
         }
     }
 
     /// After a gain changed: the constants anew, and every check starts again from here (the
     /// switches so far still count towards the dwell time).
-    pub fn retune(&mut self, sim: &Simulation) {
+    pub fn retune(&mut self, controller: &SwitchedController, control_dt: f64) {
         let mut dwell = self.dwell.clone();
-        *self = Self::new(sim);
+        *self = Self::new(controller, control_dt);
         dwell.set_tau_a(self.dwell.tau_a());
         self.dwell = dwell;
     }
@@ -199,29 +201,30 @@ impl Monitor {
     }
 
     /// Take one step's record.
-    pub fn observe(&mut self, sim: &Simulation, r: &StepRecord) -> Sample {
+    pub fn observe(&mut self, r: &StepRecord) -> Sample {
         let t = r.t;
-        self.x_norm = r.x.norm();
-        self.dwell.set_tau_a(r.supervisor.tau_a);
-        self.n_0 = r.supervisor.n_0;
-        if r.decision.switched {
+        let c = &r.control;
+        self.x_norm = c.x.norm();
+        self.dwell.set_tau_a(c.supervisor.tau_a);
+        self.n_0 = c.supervisor.n_0;
+        if c.decision.switched {
             self.dwell.push(t);
         }
         let mut sample = Sample {
-            v_d: state::dmp_lyapunov(&self.p_d, &r.x),
+            v_d: state::dmp_lyapunov(&self.p_d, &c.x),
             n_sigma: self.dwell.count(),
             n_sigma_bound: f64::from(self.n_0) + t / self.dwell.tau_a(),
             ..Sample::default()
         };
         let mut failing = Vec::new();
         self.observe_dmp(r, &mut sample, &mut failing);
-        self.observe_ibvs(sim, r, &mut sample, &mut failing);
+        self.observe_ibvs(r, &mut sample, &mut failing);
         sample.mu = self.mu.mu;
         sample.mu_bound = self.supervisor.mu;
         let dwell = self.dwell.worst;
         if dwell.excess > f64::from(self.n_0) {
             failing.push((
-                "dwell_time_condition",
+                ConditionKey::DwellTimeCondition,
                 format!(
                     "(eq:Dwell_time_condition) fails: {} switches in [{:.3}, {:.3}] s, N_σ − (t − t̲)/τ_a = {:.3} > N_0 = {} (τ_a = {:.3} s)",
                     dwell.switches,
@@ -237,7 +240,7 @@ impl Monitor {
             && mu > self.supervisor.mu
         {
             failing.push((
-                "multiple_lyapunov",
+                ConditionKey::MultipleLyapunov,
                 format!(
                     "(eq:Multiple_Lyapunov_Functions) fails with Algorithm 1's μ = {}: V_v/V_d or V_d/V_v reached {mu:.4}",
                     self.supervisor.mu
@@ -258,9 +261,9 @@ impl Monitor {
         &mut self,
         r: &StepRecord,
         sample: &mut Sample,
-        failing: &mut Vec<(&'static str, String)>,
+        failing: &mut Vec<(ConditionKey, String)>,
     ) {
-        let (Mode::Dmp, Some(v_d)) = (r.decision.mode, r.v_d) else {
+        let (Mode::Dmp, Some(v_d)) = (r.control.mode, r.control.v_d) else {
             self.dmp_start = None;
             return;
         };
@@ -270,7 +273,7 @@ impl Monitor {
         sample.v_d_bound = Some(bound);
         if self.dmp.premises_hold() && self.v_d.observe(v_d, bound, r.t) {
             failing.push((
-                "vd_soln",
+                ConditionKey::VdSoln,
                 format!(
                     "(eq:Vd_soln) fails: V_d = {v_d:.4e} above its envelope {bound:.4e}, {elapsed:.3} s into the DMP interval from {:.3} s",
                     start.t
@@ -278,12 +281,13 @@ impl Monitor {
             ));
         }
         // The record's phase is the one after this step's advance.
-        let forcing = self.weights.forcing(r.phase.0, r.phase.1).norm();
+        let phase = r.control.phase;
+        let forcing = self.weights.forcing(phase.z_p, phase.z_o).norm();
         let forcing_bound = self.dmp.forcing_bound(elapsed + self.control_dt);
         sample.forcing = Some([forcing, forcing_bound]);
         if self.forcing.observe(forcing, forcing_bound, r.t) {
             failing.push((
-                "assumption_4",
+                ConditionKey::Assumption4,
                 format!(
                     "Assumption 4 fails: ‖ΘᵀΨ‖ = {forcing:.4e} above Θ̄Ψ̄e^(−α̲(t−t₀)) = {forcing_bound:.4e}"
                 ),
@@ -294,13 +298,11 @@ impl Monitor {
     /// χ, λ_v, (eq:IBVS_error_bound) and μ's V_v.
     fn observe_ibvs(
         &mut self,
-        sim: &Simulation,
         r: &StepRecord,
         sample: &mut Sample,
-        failing: &mut Vec<(&'static str, String)>,
+        failing: &mut Vec<(ConditionKey, String)>,
     ) {
-        let corners = sim.marker.at(r.t).corners_in_world();
-        let truth = features::project(&sim.pinhole, &r.arm.world_from_camera.inverse(), &corners);
+        let truth = &r.truth;
         let in_front = truth.depths.iter().all(|z| *z > 0.0);
         let previous = self.previous_truth.take();
         if !in_front {
@@ -314,24 +316,25 @@ impl Monitor {
             return;
         };
         let e_i_rate = (truth.s - s_before) / (r.t - t_before);
-        let (Some(_), Some(estimate)) = (r.e_i, r.e_i_rate) else {
+        let c = &r.control;
+        let (Some(_), Some(estimate)) = (c.e_i, c.e_i_rate) else {
             self.ibvs_start = None;
             return;
         };
         let s = &r.measurement.s;
-        let v_v = if r.decision.mode == Mode::Ibvs {
+        let v_v = if c.mode == Mode::Ibvs {
             let seen = self.ibvs_theory.observe(&IbvsSample {
                 s,
                 s_true: &truth.s,
                 depths: &truth.depths,
                 e_i_rate: &e_i_rate,
                 e_i_rate_estimate: &estimate,
-                x: &r.x,
+                x: &c.x,
             });
             let v_v = seen.v_v;
             if !(seen.lhat_plus_l_min > 0.0) {
                 failing.push((
-                    "assumption_3",
+                    ConditionKey::Assumption3,
                     format!(
                         "Assumption 3 fails: sym{{L̂⁺L_i}} is not positive definite, smallest eigenvalue {:.4}",
                         seen.lhat_plus_l_min
@@ -340,7 +343,7 @@ impl Monitor {
             }
             if !seen.chi.is_finite() {
                 failing.push((
-                    "assumption_1",
+                    ConditionKey::Assumption1,
                     format!("Assumption 1 fails: ‖χ‖ = {}", seen.chi),
                 ));
             }
@@ -354,7 +357,7 @@ impl Monitor {
                 && self.v_v.observe(v_v, bound, r.t)
             {
                 failing.push((
-                    "ibvs_error_bound",
+                    ConditionKey::IbvsErrorBound,
                     format!("(eq:IBVS_error_bound) fails: V_v = {v_v:.4e} above {bound:.4e}"),
                 ));
             }
@@ -364,7 +367,7 @@ impl Monitor {
             self.ibvs_theory.lyapunov(s, &truth.s, &e_i_rate)
         };
         sample.v_v = Some(v_v);
-        if r.usable {
+        if c.usable {
             self.mu.observe(sample.v_d, v_v);
         }
     }

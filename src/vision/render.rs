@@ -8,8 +8,8 @@
 
 use super::VisionError;
 use crate::camera::{Marker, Pinhole};
-use crate::rng::Rng;
 use crate::world::Surface;
+use dmp_ibvs_control::rng::Rng;
 use nalgebra::{Isometry3, Point2, Point3};
 use opencv::core::{self, Mat, Point, Point2f, Scalar, Size, Vector};
 use opencv::prelude::*;

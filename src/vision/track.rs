@@ -4,7 +4,7 @@
 //! region. Only the detector's own output feeds the track, never the scene's marker pose, and
 //! only what the trust gates accepted of it.
 
-use crate::features::POINTS;
+use dmp_ibvs_control::features::POINTS;
 use nalgebra::{Point2, Vector2};
 use opencv::core::Rect;
 

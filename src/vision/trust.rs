@@ -12,8 +12,8 @@ mod pose;
 use super::VisionError;
 use super::render::camera_matrix;
 use crate::camera::{Marker, Pinhole};
-use crate::features::POINTS;
 use crate::scene::TrustSpec;
+use dmp_ibvs_control::features::POINTS;
 use nalgebra::Point2;
 use opencv::aruco;
 use opencv::core::{Mat, Point2f, Point3f, Ptr, Size, TermCriteria, Vector};
@@ -21,7 +21,8 @@ use opencv::{core, imgproc};
 use std::fmt;
 
 /// Why a detection was not trusted.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Rejection {
     /// A corner lies closer to the image border than the margin.
     NearBorder {

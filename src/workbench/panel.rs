@@ -2,9 +2,10 @@
 //! [`Command`]s. It holds no simulation state of its own beyond the sliders being dragged.
 
 use super::{Command, RunState, Speed, Status};
-use crate::closed_loop::{Controller, Gain};
+use crate::closed_loop::Gain;
 use crate::scene::FeatureSource;
-use crate::supervisor::Mode;
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
 use egui::{Color32, RichText, Ui};
 use std::path::Path;
 
@@ -92,11 +93,8 @@ impl Panel {
         });
         ui.label("at the next Reset:");
         ui.horizontal(|ui| {
-            for (controller, label) in [
-                (Controller::Switched, "switched"),
-                (Controller::Dmp, "dmp"),
-                (Controller::Ibvs, "ibvs"),
-            ] {
+            for controller in <Controller as strum::IntoEnumIterator>::iter() {
+                let label: &str = controller.into();
                 if ui
                     .selectable_label(status.next_controller == controller, label)
                     .clicked()
@@ -223,7 +221,7 @@ fn status_ui(ui: &mut Ui, status: &Status) {
         }
     });
     match &status.last_switch {
-        Some((t, reason)) => ui.label(format!("last switch at {t:.3} s: {reason}")),
+        Some(switch) => ui.label(format!("last switch at {:.3} s: {switch}", switch.t)),
         None => ui.label("no switch yet"),
     };
 }
@@ -243,7 +241,7 @@ fn theory_ui(ui: &mut Ui, status: &Status) {
                     Verdict::Fails => ("❌ fails:", Color32::from_rgb(230, 80, 60)),
                     Verdict::NotApplicable => ("– n/a:", Color32::GRAY),
                 };
-                ui.colored_label(color, format!("{mark} ({}) {}", c.label, c.detail));
+                ui.colored_label(color, format!("{mark} ({}) {}", c.key.label(), c.detail));
             }
         });
 }

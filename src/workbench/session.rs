@@ -1,10 +1,12 @@
 //! The simulation thread: one scene's run, a step at a time, between the commands it receives.
 
 use super::{Command, Options, RunState, Shared, Speed, Status, WorkbenchError, sibling_scenes};
-use crate::closed_loop::{Controller, Gain, Simulation, StepRecord, with_hand_sheet};
-use crate::run::{self, RunError, Runner};
+use crate::closed_loop::{Change, Gain, StepRecord};
+use crate::run::{self, GainCondition, Run, RunError, Tap};
 use crate::scene::{self, FeatureSource};
+use crate::summary::Switch;
 use crate::telemetry::Telemetry;
+use dmp_ibvs_control::controller::Controller;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -18,12 +20,23 @@ const PUBLISH: Duration = Duration::from_millis(10);
 
 /// The run in progress.
 struct Active {
-    sim: Simulation,
+    run: Run,
     telemetry: Telemetry,
-    runner: Runner,
     last: Option<StepRecord>,
+    last_switch: Option<Switch>,
     frames: u64,
     covered: bool,
+}
+
+/// Every message of an error and of its sources, for the panel.
+fn chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(&format!(": {cause}"));
+        source = cause.source();
+    }
+    text
 }
 
 /// Where simulated time was against the wall clock when the pacing last changed.
@@ -49,7 +62,7 @@ pub(super) struct Session {
     /// The picker's scene files, read at each (re)start.
     scenes: Vec<PathBuf>,
     /// The gain conditions, evaluated at each (re)start and gain change.
-    conditions: Vec<(String, bool)>,
+    conditions: Vec<(GainCondition, bool)>,
     status: Arc<Mutex<Status>>,
 }
 
@@ -60,44 +73,46 @@ fn start_run(
     features: Option<FeatureSource>,
     options: &Options,
     generation: u64,
-) -> Result<Active, String> {
-    let mut scene = scene::load(scene_file).map_err(|e| e.to_string())?;
+) -> Result<Active, WorkbenchError> {
+    let mut scene = scene::load(scene_file)?;
     if let Some(features) = features {
         scene.features = features;
     }
-    let mut sim = Simulation::new(with_hand_sheet(scene)).map_err(|e| e.to_string())?;
-    sim.controller = controller;
-    sim.marker.movable = true;
     let name = if generation == 0 {
-        sim.scene.name.clone()
+        scene.name.clone()
     } else {
-        format!("{} (reset {generation})", sim.scene.name)
+        format!("{} (reset {generation})", scene.name)
     };
+    let mut run = Run::interactive(scene, controller)?;
     let sinks = options
         .sinks
         .iter()
         .map(|s| Box::new(Shared(Arc::clone(s))) as Box<dyn rerun::sink::LogSink>)
         .collect();
-    let mut telemetry = Telemetry::with_sinks(&name, sinks).map_err(|e| e.to_string())?;
-    let mut runner = Runner::default();
-    runner
-        .start(&sim, &mut telemetry)
-        .map_err(|e| e.to_string())?;
+    let mut telemetry = Telemetry::with_sinks(&name, sinks)?;
+    run.start(&mut [&mut telemetry])?;
     Ok(Active {
-        sim,
+        run,
         telemetry,
-        runner,
         last: None,
+        last_switch: None,
         frames: 0,
         covered: false,
     })
 }
 
+impl Active {
+    /// Apply a person's change to the run, the taps told; the change's own error, if any.
+    fn apply(&mut self, change: Change) -> Result<Result<(), String>, RunError> {
+        let taps: &mut [&mut dyn Tap] = &mut [&mut self.telemetry];
+        Ok(self.run.apply(change, taps)?.map_err(|e| chain(&e)))
+    }
+}
+
 impl Session {
     /// Load the scene and prepare its run (paused unless `options.run`).
     pub(super) fn new(scene_file: &Path, options: Options) -> Result<Self, WorkbenchError> {
-        let active = start_run(scene_file, Controller::Switched, None, &options, 0)
-            .map_err(WorkbenchError::Scene)?;
+        let active = start_run(scene_file, Controller::Switched, None, &options, 0)?;
         let state = if options.run {
             RunState::Running
         } else {
@@ -105,7 +120,7 @@ impl Session {
         };
         let session = Self {
             scenes: sibling_scenes(scene_file),
-            conditions: run::gain_conditions(&active.sim),
+            conditions: run::gain_conditions(active.run.simulation().controller()),
             scene_file: scene_file.to_path_buf(),
             speed: options.speed,
             options,
@@ -170,14 +185,14 @@ impl Session {
         let status = Arc::clone(&self.status);
         if let Err(e) = finish(self.active) {
             status.lock().unwrap_or_else(PoisonError::into_inner).state =
-                RunState::Failed(e.to_string());
+                RunState::Failed(chain(&e));
         }
     }
 
     /// Carry out one command, logging it to the recording.
     fn apply(&mut self, command: Command) {
         self.error = None;
-        let t = self.active.sim.time();
+        let t = self.time();
         let logged = match &command {
             Command::Run => self.resume(),
             Command::Pause => self.pause(),
@@ -205,38 +220,51 @@ impl Session {
             }
             Command::Gain(gain, value) => self.set_gain(*gain, *value),
             Command::Cover(covered) => self.cover(*covered),
-            Command::NudgeMarker { dx, dy, yaw } => {
-                self.active.sim.nudge_marker(*dx, *dy, *yaw);
-                let p = self.active.sim.marker_position();
-                let a = &mut self.active;
-                let drawn = a.telemetry.log_marker_moved(&a.sim).map_err(RunError::from);
-                drawn.and_then(|()| {
-                    self.log_ui(
-                        t,
-                        &format!(
-                            "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
-                            yaw.to_degrees(),
-                            p.x,
-                            p.y,
-                            p.z
-                        ),
-                        None,
-                    )
-                })
-            }
+            Command::NudgeMarker { dx, dy, yaw } => self.nudge(*dx, *dy, *yaw),
             Command::Scene(path) => self.restart(path.clone()),
             Command::Quit => Ok(()),
         };
         if let Err(e) = logged {
-            self.fail(e.to_string());
+            self.fail(chain(&e));
         }
+    }
+
+    /// Simulated time of the run.
+    fn time(&self) -> f64 {
+        self.active.run.simulation().time()
+    }
+
+    fn nudge(&mut self, dx: f64, dy: f64, yaw: f64) -> Result<(), RunError> {
+        let t = self.time();
+        if let Err(message) = self.active.apply(Change::NudgeMarker { dx, dy, yaw })? {
+            self.error = Some(message);
+            return Ok(());
+        }
+        let sim = self.active.run.simulation();
+        let p = sim.marker_position();
+        let world_from_marker = sim.marker().world_from_marker_at(t);
+        let world_from_goal = sim.world_from_goal();
+        self.active
+            .telemetry
+            .log_marker_moved(&world_from_marker, &world_from_goal)?;
+        self.log_ui(
+            t,
+            &format!(
+                "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
+                yaw.to_degrees(),
+                p.x,
+                p.y,
+                p.z
+            ),
+            None,
+        )
     }
 
     fn resume(&mut self) -> Result<(), RunError> {
         if self.state == RunState::Paused {
             self.state = RunState::Running;
             self.rebase();
-            return self.log_ui(self.active.sim.time(), "run", None);
+            return self.log_ui(self.time(), "run", None);
         }
         Ok(())
     }
@@ -245,48 +273,42 @@ impl Session {
         if self.state == RunState::Running {
             self.state = RunState::Paused;
             self.until = None;
-            return self.log_ui(self.active.sim.time(), "pause", None);
+            return self.log_ui(self.time(), "pause", None);
         }
         Ok(())
     }
 
     fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), RunError> {
-        let t = self.active.sim.time();
-        match self.active.sim.set_gain(gain, value) {
-            Ok(()) => {
-                self.conditions = run::gain_conditions(&self.active.sim);
-                let active = &mut self.active;
-                active.runner.retune(&active.sim, &mut active.telemetry)?;
-                let failing: Vec<&str> = self
-                    .conditions
-                    .iter()
-                    .filter(|(_, holds)| !holds)
-                    .map(|(text, _)| text.as_str())
-                    .collect();
-                let verdict = if failing.is_empty() {
-                    "the gain conditions hold".to_owned()
-                } else {
-                    format!("failing: {}", failing.join("; "))
-                };
-                self.log_ui(
-                    t,
-                    &format!("{} = {value} ({verdict})", gain.symbol()),
-                    Some((gain.key(), value)),
-                )
-            }
-            Err(e) => {
-                self.error = Some(e.to_string());
-                Ok(())
-            }
+        let t = self.time();
+        if let Err(message) = self.active.apply(Change::Gain(gain, value))? {
+            self.error = Some(message);
+            return Ok(());
         }
+        self.conditions = run::gain_conditions(self.active.run.simulation().controller());
+        let failing: Vec<String> = self
+            .conditions
+            .iter()
+            .filter(|(_, holds)| !holds)
+            .map(|(condition, _)| condition.to_string())
+            .collect();
+        let verdict = if failing.is_empty() {
+            "the gain conditions hold".to_owned()
+        } else {
+            format!("failing: {}", failing.join("; "))
+        };
+        self.log_ui(
+            t,
+            &format!("{} = {value} ({verdict})", gain.symbol()),
+            Some((gain.key(), value)),
+        )
     }
 
     fn cover(&mut self, covered: bool) -> Result<(), RunError> {
         if covered == self.active.covered {
             return Ok(());
         }
-        if !self.active.sim.cover_marker(covered) {
-            self.error = Some("this scene has no hand-held sheet".to_owned());
+        if let Err(message) = self.active.apply(Change::Cover(covered))? {
+            self.error = Some(message);
             return Ok(());
         }
         self.active.covered = covered;
@@ -296,7 +318,7 @@ impl Session {
             "sheet taken away"
         };
         self.log_ui(
-            self.active.sim.time(),
+            self.time(),
             text,
             Some(("covered", f64::from(u8::from(covered)))),
         )
@@ -315,10 +337,10 @@ impl Session {
         );
         match started {
             Ok(active) => {
-                let t = self.active.sim.time();
+                let t = self.time();
                 self.log_ui(t, &format!("reset: {}", scene_file.display()), None)?;
                 let previous = std::mem::replace(&mut self.active, active);
-                self.conditions = run::gain_conditions(&self.active.sim);
+                self.conditions = run::gain_conditions(self.active.run.simulation().controller());
                 self.scenes = sibling_scenes(&scene_file);
                 self.scene_file = scene_file;
                 self.generation = generation;
@@ -327,7 +349,7 @@ impl Session {
                 finish(previous)
             }
             Err(e) => {
-                self.error = Some(e);
+                self.error = Some(chain(&e));
                 Ok(())
             }
         }
@@ -336,13 +358,13 @@ impl Session {
     /// Advance one control step, paced; pause at `until`.
     fn advance(&mut self) {
         if let Err(e) = self.step_once() {
-            self.fail(e.to_string());
+            self.fail(chain(&e));
             return;
         }
         if self.ended() {
             return;
         }
-        let t = self.active.sim.time();
+        let t = self.time();
         if self.until.is_some_and(|until| t + 1e-9 >= until) {
             self.state = RunState::Paused;
             self.until = None;
@@ -362,7 +384,7 @@ impl Session {
         let frames = self.active.frames;
         while self.active.frames == frames && !self.ended() {
             if let Err(e) = self.step_once() {
-                self.fail(e.to_string());
+                self.fail(chain(&e));
                 return;
             }
         }
@@ -377,20 +399,16 @@ impl Session {
             return Ok(());
         }
         let a = &mut self.active;
-        let (record, ended) = a.runner.step(&mut a.sim, &mut a.telemetry)?;
+        let record = a.run.step(&mut [&mut a.telemetry])?;
         if record.frame.is_some() {
             a.frames += 1;
         }
+        if let Some(switch) = Switch::of(&record) {
+            a.last_switch = Some(switch);
+        }
         a.last = Some(record);
-        if ended {
-            let reason = a.last.as_ref().map_or(String::new(), |r| {
-                if r.halted {
-                    "IBVS alone: the features are not usable, the arm was stopped".to_owned()
-                } else {
-                    format!("diverged: ‖e_p‖ = {:.3}", r.e_p.norm())
-                }
-            });
-            self.state = RunState::Ended(reason);
+        if let Some(stop) = a.run.stopped() {
+            self.state = RunState::Ended(stop);
         }
         Ok(())
     }
@@ -398,7 +416,7 @@ impl Session {
     fn rebase(&mut self) {
         self.pace = Pace {
             wall: Instant::now(),
-            sim: self.active.sim.time(),
+            sim: self.time(),
         };
     }
 
@@ -412,7 +430,7 @@ impl Session {
         if let Err(e) = self.active.telemetry.send_now()
             && !matches!(self.state, RunState::Failed(_))
         {
-            self.fail(e.to_string());
+            self.fail(chain(&e));
         }
     }
 
@@ -422,24 +440,25 @@ impl Session {
 
     fn publish(&self) {
         let a = &self.active;
-        let sim = &a.sim;
+        let sim = a.run.simulation();
+        let scene = sim.scene();
         let mut status = Status {
             scene_file: self.scene_file.clone(),
-            scene_name: sim.scene.name.clone(),
+            scene_name: scene.name.clone(),
             scenes: self.scenes.clone(),
             generation: self.generation,
             state: self.state.clone(),
             speed: self.speed,
-            controller: sim.controller,
-            features: Some(sim.scene.features),
+            controller: sim.controller_kind(),
+            features: Some(scene.features),
             next_controller: self.next_controller,
             next_features: self.next_features,
             t: sim.time(),
             frames: a.frames,
-            last_switch: a.runner.last_switch.clone(),
-            gains: Gain::ALL.iter().map(|&g| (g, sim.gain(g))).collect(),
+            last_switch: a.last_switch,
+            gains: Gain::all().map(|g| (g, sim.gain(g))).collect(),
             conditions: self.conditions.clone(),
-            theory: a.runner.theory_conditions(),
+            theory: a.run.theory_conditions(),
             covered: a.covered,
             marker: {
                 let p = sim.marker_position();
@@ -449,15 +468,16 @@ impl Session {
             ..Status::default()
         };
         if let Some(r) = &a.last {
+            let c = &r.control;
             status.steps = r.step + 1;
-            status.mode = Some(r.decision.mode);
-            status.n_sigma = r.supervisor.n_sigma;
-            status.t_e = r.supervisor.t_e;
-            status.t_c_left = r.compensation_left;
-            status.e_p = r.e_p.norm();
-            status.v_sigma = r.v_d.or(r.v_v);
+            status.mode = Some(c.mode);
+            status.n_sigma = c.supervisor.n_sigma;
+            status.t_e = c.supervisor.t_e;
+            status.t_c_left = c.compensation_left;
+            status.e_p = c.e_p.norm();
+            status.v_sigma = c.v_d.or(c.v_v);
             status.corners_visible = r.measurement.visible_count();
-            status.usable = r.usable;
+            status.usable = c.usable;
         }
         *self.status.lock().unwrap_or_else(PoisonError::into_inner) = status;
     }
@@ -466,10 +486,7 @@ impl Session {
 /// A run's summary logged and its recording flushed.
 fn finish(active: Active) -> Result<(), RunError> {
     let Active {
-        sim,
-        mut telemetry,
-        runner,
-        ..
+        run, mut telemetry, ..
     } = active;
-    runner.finish(&sim, &mut telemetry, Ok(())).map(|_| ())
+    run.finish(&mut [&mut telemetry], Ok(())).map(|_| ())
 }

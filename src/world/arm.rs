@@ -411,7 +411,7 @@ impl Arm {
         let body = &physics.bodies[link.rigid_body_handle()];
         let com = vector_from_glam(body.center_of_mass());
         let origin = self.world_from_camera(physics).translation.vector;
-        let lever = crate::pose::skew(&(origin - com));
+        let lever = dmp_ibvs_control::pose::skew(&(origin - com));
         let angular = jacobian.fixed_rows::<3>(3).into_owned();
         let mut linear = jacobian.fixed_rows_mut::<3>(0);
         linear -= lever * angular;

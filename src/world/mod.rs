@@ -11,10 +11,10 @@ pub mod visual;
 
 pub use surfaces::Surface;
 
-use crate::pose::placed;
 use crate::scene::Scene;
 use arm::{Arm, ArmError, JointVector};
 use convert::{glam_from_vector, isometry_from_pose, pose_from_isometry};
+use dmp_ibvs_control::pose::placed;
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use parry3d::query::Ray;
 use rapier3d::prelude::*;

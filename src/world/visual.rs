@@ -3,7 +3,7 @@
 //! (STL, OBJ, glTF and GLB). A link without visuals is drawn from its collision shapes.
 
 use super::arm::Link;
-use crate::pose::placed;
+use dmp_ibvs_control::pose::placed;
 use nalgebra::{Isometry3, Vector3};
 use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
 use std::path::{Path, PathBuf};

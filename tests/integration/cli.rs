@@ -9,10 +9,12 @@ fn binary() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A scratch folder of its own, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("dmp-ibvs-{name}-"))
+        .tempdir()
+        .expect("scratch dir")
 }
 
 fn stderr(output: &Output) -> String {
@@ -33,7 +35,7 @@ fn edited_scene(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
 #[test]
 fn a_bad_scene_value_fails_naming_file_key_and_line() {
     let dir = scratch("bad");
-    let scene = edited_scene(&dir, |t| t.replace("side = 0.10", "side = -0.10"));
+    let scene = edited_scene(dir.path(), |t| t.replace("side = 0.10", "side = -0.10"));
     let output = binary().arg("run").arg(&scene).output().expect("run");
     assert!(!output.status.success());
     let message = stderr(&output);
@@ -46,13 +48,12 @@ fn a_bad_scene_value_fails_naming_file_key_and_line() {
         message.contains(&format!("{}:{line}: key `marker.side`", scene.display())),
         "{message}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn an_initial_configuration_outside_the_joint_limits_is_named() {
     let dir = scratch("limits");
-    let scene = edited_scene(&dir, |t| {
+    let scene = edited_scene(dir.path(), |t| {
         t.replace(
             "initial_q = [0.6, -0.9, 0.3, 1.3, 0.0, 0.6, 0.0]",
             "initial_q = [0.6, -0.9, 0.3, -1.0, 0.0, 0.6, 0.0]",
@@ -65,13 +66,12 @@ fn an_initial_configuration_outside_the_joint_limits_is_named() {
         message.contains("robot.initial_q") && message.contains("right_e1"),
         "{message}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn a_malformed_demonstration_names_its_line_and_column() {
     let dir = scratch("demo");
-    let demo = dir.join("demo.csv");
+    let demo = dir.path().join("demo.csv");
     let shipped = std::fs::read_to_string("assets/exp1_demo.csv").expect("demo");
     let mut lines: Vec<String> = shipped.lines().map(str::to_owned).collect();
     let mut fields: Vec<&str> = lines[3].split(',').collect();
@@ -82,7 +82,7 @@ fn a_malformed_demonstration_names_its_line_and_column() {
         .args(["train"])
         .arg(&demo)
         .arg("-o")
-        .arg(dir.join("w.json"))
+        .arg(dir.path().join("w.json"))
         .output()
         .expect("train");
     assert!(!output.status.success());
@@ -91,13 +91,12 @@ fn a_malformed_demonstration_names_its_line_and_column() {
         message.contains(&format!("{}:4: column `ty`", demo.display())),
         "{message}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn train_writes_weights_for_every_basis_function() {
     let dir = scratch("train");
-    let weights = dir.join("weights.json");
+    let weights = dir.path().join("weights.json");
     let output = binary()
         .args([
             "train",
@@ -115,7 +114,6 @@ fn train_writes_weights_for_every_basis_function() {
     assert_eq!(json["theta_p"].as_array().map(Vec::len), Some(30));
     assert_eq!(json["theta_o"].as_array().map(Vec::len), Some(30));
     assert_eq!(json["gains"]["tau"].as_f64(), Some(25.0));
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -140,7 +138,7 @@ fn connect_to_no_viewer_fails_fast_with_a_clear_message() {
 #[test]
 fn an_interrupted_run_leaves_a_complete_recording() {
     let dir = scratch("interrupt");
-    let file = dir.join("long.rrd");
+    let file = dir.path().join("long.rrd");
     let mut run = common::Watched::spawn(
         binary()
             .args(["run", "scenes/exp1.toml", "--duration", "100000", "--save"])
@@ -167,7 +165,6 @@ fn an_interrupted_run_leaves_a_complete_recording() {
     assert!(count > 10, "{count} messages");
     let manifests = decoder.rrd_manifests().expect("manifests");
     assert!(!manifests.is_empty(), "the recording has no footer");
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -193,7 +190,7 @@ fn a_run_that_ends_far_from_the_goal_says_it_did_not_converge_and_fails() {
 #[test]
 fn a_bad_fault_probability_and_waypoints_out_of_order_are_named_with_their_lines() {
     let dir = scratch("faults");
-    let scene = edited_scene(&dir, |t| {
+    let scene = edited_scene(dir.path(), |t| {
         format!("{t}\n[faults]\ndropout_probability = 1.5\n")
     });
     let output = binary().arg("run").arg(&scene).output().expect("run");
@@ -211,7 +208,7 @@ fn a_bad_fault_probability_and_waypoints_out_of_order_are_named_with_their_lines
         )),
         "{message}"
     );
-    let scene = edited_scene(&dir, |t| {
+    let scene = edited_scene(dir.path(), |t| {
         t.replace(
             "rpy = [0.0, 0.0, -2.356194490192345]\n",
             "rpy = [0.0, 0.0, -2.356194490192345]\nmotion = { waypoints = [[1.0, 0, 0, 0], [0.5, 0, 0, 0]] }\n",
@@ -231,5 +228,4 @@ fn a_bad_fault_probability_and_waypoints_out_of_order_are_named_with_their_lines
         )) && message.contains("times must increase"),
         "{message}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }

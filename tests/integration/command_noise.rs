@@ -5,8 +5,8 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Controller;
 use dmp_ibvs::scene::FeatureSource;
+use dmp_ibvs_control::controller::Controller;
 
 /// The goal: detected over projected RMS of ξ̇_{c*}, linear and angular.
 const MAX_RATIO: f64 = 4.0;

@@ -2,9 +2,9 @@
 //! the shipped demonstrations are what the project's own generator makes from their scenes.
 
 use dmp_ibvs::closed_loop::demonstration_for;
-use dmp_ibvs::demonstration::Demonstration;
-use dmp_ibvs::dmp;
 use dmp_ibvs::scene;
+use dmp_ibvs_control::demonstration::Demonstration;
+use dmp_ibvs_control::dmp;
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -12,13 +12,7 @@ use std::path::Path;
 fn dmp_reproduces_its_demonstration_within_1mm_and_half_a_degree() {
     let scene = scene::load(Path::new("scenes/exp1.toml")).expect("scene");
     let demo = Demonstration::read(&scene.dmp.demonstration).expect("shipped demonstration");
-    let weights = dmp::fit(
-        &demo,
-        (&scene.dmp).into(),
-        scene.dmp.basis_p,
-        scene.dmp.basis_o,
-    )
-    .expect("fit");
+    let weights = scene.dmp.fit(&demo).expect("fit");
     let dt = 1e-3;
     let duration = demo.samples.last().map_or(0.0, |s| s.t);
     let steps = (duration / dt).round() as usize;
@@ -29,8 +23,10 @@ fn dmp_reproduces_its_demonstration_within_1mm_and_half_a_degree() {
         let k = (sample.t / dt).round() as usize;
         let rolled = trajectory[k];
         let dp = rolled.fixed_rows::<3>(0) - sample.e_p.fixed_rows::<3>(0);
-        let q_roll = dmp_ibvs::pose::quaternion_exp2(&rolled.fixed_rows::<3>(3).into_owned());
-        let q_demo = dmp_ibvs::pose::quaternion_exp2(&sample.e_p.fixed_rows::<3>(3).into_owned());
+        let q_roll =
+            dmp_ibvs_control::pose::quaternion_exp2(&rolled.fixed_rows::<3>(3).into_owned());
+        let q_demo =
+            dmp_ibvs_control::pose::quaternion_exp2(&sample.e_p.fixed_rows::<3>(3).into_owned());
         position += dp.norm_squared();
         orientation += q_roll.angle_to(&q_demo).powi(2);
         count += 1.0;

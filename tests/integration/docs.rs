@@ -218,8 +218,8 @@ fn matches(pattern: &str, path: &str) -> bool {
 #[test]
 fn every_logged_entity_is_in_the_guide_and_every_documented_one_is_logged() {
     let documented = documented_paths();
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-docs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let dir = scratch.path();
     let mut logged = BTreeSet::new();
     for scene in ["exp2", "exp3"] {
         let file = dir.join(format!("{scene}.rrd"));

@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Controller;
+use dmp_ibvs_control::controller::Controller;
 
 /// RMS over Experiment 1's accepted frames of each corner coordinate's error, detected minus
 /// projected, px (the noise the Kalman filter's `R` stands for).

@@ -2,12 +2,12 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs::closed_loop::StepRecord;
 use dmp_ibvs::scene::{self, FeatureSource};
 use dmp_ibvs::summary::Summary;
 use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs_control::controller::Controller;
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
 
 fn run_exp1(sinks: &Sinks) -> Summary {
     run_exp1_with(sinks, FeatureSource::Detected)
@@ -16,18 +16,15 @@ fn run_exp1(sinks: &Sinks) -> Summary {
 fn run_exp1_with(sinks: &Sinks, features: FeatureSource) -> Summary {
     let mut scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
     scene.features = features;
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
     let mut telemetry = Telemetry::open("exp1 test", sinks).expect("telemetry");
     let mut worst: f64 = 0.0;
-    let summary = dmp_ibvs::run::run_observed(
-        &mut sim,
-        duration,
-        &mut telemetry,
-        &AtomicBool::new(false),
-        &mut |r| worst = worst.max(common::accepted_detection_error(r).unwrap_or(0.0)),
-    )
-    .expect("run");
+    let mut watch =
+        |r: &StepRecord| worst = worst.max(common::accepted_detection_error(r).unwrap_or(0.0));
+    let summary = common::run_tapped(
+        scene,
+        Controller::Switched,
+        &mut [&mut telemetry, &mut watch],
+    );
     // No bad frame reaches the supervisor or IBVS (issue 7).
     assert!(worst <= 1.0, "an accepted detection lies {worst:.2} px off");
     summary
@@ -74,9 +71,8 @@ fn the_same_scene_gives_the_same_summary_to_the_last_digit() {
 
 #[test]
 fn a_saved_recording_reads_back_with_the_documented_entities() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let file = dir.join("exp1.rrd");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("exp1.rrd");
     let summary = run_exp1(&Sinks {
         save: Some(file.clone()),
         ..Sinks::default()
@@ -128,5 +124,4 @@ fn a_saved_recording_reads_back_with_the_documented_entities() {
             "{expected} missing from {paths:#?}"
         );
     }
-    std::fs::remove_dir_all(&dir).ok();
 }

@@ -3,10 +3,9 @@
 use crate::common;
 
 use common::{load, run_trusting as run};
-use dmp_ibvs::closed_loop::Controller;
-use dmp_ibvs::scene::{SupervisorReading, SupervisorSpec};
-use dmp_ibvs::summary::Switch;
-use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs::summary::{Stop, Switch};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::{Mode, SupervisorReading, SupervisorSpec};
 
 /// Algorithm 1's holds replayed from the recorded switch instants alone, not through
 /// `supervisor.rs`: switches are counted from a block's start (t = 0 as printed; under
@@ -45,7 +44,7 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
         .sum::<usize>();
     let dt = 1.0 / scene.rates.control_hz;
     let summary = run(scene, Controller::Switched);
-    assert!(!summary.nan && !summary.diverged);
+    assert!(!summary.nan && summary.stop.is_none(), "{:?}", summary.stop);
     // Measured 1.2e-3 m (docs/report); the bound is under 2× of it: the run is deterministic,
     // the factor absorbs other machines' rounding, not a regression.
     assert!(
@@ -68,7 +67,7 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
         .switches
         .iter()
         .enumerate()
-        .filter(|(_, s)| s.reason.contains("compensation t_c"))
+        .filter(|(_, s)| s.compensation.is_some())
         .map(|(k, _)| k)
         .collect();
     assert_eq!(
@@ -147,7 +146,7 @@ fn ibvs_alone_converges_from_a_start_where_the_marker_is_visible() {
     scene.duration = 25.0;
     let summary = run(scene, Controller::Ibvs);
     assert_eq!(summary.corners_visible_at_start, 4);
-    assert!(summary.stopped.is_none(), "{:?}", summary.stopped);
+    assert!(summary.stop.is_none(), "{:?}", summary.stop);
     assert!(
         summary.final_norms.e_p <= 0.02,
         "final ‖e_p‖ = {}",
@@ -158,8 +157,8 @@ fn ibvs_alone_converges_from_a_start_where_the_marker_is_visible() {
 #[test]
 fn ibvs_alone_without_the_marker_stops_instead_of_moving_blind() {
     let summary = run(load("exp1"), Controller::Ibvs);
-    let reason = summary.stopped.expect("stopped");
-    assert!(reason.contains("not usable"), "{reason}");
+    let stop = summary.stop.expect("stopped");
+    assert!(matches!(stop, Stop::Halted { t: 0.0, .. }), "{stop}");
     assert_eq!(
         summary.steps, 1,
         "stopped at the first step, before any motion"

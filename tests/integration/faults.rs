@@ -4,10 +4,11 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::{Controller, Simulation};
+use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::faults::Fault;
 use dmp_ibvs::scene::Scene;
-use dmp_ibvs::summary::Summary;
+use dmp_ibvs::summary::{Outcome, Summary};
+use dmp_ibvs_control::controller::Controller;
 
 fn exp1_with(change: impl FnOnce(&mut Scene)) -> Summary {
     let mut scene = common::load("exp1");
@@ -17,8 +18,8 @@ fn exp1_with(change: impl FnOnce(&mut Scene)) -> Summary {
 
 fn assert_converged(summary: &Summary) {
     assert!(!summary.nan, "NaN: {summary}");
-    assert!(!summary.diverged, "diverged: {summary}");
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.stop.is_none(), "stopped: {summary}");
+    assert!(summary.converged, "{}", summary.outcome);
     assert!(summary.final_norms.e_p <= 0.02, "{summary}");
 }
 
@@ -41,23 +42,19 @@ fn detection_dropouts_of_one_frame_in_five_converge_when_short_gaps_are_held() {
 #[test]
 fn without_a_hold_dropouts_make_algorithm_1_hold_the_dmp_and_the_run_says_so() {
     let summary = exp1_with(|s| s.faults.dropout_probability = 0.2);
-    assert!(!summary.nan && !summary.diverged, "{summary}");
+    assert!(!summary.nan && summary.stop.is_none(), "{summary}");
     assert!(summary.switches.len() > 5, "{summary}");
     assert!(
-        summary
-            .switches
-            .iter()
-            .any(|s| s.reason.contains("compensation t_c")),
+        summary.switches.iter().any(|s| s.compensation.is_some()),
         "{summary}"
     );
     // Measured: IBVS gets bursts of a few frames between holds, and the run ends 0.23 m from
     // the goal. It must end so and say why (a converged run would mean the faults did not
     // reach Algorithm 1).
-    assert!(!summary.converged, "{summary}");
     assert!(
-        summary.verdict().contains("limits.converged_pose_error"),
+        matches!(summary.outcome, Outcome::Far { .. }),
         "{}",
-        summary.verdict()
+        summary.outcome
     );
 }
 
@@ -114,7 +111,7 @@ fn a_rejected_detection_does_not_steer_the_next_search() {
     let mut scene = common::load("exp1");
     scene.faults.spike_probability = 0.1;
     scene.faults.spike_px = 15.0;
-    let mut sim = Simulation::new(scene).expect("simulation");
+    let mut sim = Simulation::new(scene, Controller::Switched).expect("simulation");
     let mut rejected = 0;
     while sim.time() < 40.0 && rejected < 10 {
         let record = sim.step().expect("step");

@@ -3,24 +3,26 @@
 
 use crate::common;
 
-use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
 
 #[test]
 fn experiment_1_on_the_free_camera_switches_once_and_converges() {
     let scene = common::load("exp1_free_camera");
-    let summary = common::run_trusting(scene, dmp_ibvs::closed_loop::Controller::Switched);
+    let summary = common::run_trusting(scene, Controller::Switched);
     assert_eq!(summary.corners_visible_at_start, 0);
     assert_eq!(summary.switches.len(), 1, "{summary}");
     assert_eq!(summary.switches[0].to, Mode::Ibvs);
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
 }
 
 #[test]
 fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_scene() {
     use dmp_ibvs::closed_loop::Simulation;
-    let arm = Simulation::new(common::load("exp1")).expect("arm");
-    let mut free = Simulation::new(common::load("exp1_free_camera")).expect("free camera");
-    assert!(arm.world.arm_present && !free.world.arm_present);
+    let arm = Simulation::new(common::load("exp1"), Controller::Switched).expect("arm");
+    let mut free =
+        Simulation::new(common::load("exp1_free_camera"), Controller::Switched).expect("free");
+    assert!(arm.world().arm_present && !free.world().arm_present);
     let record = free.step().expect("step");
     let mut arm = arm;
     let arm_record = arm.step().expect("step");
@@ -28,10 +30,10 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
     let difference = arm_record.arm.world_from_camera.inverse() * record.arm.world_from_camera;
     assert!(difference.translation.vector.norm() < 1e-9, "{difference}");
     assert!(difference.rotation.angle() < 1e-9, "{difference}");
-    assert!((arm_record.e_p - record.e_p).norm() < 1e-9);
+    assert!((arm_record.control.e_p - record.control.e_p).norm() < 1e-9);
     // Without the arm, nothing of it is drawn.
     let eye = nalgebra::Point3::from(record.arm.world_from_camera.translation.vector);
-    let (_, with_arm) = arm.world.surfaces(&eye);
-    let (_, without_arm) = free.world.surfaces(&eye);
+    let (_, with_arm) = arm.world().surfaces(&eye);
+    let (_, without_arm) = free.world().surfaces(&eye);
     assert!(without_arm.len() < with_arm.len());
 }

@@ -8,9 +8,10 @@
 //! `cargo test --release --test integration fuzz -- --ignored`.
 
 use dmp_ibvs::closed_loop::Simulation;
-use dmp_ibvs::demonstration::Demonstration;
-use dmp_ibvs::rng::Rng;
-use dmp_ibvs::{dmp, scene, sweep};
+use dmp_ibvs::{scene, sweep};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::demonstration::Demonstration;
+use dmp_ibvs_control::rng::Rng;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
@@ -139,7 +140,7 @@ fn assert_located(message: &str, file: &Path, case: &str) {
 
 /// A scene the parser accepted: its first steps are finite.
 fn assert_runs_finite(scene: scene::Scene, case: &str) {
-    let Ok(mut sim) = Simulation::new(scene) else {
+    let Ok(mut sim) = Simulation::new(scene, Controller::Switched) else {
         return;
     };
     for _ in 0..20 {
@@ -148,9 +149,10 @@ fn assert_runs_finite(scene: scene::Scene, case: &str) {
         };
         assert!(
             record
+                .control
                 .x
                 .iter()
-                .chain(record.accel.iter())
+                .chain(record.control.accel.iter())
                 .all(|v| v.is_finite()),
             "a NaN reached the loop at t = {}\n{case}",
             record.t
@@ -195,8 +197,8 @@ fn fuzz_scenes(cases: usize) {
 }
 
 fn fuzz_sweeps(cases: usize) {
-    let folder = std::env::temp_dir().join(format!("dmp-ibvs-fuzz-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).expect("temp folder");
+    let scratch = tempfile::tempdir().expect("temp folder");
+    let folder = scratch.path();
     let scenes = std::fs::canonicalize("scenes").expect("scenes");
     let names = ["exp1_starts", "exp2_occlusions", "exp3_walls"];
     let mut rng = Rng::new(17);
@@ -249,9 +251,7 @@ fn fuzz_demonstrations(cases: usize) {
         match result {
             Ok(demonstration) => {
                 accepted += 1;
-                if let Ok(weights) =
-                    dmp::fit(&demonstration, (&spec).into(), spec.basis_p, spec.basis_o)
-                {
+                if let Ok(weights) = spec.fit(&demonstration) {
                     let mut values = weights.theta_p.iter().chain(&weights.theta_o).flatten();
                     assert!(
                         values.all(|v| v.is_finite()),

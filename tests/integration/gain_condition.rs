@@ -9,6 +9,7 @@
 
 use crate::common;
 use dmp_ibvs::closed_loop::Simulation;
+use dmp_ibvs_control::controller::Controller;
 use nalgebra::Matrix2;
 
 /// λ_v of (eq:IBVS_gain_cond), the smaller eigenvalue of its 2×2 matrix, and a·d − k*².
@@ -29,8 +30,8 @@ fn decades(from: i32, to: i32) -> impl Iterator<Item = f64> + Clone {
 
 #[test]
 fn no_gains_satisfy_the_ibvs_gain_condition_at_experiment_1s_goal() {
-    let sim = Simulation::new(common::load("exp1")).expect("simulation");
-    let check = dmp_ibvs::ibvs::gain_check(&sim.ibvs);
+    let sim = Simulation::new(common::load("exp1"), Controller::Switched).expect("simulation");
+    let check = dmp_ibvs_control::ibvs::gain_check(sim.controller().ibvs());
     let (k_lo, k_hi, l_bar) = (check.k_lower, check.k_upper, check.l_bar);
     assert!(k_lo > 0.0 && k_lo <= k_hi, "{check:?}");
     let mut best = (f64::NEG_INFINITY, 0.0, 0.0, 0.0);
@@ -60,10 +61,11 @@ fn no_gains_satisfy_the_ibvs_gain_condition_at_experiment_1s_goal() {
 
 #[test]
 fn the_condition_fails_whatever_the_constants_as_long_as_k_lower_is_at_most_k_upper() {
-    let mut rng = dmp_ibvs::rng::Rng::new(11);
+    let mut rng = dmp_ibvs_control::rng::Rng::new(11);
     for _ in 0..20_000 {
-        let log =
-            |rng: &mut dmp_ibvs::rng::Rng, a: f64, b: f64| 10f64.powf(a + (b - a) * rng.uniform());
+        let log = |rng: &mut dmp_ibvs_control::rng::Rng, a: f64, b: f64| {
+            10f64.powf(a + (b - a) * rng.uniform())
+        };
         let k_hi = log(&mut rng, -3.0, 3.0);
         let k_lo = k_hi * rng.uniform().max(1e-12);
         let l_bar = log(&mut rng, -3.0, 3.0);

@@ -49,10 +49,12 @@ fn viewer_colour_fraction(file: &Path) -> f64 {
 }
 
 /// A scratch folder of the test's own.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
+/// A scratch folder of its own, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("dmp-ibvs-{name}-"))
+        .tempdir()
+        .expect("scratch dir")
 }
 
 /// `dmp-ibvs gui SCENE --after AFTER --screenshot-to PNG --save RRD` under Xvfb.
@@ -78,7 +80,7 @@ fn screenshot(dir: &Path, scene: &Path, after: &str) -> (Output, PathBuf, PathBu
 #[test]
 fn the_window_starts_draws_and_writes_its_screenshot() {
     let dir = scratch("gui");
-    let (output, png, rrd) = screenshot(&dir, Path::new("scenes/exp1.toml"), "2");
+    let (output, png, rrd) = screenshot(dir.path(), Path::new("scenes/exp1.toml"), "2");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let (width, height, distinct) = png_facts(&png);
@@ -106,9 +108,9 @@ fn the_window_starts_draws_and_writes_its_screenshot() {
 fn a_run_that_ends_before_the_screenshot_time_writes_it_and_says_why() {
     // Experiment 1 with a divergence limit below its initial pose error: it ends at once.
     let dir = scratch("gui-ended");
-    let scenes = dir.join("scenes");
+    let scenes = dir.path().join("scenes");
     std::fs::create_dir_all(&scenes).expect("scenes dir");
-    let assets = dir.join("assets");
+    let assets = dir.path().join("assets");
     if !assets.exists() {
         let shipped = std::fs::canonicalize("assets").expect("assets");
         std::os::unix::fs::symlink(shipped, &assets).expect("link assets");
@@ -116,7 +118,7 @@ fn a_run_that_ends_before_the_screenshot_time_writes_it_and_says_why() {
     let exp1 = std::fs::read_to_string("scenes/exp1.toml").expect("exp1.toml");
     let scene = scenes.join("ends_at_once.toml");
     std::fs::write(&scene, format!("{exp1}\n[limits]\nmax_pose_error = 0.01\n")).expect("write");
-    let (output, png, rrd) = screenshot(&dir, &scene, "20");
+    let (output, png, rrd) = screenshot(dir.path(), &scene, "20");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
         !output.status.success(),

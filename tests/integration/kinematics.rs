@@ -6,6 +6,7 @@ use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::scene;
 use dmp_ibvs::world::World;
 use dmp_ibvs::world::arm::JointVector;
+use dmp_ibvs_control::controller::Controller;
 use nalgebra::{Matrix4, Vector6};
 use std::path::Path;
 
@@ -88,7 +89,7 @@ fn the_joint_servos_realise_the_commanded_rates_over_experiment_1() {
     let mut scene = scene::load(Path::new("scenes/exp1.toml")).expect("exp1 scene");
     scene.features = scene::FeatureSource::Projected;
     let steps = (scene.duration * scene.rates.control_hz) as usize;
-    let mut sim = Simulation::new(scene).expect("simulation");
+    let mut sim = Simulation::new(scene, Controller::Switched).expect("simulation");
     let mut commanded: Option<JointVector> = None;
     let (mut worst, mut sum, mut fastest) = (0.0_f64, 0.0, 0.0_f64);
     for _ in 0..steps {
@@ -160,7 +161,7 @@ fn the_ur5e_camera_pose_from_the_multibody_matches_the_published_dh_table() {
     let flange_from_camera = scene.robot.link_from_camera().to_homogeneous();
     let mut world = World::new(&scene).expect("world");
     assert_eq!(world.arm.joints.len(), 6);
-    let mut rng = dmp_ibvs::rng::Rng::new(11);
+    let mut rng = dmp_ibvs_control::rng::Rng::new(11);
     let mut worst = (0.0_f64, 0.0_f64);
     for _ in 0..50 {
         let q: Vec<f64> = (0..6)

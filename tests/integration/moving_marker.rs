@@ -4,8 +4,10 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Controller;
-use dmp_ibvs::supervisor::Mode;
+use dmp_ibvs::summary::Lost;
+use dmp_ibvs::vision::trust::Rejection;
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
 
 #[test]
 fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
@@ -15,8 +17,8 @@ fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
     let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
         // The marker slides at 1 cm/s during [25, 35) s; allow 2 s to settle into tracking.
         if (27.0..35.0).contains(&r.t) {
-            modes_while_sliding.push(r.decision.mode);
-            if let Some(e_i) = r.e_i {
+            modes_while_sliding.push(r.control.mode);
+            if let Some(e_i) = r.control.e_i {
                 worst_tracking_error = worst_tracking_error.max(e_i.norm());
             }
         }
@@ -37,7 +39,10 @@ fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
         .expect("a switch after the snatch");
     assert_eq!(lost.to, Mode::Dmp, "{lost:?}");
     // It leaves across the image border: lost, or rejected at the border on the way out.
-    let leaving = lost.reason.contains("marker lost") || lost.reason.contains("image border");
+    let leaving = matches!(
+        lost.lost,
+        Some(Lost::Corners(_) | Lost::Rejected(Rejection::NearBorder { .. }))
+    );
     assert!(lost.t < 35.6 && leaving, "{lost:?}");
     let found = summary
         .switches
@@ -45,5 +50,5 @@ fn ibvs_tracks_the_sliding_marker_and_the_dmp_takes_over_when_it_leaves() {
         .find(|s| s.t > lost.t)
         .expect("IBVS again once the marker is back");
     assert_eq!(found.to, Mode::Ibvs);
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
 }

@@ -2,12 +2,14 @@
 //! recordings.
 
 use dmp_ibvs::report::{self, RUNS};
+use dmp_ibvs::summary::Stop;
 use std::path::Path;
 
 #[test]
 fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
-    let out = std::env::temp_dir().join(format!("dmp-ibvs-report-{}", std::process::id()));
-    let rows = report::make(Path::new("scenes"), &out, true).expect("report");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path();
+    let rows = report::make(Path::new("scenes"), out, true).expect("report");
     assert_eq!(rows.len(), RUNS.len());
     let markdown = std::fs::read_to_string(out.join("table.md")).expect("table.md");
     let csv = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
@@ -45,7 +47,10 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
         assert!(row(id).converged_at.is_some(), "{id}");
     }
     assert!(row("exp3_dmp").summary.final_norms.e_p > 0.02);
-    assert!(row("exp1_ibvs").summary.stopped.is_some());
+    assert!(matches!(
+        row("exp1_ibvs").summary.stop,
+        Some(Stop::Halted { .. })
+    ));
     // Behind the walls: the trust gates or the hand-over bound each rescue the switched system.
     // Without both the outcome depends on the start to within 1 mrad (`tests/walls.rs` sweeps
     // it); the table has the row either way.
@@ -57,7 +62,7 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
         assert!(
             row(id).summary.converged,
             "{id}: {}",
-            row(id).summary.verdict()
+            row(id).summary.outcome
         );
     }
     assert!(markdown.contains("| exp3_walls_untrusted_as_printed |"));
@@ -76,5 +81,4 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
         header.ends_with(",theory_decay_rates,theory_switched_bound"),
         "{header}"
     );
-    std::fs::remove_dir_all(&out).ok();
 }

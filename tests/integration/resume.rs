@@ -9,11 +9,12 @@ fn binary() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-resume-{}-{name}", std::process::id()));
-    let _fresh = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A scratch folder of its own, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("dmp-ibvs-{name}-"))
+        .tempdir()
+        .expect("scratch dir")
 }
 
 /// An 8-run sweep of Experiment 1's starts, projected features, 20 s runs, two controllers.
@@ -47,8 +48,8 @@ fn read(dir: &Path, name: &str) -> String {
 #[test]
 fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
     let dir = scratch("kill");
-    let file = sweep_file(&dir, 5);
-    let whole = dir.join("whole");
+    let file = sweep_file(dir.path(), 5);
+    let whole = dir.path().join("whole");
     let started = Instant::now();
     let output = sweep(&file, &whole, &[]);
     assert!(
@@ -59,11 +60,11 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
     let duration = started.elapsed();
     // Kill points spread over the sweep's own duration, three from each of two seeds.
     let points = [3, 17].into_iter().flat_map(|seed| {
-        let mut rng = dmp_ibvs::rng::Rng::new(seed);
+        let mut rng = dmp_ibvs_control::rng::Rng::new(seed);
         (0..3).map(move |_| 0.1 + 0.8 * rng.uniform())
     });
     for (attempt, point) in points.enumerate() {
-        let out = dir.join(format!("killed{attempt}"));
+        let out = dir.path().join(format!("killed{attempt}"));
         let mut child = binary()
             .arg("sweep")
             .arg(&file)
@@ -78,8 +79,8 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
         // SIGKILL: nothing of the process runs after it.
         child.kill().expect("SIGKILL");
         child.wait().expect("wait");
-        let journal = std::fs::read_to_string(out.join("journal.txt")).unwrap_or_default();
-        let killed_after = journal.matches("\nE ").count();
+        let journal = std::fs::read_to_string(out.join("journal.csv")).unwrap_or_default();
+        let killed_after = journal.matches("\nE,").count();
         println!("attempt {attempt}: killed after {killed_after} of 8 runs");
         let resumed = sweep(&file, &out, &["--resume"]);
         assert!(
@@ -112,16 +113,16 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
 #[test]
 fn a_journal_torn_in_its_last_run_loses_only_that_run() {
     let dir = scratch("torn");
-    let file = sweep_file(&dir, 5);
-    let whole = dir.join("whole");
+    let file = sweep_file(dir.path(), 5);
+    let whole = dir.path().join("whole");
     assert!(sweep(&file, &whole, &[]).status.success());
-    let journal = read(&whole, "journal.txt");
+    let journal = read(&whole, "journal.csv");
     // Cut inside the fourth run's block.
-    let ends: Vec<usize> = journal.match_indices("\nE ").map(|(i, _)| i).collect();
-    let torn = dir.join("torn");
+    let ends: Vec<usize> = journal.match_indices("\nE,").map(|(i, _)| i).collect();
+    let torn = dir.path().join("torn");
     std::fs::create_dir_all(&torn).expect("dir");
     std::fs::copy(whole.join("sweep.json"), torn.join("sweep.json")).expect("identity");
-    std::fs::write(torn.join("journal.txt"), &journal[..ends[2] + 40]).expect("torn journal");
+    std::fs::write(torn.join("journal.csv"), &journal[..ends[2] + 40]).expect("torn journal");
     let resumed = sweep(&file, &torn, &["--resume"]);
     assert!(
         resumed.status.success(),
@@ -135,10 +136,13 @@ fn a_journal_torn_in_its_last_run_loses_only_that_run() {
 fn resume_and_merge_refuse_another_sweep() {
     let dir = scratch("other");
     for sub in ["a", "b"] {
-        std::fs::create_dir_all(dir.join(sub)).expect("dir");
+        std::fs::create_dir_all(dir.path().join(sub)).expect("dir");
     }
-    let (five, six) = (sweep_file(&dir.join("a"), 5), sweep_file(&dir.join("b"), 6));
-    let out = dir.join("out");
+    let (five, six) = (
+        sweep_file(&dir.path().join("a"), 5),
+        sweep_file(&dir.path().join("b"), 6),
+    );
+    let out = dir.path().join("out");
     assert!(sweep(&five, &out, &["--runs", "2"]).status.success());
     let refused = sweep(&six, &out, &["--runs", "2", "--resume"]);
     let stderr = String::from_utf8_lossy(&refused.stderr);
@@ -148,7 +152,7 @@ fn resume_and_merge_refuse_another_sweep() {
         "{stderr}"
     );
 
-    let (shard0, shard1) = (dir.join("s0"), dir.join("s1"));
+    let (shard0, shard1) = (dir.path().join("s0"), dir.path().join("s1"));
     assert!(
         sweep(&five, &shard0, &["--runs", "2", "--shard", "0/2"])
             .status
@@ -163,7 +167,7 @@ fn resume_and_merge_refuse_another_sweep() {
         .arg("sweep-merge")
         .args([&shard0, &shard1])
         .arg("-o")
-        .arg(dir.join("merged"))
+        .arg(dir.path().join("merged"))
         .output()
         .expect("the binary");
     let stderr = String::from_utf8_lossy(&merged.stderr);

@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use dmp_ibvs::closed_loop::Controller;
+use dmp_ibvs_control::controller::Controller;
 
 #[test]
 fn the_ur5e_starts_blind_switches_once_and_converges_with_detected_features() {
@@ -27,8 +27,9 @@ fn the_ur5e_starts_blind_switches_once_and_converges_with_detected_features() {
 /// format the viewer does not read (COLLADA) is named in a WARN under `events/startup`.
 #[test]
 fn a_urdf_mesh_visual_is_drawn_from_its_file() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-mesh-{}", std::process::id()));
-    std::fs::create_dir_all(dir.join("meshes")).expect("temp dir");
+    let temporary = tempfile::tempdir().expect("temp dir");
+    let dir = temporary.path();
+    std::fs::create_dir_all(dir.join("meshes")).expect("meshes folder");
     std::fs::write(
         dir.join("meshes/flange.stl"),
         "solid flange\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.05 0 0\n\
@@ -54,19 +55,12 @@ fn a_urdf_mesh_visual_is_drawn_from_its_file() {
     scene.robot.urdf = dir.join("arm.urdf");
     scene.duration = 0.1;
     let rrd = dir.join("mesh.rrd");
-    let mut sim = dmp_ibvs::closed_loop::Simulation::new(scene).expect("simulation");
     let sinks = dmp_ibvs::telemetry::Sinks {
         save: Some(rrd.clone()),
         ..Default::default()
     };
     let mut telemetry = dmp_ibvs::telemetry::Telemetry::open("mesh", &sinks).expect("telemetry");
-    dmp_ibvs::run::run(
-        &mut sim,
-        0.1,
-        &mut telemetry,
-        &std::sync::atomic::AtomicBool::new(false),
-    )
-    .expect("run");
+    common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
     drop(telemetry);
     let (_, components) = common::entity_paths(&rrd);
     assert!(

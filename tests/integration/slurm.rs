@@ -93,8 +93,13 @@ fn bounded(command: &mut Command, what: &str, timeout: Duration) -> String {
 #[test]
 fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
     let whole = Instant::now();
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-slurm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+    // Readable by the daemons as a plain `mkdir` folder is (a tempdir is 0700 by default).
+    let scratch = tempfile::Builder::new()
+        .prefix("dmp-ibvs-slurm-")
+        .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o755))
+        .tempdir()
+        .expect("scratch dir");
+    let dir = scratch.path();
     let binary = env!("CARGO_BIN_EXE_dmp-ibvs");
     let job = std::fs::canonicalize("docs/cluster/slurm_sweep.sh").expect("job script");
     let scene = std::fs::canonicalize("scenes/exp1.toml").expect("exp1");
@@ -127,7 +132,7 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
             .arg(&sweep)
             .arg(&out)
             .env("DMP_IBVS", binary)
-            .current_dir(&dir),
+            .current_dir(dir),
         "sbatch --array=0-3 slurm_sweep.sh",
         Duration::from_secs(30),
     );
@@ -157,7 +162,7 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
                 "{binary} sweep-merge {0}/shard* -o {0}/merged",
                 out.display()
             ))
-            .current_dir(&dir),
+            .current_dir(dir),
     )
     .finish(Duration::from_secs(240));
     let jobs_time = submitted.elapsed();
@@ -222,5 +227,4 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
         stop_time.as_secs_f64(),
         whole.elapsed().as_secs_f64()
     );
-    std::fs::remove_dir_all(dir).ok();
 }

@@ -1,6 +1,8 @@
 //! `dmp-ibvs sweep`: deterministic for any number of jobs and any sharding, honest about the
 //! baselines, and clear about bad sweep files.
 
+use dmp_ibvs::summary::OutcomeKind;
+use dmp_ibvs::sweep::Ending;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -8,10 +10,12 @@ fn binary() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-sweep-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A scratch folder of its own, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("dmp-ibvs-{name}-"))
+        .tempdir()
+        .expect("scratch dir")
 }
 
 /// A small sweep of Experiment 1's starts (projected features, 25 s) written into `dir`.
@@ -47,22 +51,22 @@ fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
 fn a_sweep_gives_the_same_runs_with_one_or_two_jobs_and_its_shards_merge_to_it() {
     let dir = scratch("determinism");
     let file = sweep_file(
-        &dir,
+        dir.path(),
         "\"switched\"",
         "initial_q = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2]",
     );
-    let one = sweep(&file, &dir.join("one"), &["--jobs", "1"]);
-    let two = sweep(&file, &dir.join("two"), &["--jobs", "2"]);
+    let one = sweep(&file, &dir.path().join("one"), &["--jobs", "1"]);
+    let two = sweep(&file, &dir.path().join("two"), &["--jobs", "2"]);
     assert_eq!(one, two);
     assert_eq!(one.lines().count(), 5, "header + 4 runs:\n{one}");
-    sweep(&file, &dir.join("shard0"), &["--shard", "0/2"]);
-    sweep(&file, &dir.join("shard1"), &["--shard", "1/2"]);
+    sweep(&file, &dir.path().join("shard0"), &["--shard", "0/2"]);
+    sweep(&file, &dir.path().join("shard1"), &["--shard", "1/2"]);
     let output = binary()
         .arg("sweep-merge")
-        .arg(dir.join("shard0"))
-        .arg(dir.join("shard1"))
+        .arg(dir.path().join("shard0"))
+        .arg(dir.path().join("shard1"))
         .arg("-o")
-        .arg(dir.join("merged"))
+        .arg(dir.path().join("merged"))
         .output()
         .expect("merge");
     assert!(
@@ -70,7 +74,7 @@ fn a_sweep_gives_the_same_runs_with_one_or_two_jobs_and_its_shards_merge_to_it()
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let merged = std::fs::read_to_string(dir.join("merged/runs.csv")).expect("merged");
+    let merged = std::fs::read_to_string(dir.path().join("merged/runs.csv")).expect("merged");
     assert_eq!(merged, one);
     for name in [
         "summary.md",
@@ -78,37 +82,39 @@ fn a_sweep_gives_the_same_runs_with_one_or_two_jobs_and_its_shards_merge_to_it()
         "sweep.rrd",
         "paths.csv",
     ] {
-        assert!(dir.join("merged").join(name).is_file(), "{name} missing");
+        assert!(
+            dir.path().join("merged").join(name).is_file(),
+            "{name} missing"
+        );
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
     let dir = scratch("ibvs");
     let file = sweep_file(
-        &dir,
+        dir.path(),
         "\"ibvs\"",
         "initial_q = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]",
     );
-    let csv = sweep(&file, &dir.join("out"), &[]);
-    let summary = std::fs::read_to_string(dir.join("out/summary.md")).expect("summary");
+    sweep(&file, &dir.path().join("out"), &[]);
+    let summary = std::fs::read_to_string(dir.path().join("out/summary.md")).expect("summary");
     assert!(summary.contains("| ibvs | 4 | 0 | 0 | 0.0 %"), "{summary}");
-    assert!(
-        csv.lines()
-            .skip(1)
-            .all(|l| l.contains("features are not usable")),
-        "{csv}"
-    );
-    assert!(dir.join("out/failures/run0_ibvs.rrd").is_file());
+    let (_, rows, _) = dmp_ibvs::sweep::read_rows(&dir.path().join("out")).expect("rows");
+    assert_eq!(rows.len(), 4);
+    for row in &rows {
+        assert_eq!(row.ending, Ending::Ran(OutcomeKind::Halted), "{row:?}");
+        assert_eq!(row.value, Some(0.0), "stopped at the first step: {row:?}");
+    }
+    assert!(dir.path().join("out/failures/run0_ibvs.rrd").is_file());
     // A second sweep into the same folder keeps only its own recordings.
     let file = sweep_file(
-        &dir,
+        dir.path(),
         "\"switched\", \"ibvs\"",
         "initial_q = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]",
     );
-    sweep(&file, &dir.join("out"), &["--runs", "1"]);
-    let kept: Vec<String> = std::fs::read_dir(dir.join("out/failures"))
+    sweep(&file, &dir.path().join("out"), &["--runs", "1"]);
+    let kept: Vec<String> = std::fs::read_dir(dir.path().join("out/failures"))
         .expect("failures")
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
         .collect();
@@ -117,18 +123,17 @@ fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
         ["run0_ibvs.rrd"],
         "the switched run converges; only IBVS fails"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn a_bad_sweep_file_names_its_file_key_and_line() {
     let dir = scratch("bad");
-    let file = sweep_file(&dir, "\"switched\"", "k_p = [8.0, 3.0]");
+    let file = sweep_file(dir.path(), "\"switched\"", "k_p = [8.0, 3.0]");
     let output = binary()
         .arg("sweep")
         .arg(&file)
         .arg("-o")
-        .arg(dir.join("out"))
+        .arg(dir.path().join("out"))
         .output()
         .expect("sweep");
     assert!(!output.status.success());
@@ -142,7 +147,6 @@ fn a_bad_sweep_file_names_its_file_key_and_line() {
         message.contains(&format!("{}:{line}: key `vary.k_p`", file.display())),
         "{message}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]

@@ -5,18 +5,18 @@
 use crate::common;
 
 use common::load;
-use dmp_ibvs::closed_loop::{Controller, Simulation, StepRecord};
+use dmp_ibvs::closed_loop::{Simulation, StepRecord};
 use dmp_ibvs::scene::FeatureSource;
 use dmp_ibvs::summary::Summary;
-use dmp_ibvs::supervisor::Mode;
 use dmp_ibvs::telemetry::{Sinks, Telemetry};
-use dmp_ibvs::theory::dmp_bound::DmpConstants;
-use dmp_ibvs::theory::{CONDITION_KEYS, Condition, Verdict};
+use dmp_ibvs::theory::{Condition, ConditionKey, Verdict};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
+use dmp_ibvs_control::theory::dmp_bound::DmpConstants;
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
 
-fn condition<'a>(summary: &'a Summary, key: &str) -> &'a Condition {
+fn condition(summary: &Summary, key: ConditionKey) -> &Condition {
     summary
         .theory
         .iter()
@@ -29,7 +29,7 @@ fn condition<'a>(summary: &'a Summary, key: &str) -> &'a Condition {
 fn replay_vd_envelope(constants: &DmpConstants, records: &[StepRecord]) -> (usize, f64) {
     let (mut start, mut checked, mut worst) = (None, 0, 0.0_f64);
     for r in records {
-        let (Mode::Dmp, Some(v_d)) = (r.decision.mode, r.v_d) else {
+        let (Mode::Dmp, Some(v_d)) = (r.control.mode, r.control.v_d) else {
             start = None;
             continue;
         };
@@ -47,8 +47,9 @@ fn v_d_stays_under_its_envelope_in_experiments_1_to_3_with_projected_features() 
         let mut scene = load(name);
         scene.features = FeatureSource::Projected;
         let constants = {
-            let sim = Simulation::new(scene.clone()).expect("simulation");
-            DmpConstants::new(&sim.weights, sim.scene.dmp.epsilon_2)
+            let sim = Simulation::new(scene.clone(), Controller::Switched).expect("simulation");
+            let controller = sim.controller();
+            DmpConstants::new(controller.weights(), controller.params().epsilon_2)
         };
         assert!(constants.premises_hold(), "{name}: {constants:?}");
         let mut records = Vec::new();
@@ -58,7 +59,7 @@ fn v_d_stays_under_its_envelope_in_experiments_1_to_3_with_projected_features() 
         let (checked, worst) = replay_vd_envelope(&constants, &records);
         assert!(checked > 100, "{name}: {checked} DMP samples");
         assert!(worst <= 1.0, "{name}: V_d reached {worst} of its envelope");
-        let vd = condition(&summary, "vd_soln");
+        let vd = condition(&summary, ConditionKey::VdSoln);
         assert_eq!(vd.verdict, Verdict::Holds, "{name}: {vd:?}");
         let reported = vd.value.expect("the ratio");
         assert!(
@@ -66,7 +67,7 @@ fn v_d_stays_under_its_envelope_in_experiments_1_to_3_with_projected_features() 
             "{name}: the summary says {reported}, the replay {worst}"
         );
         // Assumption 4 holds with Θ̄ and Ψ̄ computed from the fitted weights.
-        let forcing = condition(&summary, "assumption_4");
+        let forcing = condition(&summary, ConditionKey::Assumption4);
         assert_eq!(forcing.verdict, Verdict::Holds, "{name}: {forcing:?}");
     }
 }
@@ -77,18 +78,18 @@ fn a_scene_with_alpha_v_not_four_beta_v_reports_the_dmp_gain_condition_failing()
     let mut scene = projected("exp1", 2.0);
     scene.dmp.alpha_v = 3.0 * scene.dmp.beta_v;
     let summary = common::run(scene);
-    let gain = condition(&summary, "dmp_gain_cond");
+    let gain = condition(&summary, ConditionKey::DmpGainCond);
     assert_eq!(gain.verdict, Verdict::Fails, "{gain:?}");
     let shipped = common::run(projected("exp1", 2.0));
     assert_eq!(
-        condition(&shipped, "dmp_gain_cond").verdict,
+        condition(&shipped, ConditionKey::DmpGainCond).verdict,
         Verdict::Holds,
         "the shipped gains satisfy it"
     );
     assert!(summary.to_string().contains("fails eq:DMP_gain_cond"));
     // Every table indexes the conditions by position: the summary keeps the keys' order.
-    let keys: Vec<&str> = summary.theory.iter().map(|c| c.key).collect();
-    assert_eq!(keys, CONDITION_KEYS);
+    let keys: Vec<ConditionKey> = summary.theory.iter().map(|c| c.key).collect();
+    assert_eq!(keys, ConditionKey::all().collect::<Vec<_>>());
 }
 
 /// A baseline runs one subsystem: Theorem 3's conditions on the switching signal are n/a for
@@ -96,10 +97,10 @@ fn a_scene_with_alpha_v_not_four_beta_v_reports_the_dmp_gain_condition_failing()
 #[test]
 fn a_baseline_has_no_switching_conditions() {
     let theorem_3 = [
-        "dwell_time_condition",
-        "time_cond",
-        "decay_rates",
-        "switched_bound",
+        ConditionKey::DwellTimeCondition,
+        ConditionKey::TimeCond,
+        ConditionKey::DecayRates,
+        ConditionKey::SwitchedBound,
     ];
     let dmp = common::run_observed(projected("exp1", 2.0), Controller::Dmp, &mut |_| {});
     for key in theorem_3 {
@@ -109,10 +110,13 @@ fn a_baseline_has_no_switching_conditions() {
     }
     let switched = common::run(projected("exp1", 2.0));
     assert_eq!(
-        condition(&switched, "dwell_time_condition").verdict,
+        condition(&switched, ConditionKey::DwellTimeCondition).verdict,
         Verdict::Holds
     );
-    assert_eq!(condition(&switched, "decay_rates").verdict, Verdict::Fails);
+    assert_eq!(
+        condition(&switched, ConditionKey::DecayRates).verdict,
+        Verdict::Fails
+    );
 }
 
 /// `scenes/NAME.toml` with projected features, run for `duration` seconds.
@@ -124,20 +128,24 @@ fn projected(name: &str, duration: f64) -> dmp_ibvs::scene::Scene {
 }
 
 /// Run the switched system on `scene` for its duration, saving its recording to a temporary
-/// file named after `name`: the summary, the file and the control rate.
-fn run_saved(scene: dmp_ibvs::scene::Scene, name: &str) -> (Summary, std::path::PathBuf, f64) {
-    let file = std::env::temp_dir().join(format!("dmp-ibvs-{name}-{}.rrd", std::process::id()));
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
+/// file named after `name`: the summary, the file (removed with the returned guard) and the
+/// control rate.
+fn run_saved(scene: dmp_ibvs::scene::Scene, name: &str) -> (Summary, tempfile::TempPath, f64) {
+    let file = tempfile::Builder::new()
+        .prefix(name)
+        .suffix(".rrd")
+        .tempfile()
+        .expect("temporary file")
+        .into_temp_path();
+    let control_hz = scene.rates.control_hz;
     let sinks = Sinks {
-        save: Some(file.clone()),
+        save: Some(file.to_path_buf()),
         ..Sinks::default()
     };
     let mut telemetry = Telemetry::open(name, &sinks).expect("telemetry");
-    let summary = dmp_ibvs::run::run(&mut sim, duration, &mut telemetry, &AtomicBool::new(false))
-        .expect("run");
+    let summary = common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
     drop(telemetry);
-    (summary, file, sim.scene.rates.control_hz)
+    (summary, file, control_hz)
 }
 
 /// Experiment 1 from run 7 of `sweeps/exp1_starts.toml`: IBVS takes over where sym{L̂⁺L_i}
@@ -151,16 +159,15 @@ fn a_start_where_assumption_3_fails_is_reported_and_logged() {
         *q += d;
     }
     let (summary, file, _) = run_saved(scene, "assumption3");
-    let assumption = condition(&summary, "assumption_3");
+    let assumption = condition(&summary, ConditionKey::Assumption3);
     assert_eq!(assumption.verdict, Verdict::Fails, "{assumption:?}");
     assert!(assumption.value.is_some_and(|v| v < 0.0), "{assumption:?}");
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
     let events = texts(&file, "events/theory");
     assert!(
         events.iter().any(|t| t.contains("Assumption 3 fails")),
         "{events:#?}"
     );
-    std::fs::remove_file(&file).ok();
 }
 
 /// Every scalar of `entity` in a recording, by control step.
@@ -232,7 +239,7 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
             mu = mu.max((v_v[0] / v_d[0]).max(v_d[0] / v_v[0]));
         }
     }
-    let measured = condition(&summary, "multiple_lyapunov");
+    let measured = condition(&summary, ConditionKey::MultipleLyapunov);
     let reported = measured.value.expect("μ measured");
     assert!(
         (reported - mu).abs() <= 1e-9 * mu,
@@ -274,7 +281,7 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
             }
         }
     }
-    let dwell = condition(&summary, "dwell_time_condition");
+    let dwell = condition(&summary, ConditionKey::DwellTimeCondition);
     let reported = dwell.value.expect("the worst window");
     assert!(
         (reported - worst).abs() < 1e-6,
@@ -285,7 +292,7 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
         worst <= f64::from(n_0),
         "{dwell:?}"
     );
-    let time_cond = condition(&summary, "time_cond");
+    let time_cond = condition(&summary, ConditionKey::TimeCond);
     let needed = mu.ln() / (beta - epsilon);
     assert!(
         (time_cond.value.expect("ln μ/(β̲ − ε)") - needed).abs() <= 1e-9 * needed.abs(),
@@ -307,5 +314,4 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
         (logged - mu).abs() <= 1e-9 * mu,
         "the last logged μ {logged}"
     );
-    std::fs::remove_file(&file).ok();
 }

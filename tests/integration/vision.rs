@@ -1,12 +1,13 @@
 //! Rendered frames through OpenCV's real ArUco detector, against the analytic projection.
 
 use dmp_ibvs::camera::{Marker, Pinhole};
-use dmp_ibvs::features::{CornerStatus, Measurement, POINTS, project};
+use dmp_ibvs::features::{CornerStatus, Measurement, project};
 use dmp_ibvs::scene::{CornerRefinement, TrustSpec};
 use dmp_ibvs::vision::render::{Degradation, Renderer};
 use dmp_ibvs::vision::trust::{Rejection, TrustGates};
 use dmp_ibvs::vision::{Detector, Track};
 use dmp_ibvs::world::Surface;
+use dmp_ibvs_control::features::POINTS;
 use nalgebra::{Isometry3, Point2, Point3, Rotation3, UnitQuaternion, Vector2, Vector3};
 
 /// The paper's camera (the scene defaults).

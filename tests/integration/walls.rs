@@ -7,9 +7,9 @@
 use crate::common;
 
 use common::accepted_detection_error;
-use dmp_ibvs::closed_loop::Controller;
 use dmp_ibvs::report::Variant;
-use dmp_ibvs::summary::Summary;
+use dmp_ibvs::summary::{Outcome, Summary};
+use dmp_ibvs_control::controller::Controller;
 
 fn walls(variant: Variant) -> (Summary, f64) {
     let mut scene = common::load("exp3_walls");
@@ -25,7 +25,7 @@ fn walls(variant: Variant) -> (Summary, f64) {
 #[test]
 fn the_walls_scene_as_shipped_converges_with_detected_features() {
     let (summary, worst) = walls(Variant::AsScene);
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
     assert!(worst <= 1.0, "an accepted detection {worst:.2} px off");
 }
 
@@ -33,19 +33,16 @@ fn the_walls_scene_as_shipped_converges_with_detected_features() {
 fn the_trust_gates_alone_make_algorithm_1_as_printed_converge() {
     let (summary, worst) = walls(Variant::AsPrinted);
     assert!(summary.rejected_frames > 0, "{summary}");
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
     assert!(worst <= 1.0, "an accepted detection {worst:.2} px off");
 }
 
 /// The walls scene with `variant`, from the starts of a sweep around the scene's (each joint
-/// ±1 mrad, seed 5): for each, whether it converged, the verdict, and the worst accepted
-/// detection error.
-fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
-    let dir =
-        std::env::temp_dir().join(format!("dmp-ibvs-walls-{}-{variant:?}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+/// ±1 mrad, seed 5): for each, how it ended and the worst accepted detection error.
+fn walls_from_nearby_starts(variant: Variant) -> Vec<(Outcome, f64)> {
+    let dir = tempfile::tempdir().expect("scratch dir");
     let scene = std::fs::canonicalize("scenes/exp3_walls.toml").expect("walls scene");
-    let file = dir.join("sweep.toml");
+    let file = dir.path().join("sweep.toml");
     std::fs::write(
         &file,
         format!(
@@ -55,7 +52,6 @@ fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
     )
     .expect("sweep file");
     let (spec, mut base) = dmp_ibvs::sweep::spec::load(&file).expect("sweep");
-    std::fs::remove_dir_all(&dir).ok();
     variant.apply(&mut base);
     (0..STARTS)
         .map(|k| {
@@ -64,7 +60,7 @@ fn walls_from_nearby_starts(variant: Variant) -> Vec<(bool, String, f64)> {
             let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
                 worst = worst.max(accepted_detection_error(r).unwrap_or(0.0));
             });
-            (summary.converged, summary.verdict(), worst)
+            (summary.outcome, worst)
         })
         .collect()
 }
@@ -79,27 +75,33 @@ const STARTS: usize = 8;
 #[test]
 fn without_the_trust_gates_algorithm_1_as_printed_spins_out_from_some_starts_and_says_so() {
     let runs = walls_from_nearby_starts(Variant::UntrustedAsPrinted);
-    for (k, (_, _, worst)) in runs.iter().enumerate() {
+    for (k, (_, worst)) in runs.iter().enumerate() {
         assert!(
             *worst > 5.0,
             "start {k}: worst accepted detection {worst:.2} px off"
         );
     }
-    let failed: Vec<_> = runs.iter().filter(|(converged, ..)| !converged).collect();
+    let failed: Vec<_> = runs
+        .iter()
+        .filter(|(outcome, _)| !matches!(outcome, Outcome::Converged { .. }))
+        .collect();
     assert!(!failed.is_empty(), "all {STARTS} starts converged");
-    for (_, verdict, _) in failed {
-        assert!(verdict.contains("limits.converged_pose_error"), "{verdict}");
+    for (outcome, _) in failed {
+        assert!(matches!(outcome, Outcome::Far { .. }), "{outcome}");
     }
 }
 
 /// The same starts with the trust gates on all converge, and nothing far off reaches IBVS.
 #[test]
 fn the_trust_gates_make_algorithm_1_as_printed_converge_from_every_nearby_start() {
-    for (k, (converged, verdict, worst)) in walls_from_nearby_starts(Variant::AsPrinted)
+    for (k, (outcome, worst)) in walls_from_nearby_starts(Variant::AsPrinted)
         .into_iter()
         .enumerate()
     {
-        assert!(converged, "start {k}: {verdict}");
+        assert!(
+            matches!(outcome, Outcome::Converged { .. }),
+            "start {k}: {outcome}"
+        );
         assert!(
             worst <= 1.0,
             "start {k}: an accepted detection {worst:.2} px off"
@@ -114,5 +116,5 @@ fn the_hand_over_bound_alone_keeps_the_dmp_from_spinning_out() {
         worst > 5.0,
         "bad detections still reach IBVS ({worst:.2} px)"
     );
-    assert!(summary.converged, "{}", summary.verdict());
+    assert!(summary.converged, "{}", summary.outcome);
 }

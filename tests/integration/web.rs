@@ -52,8 +52,8 @@ fn changed_fraction(a: &[u8], b: &[u8]) -> f64 {
 
 #[test]
 fn the_browser_view_draws_the_live_run() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-web-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let dir = scratch.path();
     let (web_port, grpc_port) = (free_port(), free_port());
     let mut run = Watched::spawn(
         Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))

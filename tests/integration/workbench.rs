@@ -1,11 +1,13 @@
 //! The workbench without a window: commands over the channel to a real simulation thread, and
 //! the egui panel driven headless with egui_kittest (the viewer's egui version) on top of it.
 
-use dmp_ibvs::closed_loop::{Gain, Simulation, StepRecord};
+use dmp_ibvs::closed_loop::{Change, Gain, Simulation, StepRecord};
+use dmp_ibvs::run::GainCondition;
 use dmp_ibvs::scene::FeatureSource;
-use dmp_ibvs::supervisor::Mode;
 use dmp_ibvs::workbench::panel::{COVER_LABEL, Panel};
 use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::{Mode, SwitchReason};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use nalgebra::Vector6;
@@ -103,8 +105,11 @@ fn covering_the_marker_hands_over_to_the_dmp_at_the_next_frame() {
     assert!(!s.usable);
     assert_eq!(s.corners_visible, 0, "the sheet hides every corner");
     assert_eq!(s.mode, Some(Mode::Dmp));
-    let (t, reason) = s.last_switch.clone().expect("a switch");
-    assert!(t >= before.t && reason.contains("IBVS → DMP"), "{reason}");
+    let switch = s.last_switch.expect("a switch");
+    assert!(
+        switch.t >= before.t && switch.reason == SwitchReason::FeaturesLost,
+        "{switch}"
+    );
     // Taken away, the marker is seen again.
     send(&w, Command::Cover(false));
     let s = apply(&w, Command::Step, |s| s.frames == before.frames + 2);
@@ -114,26 +119,26 @@ fn covering_the_marker_hands_over_to_the_dmp_at_the_next_frame() {
 #[test]
 fn a_gain_out_of_its_condition_shows_which_condition_fails() {
     let w = start(fastest());
-    let failing = |s: &Status| -> Vec<String> {
+    let failing = |s: &Status| -> Vec<GainCondition> {
         s.conditions
             .iter()
             .filter(|(_, holds)| !holds)
-            .map(|(c, _)| c.clone())
+            .map(|(c, _)| *c)
             .collect()
     };
     let before = failing(&w.status());
     assert!(
-        !before.iter().any(|c| c.contains("DMP_gain_cond")),
+        !before.contains(&GainCondition::CriticallyDampedV),
         "{before:?}"
     );
     let s = apply(&w, Command::Gain(Gain::AlphaV, 30.0), |s| {
         s.gains.contains(&(Gain::AlphaV, 30.0))
     });
-    let newly: Vec<String> = failing(&s)
+    let newly: Vec<GainCondition> = failing(&s)
         .into_iter()
         .filter(|c| !before.contains(c))
         .collect();
-    assert_eq!(newly, ["(eq:DMP_gain_cond) α_v = 4β_v"]);
+    assert_eq!(newly, [GainCondition::CriticallyDampedV]);
     let s = apply(&w, Command::Gain(Gain::KP, -1.0), |s| s.error.is_some());
     assert!(
         s.error
@@ -174,9 +179,8 @@ fn reset_restores_the_scene() {
 
 #[test]
 fn a_scene_that_fails_to_load_leaves_the_running_scene_alone() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-workbench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let broken = dir.join("broken.toml");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let broken = dir.path().join("broken.toml");
     let exp1 = std::fs::read_to_string(EXP1).expect("exp1.toml");
     let text: String = exp1
         .lines()
@@ -209,9 +213,8 @@ fn a_scene_that_fails_to_load_leaves_the_running_scene_alone() {
 
 #[test]
 fn every_panel_action_is_in_the_recording() {
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-ui-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let file = dir.join("ui.rrd");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("ui.rrd");
     let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
     let w = start(Options {
         sinks: vec![Arc::new(sink)],
@@ -245,9 +248,7 @@ fn every_panel_action_is_in_the_recording() {
 fn exp1_projected() -> Simulation {
     let mut scene = common::load("exp1");
     scene.features = FeatureSource::Projected;
-    let mut sim = Simulation::new(scene).expect("simulation");
-    sim.marker.movable = true;
-    sim
+    Simulation::interactive(scene, Controller::Switched).expect("simulation")
 }
 
 /// The camera twist a step commands, in world: the Jacobian times the joint rates it sends.
@@ -277,7 +278,7 @@ fn a_yaw_nudge_does_not_make_the_commanded_twist_jump() {
         let (r, p) = (nudged.step().expect("step"), plain.step().expect("step"));
         let framed = r.frame.is_some();
         last = Some((
-            r.decision.mode,
+            r.control.mode,
             framed,
             commanded_twist(&r),
             commanded_twist(&p),
@@ -287,7 +288,13 @@ fn a_yaw_nudge_does_not_make_the_commanded_twist_jump() {
         panic!("no step before the nudge");
     };
     assert_eq!(mode, Mode::Ibvs);
-    nudged.nudge_marker(0.0, 0.0, yaw);
+    nudged
+        .apply(Change::NudgeMarker {
+            dx: 0.0,
+            dy: 0.0,
+            yaw,
+        })
+        .expect("nudged");
     let (r, p) = (nudged.step().expect("step"), plain.step().expect("step"));
     assert!(
         r.frame.is_none(),
@@ -434,14 +441,11 @@ fn the_panel_shows_a_failing_gain_condition() {
 #[test]
 fn a_broken_scene_picked_in_the_panel_shows_its_error_there() {
     // A scenes folder of our own: Experiment 1 (its assets linked beside it) and a broken copy.
-    let dir = std::env::temp_dir().join(format!("dmp-ibvs-picker-{}", std::process::id()));
-    let scenes = dir.join("scenes");
-    std::fs::create_dir_all(&scenes).expect("temp dir");
-    let assets = dir.join("assets");
-    if !assets.exists() {
-        let shipped = std::fs::canonicalize("assets").expect("assets");
-        std::os::unix::fs::symlink(shipped, &assets).expect("link assets");
-    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scenes = dir.path().join("scenes");
+    std::fs::create_dir_all(&scenes).expect("scenes folder");
+    let shipped = std::fs::canonicalize("assets").expect("assets");
+    std::os::unix::fs::symlink(shipped, dir.path().join("assets")).expect("link assets");
     let exp1 = std::fs::read_to_string(EXP1).expect("exp1.toml");
     std::fs::write(scenes.join("exp1.toml"), &exp1).expect("write");
     let broken = exp1.replacen("[robot]", "[robot]\nurdf_typo = 1", 1);

@@ -1,11 +1,11 @@
 //! The verdict on every condition of the paper, as the run so far says.
 
 use super::{Monitor, Worst};
-use crate::theory::switched;
-use crate::theory::{CONDITION_KEYS, Condition, Verdict};
+use crate::theory::{Condition, ConditionKey, Verdict};
+use dmp_ibvs_control::theory::switched;
 
 impl Monitor {
-    /// Every condition, in [`CONDITION_KEYS`]'s order, as the run so far says.
+    /// Every condition, in [`ConditionKey`]'s order, as the run so far says.
     pub fn conditions(&self) -> Vec<Condition> {
         let d = &self.dmp;
         let k = &self.ibvs_theory.constants;
@@ -24,10 +24,9 @@ impl Monitor {
                 w.ratio, w.t, w.samples
             )
         };
-        let mut out = Vec::with_capacity(CONDITION_KEYS.len());
+        let mut out = Vec::with_capacity(ConditionKey::COUNT);
         out.push(Condition {
-            key: "dmp_gain_cond",
-            label: "eq:DMP_gain_cond",
+            key: ConditionKey::DmpGainCond,
             verdict: verdict(self.dmp_gain.holds()),
             value: Some(d.lambda_d),
             detail: format!("λ_d = {:.4}", d.lambda_d),
@@ -41,8 +40,7 @@ impl Monitor {
             )
         };
         out.push(Condition {
-            key: "assumption_4",
-            label: "Assumption 4",
+            key: ConditionKey::Assumption4,
             verdict: verdict_4,
             value: (self.forcing.samples > 0).then_some(self.forcing.ratio),
             detail: detail_4,
@@ -69,15 +67,13 @@ impl Monitor {
             )
         };
         out.push(Condition {
-            key: "vd_soln",
-            label: "eq:Vd_soln",
+            key: ConditionKey::VdSoln,
             verdict: verdict_d,
             value: (self.v_d.samples > 0).then_some(self.v_d.ratio),
             detail: detail_d,
         });
         out.push(Condition {
-            key: "ibvs_gain_cond",
-            label: "eq:IBVS_gain_cond",
+            key: ConditionKey::IbvsGainCond,
             verdict: verdict(lambda_v > 0.0),
             value: Some(lambda_v),
             detail: format!(
@@ -87,36 +83,32 @@ impl Monitor {
         });
         out.push(match k.chi_bar {
             Some(chi_bar) => Condition {
-                key: "assumption_1",
-                label: "Assumption 1",
+                key: ConditionKey::Assumption1,
                 verdict: verdict(chi_bar.is_finite()),
                 value: Some(chi_bar),
                 detail: format!("χ̄ = sup ‖ė_i − ė̂_i‖ = {chi_bar:.4e} /s over the IBVS samples"),
             },
-            None => not_applicable("assumption_1", "Assumption 1", "no IBVS sample"),
+            None => not_applicable(ConditionKey::Assumption1, "no IBVS sample"),
         });
         out.push(match k.lhat_plus_l_min {
             Some(min) => Condition {
-                key: "assumption_3",
-                label: "Assumption 3",
+                key: ConditionKey::Assumption3,
                 verdict: verdict(min > 0.0),
                 value: Some(min),
                 detail: format!("smallest eigenvalue of sym{{L̂⁺L_i}} = {min:.4}"),
             },
-            None => not_applicable("assumption_3", "Assumption 3", "no IBVS sample"),
+            None => not_applicable(ConditionKey::Assumption3, "no IBVS sample"),
         });
         out.push(if lambda_v <= 0.0 {
             not_applicable(
-                "ibvs_error_bound",
-                "eq:IBVS_error_bound",
+                ConditionKey::IbvsErrorBound,
                 &format!("premise false: λ_v = {lambda_v:.4} ≤ 0, so β₁ ≤ 0"),
             )
         } else if self.v_v.samples == 0 {
-            not_applicable("ibvs_error_bound", "eq:IBVS_error_bound", "no IBVS sample")
+            not_applicable(ConditionKey::IbvsErrorBound, "no IBVS sample")
         } else {
             Condition {
-                key: "ibvs_error_bound",
-                label: "eq:IBVS_error_bound",
+                key: ConditionKey::IbvsErrorBound,
                 verdict: verdict(self.v_v.held()),
                 value: Some(self.v_v.ratio),
                 detail: worst(&self.v_v, "V_v/envelope"),
@@ -124,8 +116,7 @@ impl Monitor {
         });
         out.push(match self.mu.mu {
             Some(mu) => Condition {
-                key: "multiple_lyapunov",
-                label: "eq:Multiple_Lyapunov_Functions",
+                key: ConditionKey::MultipleLyapunov,
                 verdict: verdict(mu <= self.supervisor.mu),
                 value: Some(mu),
                 detail: format!(
@@ -133,9 +124,7 @@ impl Monitor {
                     self.mu.samples, self.supervisor.mu
                 ),
             },
-            None => not_applicable(
-                "multiple_lyapunov",
-                "eq:Multiple_Lyapunov_Functions",
+            None => not_applicable(ConditionKey::MultipleLyapunov,
                 "no sample with usable features",
             ),
         });
@@ -143,8 +132,7 @@ impl Monitor {
         let tau_a = self.dwell.tau_a();
         let dwell_holds = dwell.excess <= f64::from(self.n_0);
         out.push(Condition {
-            key: "dwell_time_condition",
-            label: "eq:Dwell_time_condition",
+            key: ConditionKey::DwellTimeCondition,
             verdict: verdict(dwell_holds),
             value: Some(dwell.excess),
             detail: format!(
@@ -171,8 +159,7 @@ impl Monitor {
             Some(mu) => {
                 let needed = switched::dwell_time_needed(mu, beta, epsilon);
                 Condition {
-                    key: "time_cond",
-                    label: "eq:time_cond",
+                    key: ConditionKey::TimeCond,
                     verdict: verdict(time_holds),
                     value: Some(needed),
                     detail: format!(
@@ -180,7 +167,7 @@ impl Monitor {
                     ),
                 }
             }
-            None => not_applicable("time_cond", "eq:time_cond", "μ not measured"),
+            None => not_applicable(ConditionKey::TimeCond, "μ not measured"),
         });
         let beta_1_rate = k.gamma_v_upper.map(|gamma| k.beta_1 / gamma);
         let decay_holds = epsilon > 0.0
@@ -188,8 +175,7 @@ impl Monitor {
             && beta <= d.c_3
             && beta_1_rate.is_some_and(|rate| beta <= rate);
         out.push(Condition {
-            key: "decay_rates",
-            label: "Theorem 3: 0 < ε < β̲ ≤ min{β₁/γ̄_v, c̲₃}",
+            key: ConditionKey::DecayRates,
             verdict: verdict(decay_holds),
             value: Some(beta),
             detail: format!(
@@ -205,15 +191,12 @@ impl Monitor {
             .and_then(|(high, low)| switched::switched_bound(high, low, self.n_0, k.eta, epsilon));
         out.push(match bound {
             Some(bound) => Condition {
-                key: "switched_bound",
-                label: "eq:Switched-bound",
+                key: ConditionKey::SwitchedBound,
                 verdict: verdict(self.x_norm <= bound),
                 value: Some(bound),
                 detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
             },
-            None => not_applicable(
-                "switched_bound",
-                "eq:Switched-bound",
+            None => not_applicable(ConditionKey::SwitchedBound,
                 &if !premises {
                     format!(
                         "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) and (eq:Dwell_time_condition) to hold"
@@ -226,10 +209,9 @@ impl Monitor {
             ),
         });
         if !self.switched {
-            for c in out.iter_mut().filter(|c| THEOREM_3.contains(&c.key)) {
+            for c in out.iter_mut().filter(|c| c.key.is_on_switching()) {
                 *c = not_applicable(
                     c.key,
-                    c.label,
                     "σ is constant: a baseline runs one subsystem, and Theorem 3 is about switching",
                 );
             }
@@ -238,18 +220,9 @@ impl Monitor {
     }
 }
 
-/// The conditions of Theorem 3, on the switching signal.
-const THEOREM_3: [&str; 4] = [
-    "dwell_time_condition",
-    "time_cond",
-    "decay_rates",
-    "switched_bound",
-];
-
-fn not_applicable(key: &'static str, label: &'static str, why: &str) -> Condition {
+fn not_applicable(key: ConditionKey, why: &str) -> Condition {
     Condition {
         key,
-        label,
         verdict: Verdict::NotApplicable,
         value: None,
         detail: why.to_owned(),

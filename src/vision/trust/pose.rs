@@ -3,8 +3,8 @@
 
 use super::{Rejection, TrustGates};
 use crate::camera::{Marker, Pinhole};
-use crate::features::POINTS;
 use crate::vision::VisionError;
+use dmp_ibvs_control::features::POINTS;
 use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use opencv::core::{Mat, Point2f, Ptr, Vector};
 use opencv::prelude::*;

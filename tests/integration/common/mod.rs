@@ -1,10 +1,11 @@
 //! What the closed-loop tests share: load a scene, run it headless, watch every step.
 
-use dmp_ibvs::closed_loop::{Controller, Simulation, StepRecord};
+use dmp_ibvs::closed_loop::StepRecord;
+use dmp_ibvs::run::{Run, Tap};
 use dmp_ibvs::scene::{self, Scene};
 use dmp_ibvs::summary::Summary;
-use dmp_ibvs::supervisor::Mode;
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
+use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::supervisor::Mode;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -13,24 +14,22 @@ pub fn load(name: &str) -> Scene {
     scene::load(Path::new(&format!("scenes/{name}.toml"))).expect("scene")
 }
 
+/// Run a scene for its duration with `controller` and `taps`.
+pub fn run_tapped(scene: Scene, controller: Controller, taps: &mut [&mut dyn Tap]) -> Summary {
+    let duration = scene.duration;
+    let run = Run::new(scene, controller).expect("simulation");
+    run.run(duration, &AtomicBool::new(false), taps)
+        .expect("run")
+        .summary
+}
+
 /// Run a scene for its duration with `controller`, handing every step to `observe`.
 pub fn run_observed(
     scene: Scene,
     controller: Controller,
     observe: &mut dyn FnMut(&StepRecord),
 ) -> Summary {
-    let duration = scene.duration;
-    let mut sim = Simulation::new(scene).expect("simulation");
-    sim.controller = controller;
-    let mut telemetry = Telemetry::open("test", &Sinks::default()).expect("telemetry");
-    dmp_ibvs::run::run_observed(
-        &mut sim,
-        duration,
-        &mut telemetry,
-        &AtomicBool::new(false),
-        observe,
-    )
-    .expect("run")
+    run_tapped(scene, controller, &mut [&mut |r: &StepRecord| observe(r)])
 }
 
 /// Run the switched system on a scene.
@@ -48,7 +47,7 @@ pub fn assert_blind_start_and_one_switch(summary: &Summary) {
     assert_eq!(summary.intervals[0].mode, Mode::Dmp, "starts in DMP");
     assert_eq!(summary.switches.len(), 1, "{:#?}", summary.switches);
     assert_eq!(summary.switches[0].to, Mode::Ibvs);
-    assert!(!summary.nan && !summary.diverged);
+    assert!(!summary.nan && summary.stop.is_none(), "{:?}", summary.stop);
 }
 
 /// Assert that an IBVS interval's V_v falls to at most 1 % of its value at the switch, both of

@@ -2,12 +2,50 @@
 //! Lyapunov function (eq:IBVS_Lyapunov) and the feature-rate estimate ė̂_i (Assumption 1).
 
 use crate::features::{FeatureVector, POINTS};
-use crate::scene::IbvsSpec;
 use nalgebra::{SMatrix, SVector, Vector6};
+use serde::Deserialize;
 
 mod feature_rate;
 
-pub use feature_rate::FeatureRateEstimator;
+pub use feature_rate::{FeatureRate, FeatureRateEstimator};
+
+/// IBVS parameters (paper: k_p = 5, k_v = 10).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IbvsSpec {
+    /// k_p.
+    pub k_p: f64,
+    /// k_v.
+    pub k_v: f64,
+    /// Source of ė̂_i.
+    pub feature_rate: FeatureRate,
+    /// Time constant of the first-order filter on the finite difference, seconds.
+    pub rate_filter: f64,
+    /// ε_1 of Q in (eq:IBVS_Lyapunov).
+    pub epsilon_1: f64,
+    /// Feed the Kalman estimator's filtered `ê_i` to (eq:IBVS_control) instead of the measured
+    /// `e_i` (the features measured through the filter; `false` is the paper's law literally).
+    pub filtered_error: bool,
+    /// σ of the corner measurements the Kalman estimator assumes, pixels.
+    pub kalman_measurement_px: f64,
+    /// σ of the Kalman estimator's bias random walk, (1/s)/√s in normalised coordinates.
+    pub kalman_rate_noise: f64,
+}
+
+impl Default for IbvsSpec {
+    fn default() -> Self {
+        Self {
+            k_p: 5.0,
+            k_v: 10.0,
+            feature_rate: FeatureRate::Kalman,
+            rate_filter: 0.05,
+            epsilon_1: 1.0,
+            filtered_error: true,
+            kalman_measurement_px: 3.0,
+            kalman_rate_noise: 0.0003,
+        }
+    }
+}
 
 /// The interaction matrix `L_i ∈ R^{2m×6}`.
 pub type InteractionMatrix = SMatrix<f64, { 2 * POINTS }, 6>;
@@ -211,7 +249,6 @@ pub fn model_feature_rate(ibvs: &Ibvs, s: &FeatureVector, xi_c: &Vector6<f64>) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::Pinhole;
     use nalgebra::{Isometry3, Point3, Vector3};
 
     fn corners() -> [Point3<f64>; 4] {
@@ -228,9 +265,8 @@ mod tests {
         let mut z = [0.0; 4];
         for (j, c) in corners().iter().enumerate() {
             let p = world_from_camera.inverse() * c;
-            let n = Pinhole::normalized(&p);
-            s[2 * j] = n.x;
-            s[2 * j + 1] = n.y;
+            s[2 * j] = p.x / p.z;
+            s[2 * j + 1] = p.y / p.z;
             z[j] = p.z;
         }
         (s, z)

@@ -3,9 +3,25 @@
 //! (eq:Optimization).
 
 use crate::demonstration::Demonstration;
-use crate::scene::DmpSpec;
 use nalgebra::{DMatrix, DVector, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
+
+/// How the DMP's canonical systems (eq:Canonical System) run while IBVS is active.
+///
+/// The paper sets `z(t0) = 1` at the DMP's activation `t0` for its analysis (Assumption 4),
+/// which read literally restarts the phase at every DMP activation; an implementation may as
+/// well keep one phase for the whole run. Both readings are offered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DmpPhase {
+    /// `z` decays with run time, whichever controller is active.
+    #[default]
+    Continuous,
+    /// `z` is held while IBVS is active and resumes where it stopped.
+    Paused,
+    /// `z` is reset to 1 at every DMP activation (the paper's `z(t0) = 1` read literally).
+    Restart,
+}
 
 /// Normalised radial basis functions on one canonical variable, with the paper's centres
 /// `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`, `h_N = h_{N−1}`.
@@ -78,20 +94,6 @@ pub struct Gains {
     pub tau: f64,
 }
 
-impl From<&DmpSpec> for Gains {
-    fn from(s: &DmpSpec) -> Self {
-        Self {
-            alpha_v: s.alpha_v,
-            beta_v: s.beta_v,
-            alpha_w: s.alpha_w,
-            beta_w: s.beta_w,
-            alpha_zp: s.alpha_zp,
-            alpha_zo: s.alpha_zo,
-            tau: s.tau,
-        }
-    }
-}
-
 impl Gains {
     /// Diagonal of Γ.
     pub fn gamma(&self) -> Vector6<f64> {
@@ -145,6 +147,27 @@ impl Weights {
 /// Canonical state `z(t)` of `τ ż = −α_z z` (eq:Canonical System) at time `t` since `z = 1`.
 pub fn canonical(alpha_z: f64, tau: f64, t: f64) -> f64 {
     (-alpha_z * t / tau).exp()
+}
+
+/// The phase of the two canonical systems (eq:Canonical System), `(z_p, z_o)`, each 1 at the
+/// start and decaying to 0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Phase {
+    /// z_p, the position system's.
+    pub z_p: f64,
+    /// z_o, the orientation system's.
+    pub z_o: f64,
+}
+
+impl Phase {
+    /// `z_p = z_o = 1`, where a DMP starts.
+    pub const START: Phase = Phase { z_p: 1.0, z_o: 1.0 };
+
+    /// Advance both by `dt` seconds with the exact solution of `τ ż = −α_z z`.
+    pub fn advance(&mut self, gains: &Gains, dt: f64) {
+        self.z_p *= canonical(gains.alpha_zp, gains.tau, dt);
+        self.z_o *= canonical(gains.alpha_zo, gains.tau, dt);
+    }
 }
 
 /// Eq. (eq:Combined_DMP_dynamics) solved for the acceleration:

@@ -1,7 +1,60 @@
 //! Algorithm 1: switching between IBVS and the DMP on feature visibility, keeping the
 //! average-dwell-time condition (eq:Dwell_time_condition) with the compensation time `t_c`.
 
-use crate::scene::{SupervisorReading, SupervisorSpec};
+use crate::features::FeatureVector;
+use serde::Deserialize;
+
+/// How Algorithm 1 counts switches (the paper's printed algorithm and its reported Experiment 2
+/// disagree; see the README).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SupervisorReading {
+    /// Algorithm 1 exactly as printed: N_σ = 0 and t_e = 0 at the start.
+    AsPrinted,
+    /// The initial DMP activation counts as a switch (N_σ starts at 1) and t_e starts at the
+    /// first switch; this reproduces the paper's reported 57.08 s in Experiment 2.
+    InitialSwitch,
+}
+
+/// Algorithm 1's constants.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorSpec {
+    /// ῑ per corner (x, y), normalised image coordinates; ι̲ = −ῑ unless `iota_lower` is set.
+    pub iota_upper: [f64; 2],
+    /// ι̲ per corner (x, y); defaults to −ῑ.
+    pub iota_lower: Option<[f64; 2]>,
+    /// μ = κ̄ / κ̲ of (eq:Multiple_Lyapunov_Functions).
+    pub mu: f64,
+    /// Decay rate β̲.
+    pub beta: f64,
+    /// ε as a fraction of β̲ (paper: 0.01).
+    pub epsilon_fraction: f64,
+    /// N̄, switches over which the dwell-time condition is enforced.
+    pub n_bar: u32,
+    /// N_0, the chatter bound.
+    pub n_0: u32,
+    /// τ_a set directly, seconds; when absent, τ_a = ln μ / (β̲ − ε) as Algorithm 1 computes it.
+    pub tau_a: Option<f64>,
+    /// How switches are counted.
+    pub reading: SupervisorReading,
+}
+
+impl Default for SupervisorSpec {
+    fn default() -> Self {
+        Self {
+            iota_upper: [0.85, 0.42],
+            iota_lower: None,
+            mu: 10.67,
+            beta: 0.77,
+            epsilon_fraction: 0.01,
+            n_bar: 5,
+            n_0: 2,
+            tau_a: None,
+            reading: SupervisorReading::AsPrinted,
+        }
+    }
+}
 
 /// The active subsystem σ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -62,6 +115,46 @@ pub struct Supervisor {
     mode: Option<Mode>,
 }
 
+impl SupervisorSpec {
+    /// Whether `e_i` lies within `[ι̲, ῑ]` element-wise (per point x, y): with all points
+    /// found, Algorithm 1's "features usable".
+    pub fn within_band(&self, e_i: &FeatureVector) -> bool {
+        let upper = self.iota_upper;
+        let lower = self.iota_lower.unwrap_or([-upper[0], -upper[1]]);
+        e_i.iter()
+            .enumerate()
+            .all(|(k, e)| (lower[k % 2]..=upper[k % 2]).contains(e))
+    }
+}
+
+/// Why σ switched.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, strum::IntoStaticStr,
+)]
+#[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
+pub enum SwitchReason {
+    /// DMP → IBVS: all points found and e_i within [ι̲, ῑ].
+    FeaturesUsable,
+    /// DMP → IBVS: the features were usable while the DMP was held by the average dwell-time
+    /// condition, and the compensation time t_c has elapsed.
+    CompensationElapsed,
+    /// IBVS → DMP: all points found, but e_i left [ι̲, ῑ].
+    LeftBand,
+    /// IBVS → DMP: not all points found.
+    FeaturesLost,
+}
+
+impl SwitchReason {
+    /// The subsystem σ switched to.
+    pub fn to(self) -> Mode {
+        match self {
+            SwitchReason::FeaturesUsable | SwitchReason::CompensationElapsed => Mode::Ibvs,
+            SwitchReason::LeftBand | SwitchReason::FeaturesLost => Mode::Dmp,
+        }
+    }
+}
+
 /// τ_a as Algorithm 1 computes it: `ln μ / (β̲ − ε)`.
 pub fn average_dwell_time(mu: f64, beta: f64, epsilon: f64) -> f64 {
     mu.ln() / (beta - epsilon)
@@ -119,7 +212,7 @@ impl Supervisor {
                 self.accumulate(self.t_v - self.t_d);
                 if self.n_sigma >= self.n_bar {
                     // (N_σ − N_0) in f64: it cannot wrap whatever the counts
-                    // (scene::check_switch_counts refuses N_0 ≥ N̄ in a scene).
+                    // (crate::check::check_switch_counts refuses N_0 ≥ N̄ in a scene).
                     let excess = f64::from(self.n_sigma) - f64::from(self.n_0);
                     self.t_c = excess * self.tau_a - self.t_e;
                     self.t_e = 0.0;

@@ -1,5 +1,4 @@
 use super::*;
-use crate::scene::check_switch_counts;
 
 fn supervisor(tau_a: f64, n_bar: u32, n_0: u32) -> Supervisor {
     Supervisor::new(&SupervisorSpec {
@@ -199,13 +198,4 @@ fn compensation_with_n_0_above_n_bar_does_not_wrap() {
     assert!(d.compensation_set);
     assert!((s.t_c - (-10.0 - 2.5)).abs() < 1e-12, "t_c = {}", s.t_c);
     assert_eq!(s.decide(3.1, true).mode, Mode::Ibvs);
-}
-
-#[test]
-fn switch_counts_need_n_0_at_least_1_and_below_n_bar() {
-    assert!(check_switch_counts(5, 2).is_ok());
-    for (n_bar, n_0) in [(2, 3), (3, 3), (5, 0)] {
-        let error = check_switch_counts(n_bar, n_0).expect_err("refused");
-        assert_eq!(error.key, "supervisor.n_0");
-    }
 }

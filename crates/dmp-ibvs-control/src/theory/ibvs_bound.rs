@@ -234,7 +234,7 @@ impl IbvsTheory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::IbvsSpec;
+    use crate::ibvs::IbvsSpec;
 
     fn goal() -> Ibvs {
         let s_star =

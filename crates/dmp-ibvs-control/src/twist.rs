@@ -57,18 +57,9 @@ pub fn goal_acceleration_from_camera(
     )
 }
 
-/// The camera twist integrator.
-#[derive(Debug, Clone, Default)]
-pub struct TwistIntegrator {
-    /// `ξ_{c*}`, see the module documentation.
-    pub xi_goal: Vector6<f64>,
-}
-
-impl TwistIntegrator {
-    /// `ξ_{c*} ← ξ_{c*} + ξ̇_{c*} Δt` (the acceleration is held over the control period).
-    pub fn integrate(&mut self, xi_goal_dot: &Vector6<f64>, dt: f64) {
-        self.xi_goal += xi_goal_dot * dt;
-    }
+/// The twist integrator: `ξ_{c*} + ξ̇_{c*} Δt`, the acceleration held over the control period.
+pub fn integrate(xi_goal: &Vector6<f64>, xi_goal_dot: &Vector6<f64>, dt: f64) -> Vector6<f64> {
+    xi_goal + xi_goal_dot * dt
 }
 
 #[cfg(test)]

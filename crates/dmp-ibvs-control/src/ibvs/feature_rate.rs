@@ -9,9 +9,22 @@
 //!   frames, seeded with `L̂_i ξ_c` on the first frame after the features appear.
 //! - `model`: `L̂_i ξ_c` alone.
 
+use super::IbvsSpec;
 use crate::features::FeatureVector;
-use crate::scene::{FeatureRate, IbvsSpec};
 use nalgebra::{Matrix2, Vector2};
+use serde::Deserialize;
+
+/// How ė̂_i of Eq. (eq:IBVS_control) is obtained (the Remark after Assumption 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureRate {
+    /// Finite difference of successive camera frames, low-pass filtered.
+    FiniteDifference,
+    /// `L̂_i ξ_c` from the interaction matrix and the commanded camera twist.
+    Model,
+    /// A Kalman filter on `e_i` predicting with `L̂_i ξ_c` plus an estimated bias.
+    Kalman,
+}
 
 /// The Kalman filter of the `kalman` estimator. All coordinates share one model and one noise
 /// level, so they share the covariance `P` and the gain; each has its own state `[e, b]`.

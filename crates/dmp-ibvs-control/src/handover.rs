@@ -11,8 +11,19 @@
 //!   at most `[linear m/s, angular rad/s]` (each part separately), so a short IBVS burst cannot
 //!   leave the slow DMP spinning.
 
-use crate::scene::HandoverSpec;
 use nalgebra::Vector6;
+use serde::Deserialize;
+
+/// Hand-over options beyond the paper (see `handover.rs`); the defaults are Algorithm 1 as
+/// printed.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandoverSpec {
+    /// Features must stay usable this long before the supervisor sees them usable, seconds.
+    pub usable_dwell: f64,
+    /// Bound on the twist the DMP inherits from IBVS, [linear m/s, angular rad/s].
+    pub max_twist: Option<[f64; 2]>,
+}
 
 /// Hand-over state of one run.
 #[derive(Debug, Clone)]

@@ -29,6 +29,52 @@ pub struct Sample {
     pub xi_dot: Vector6<f64>,
 }
 
+/// One CSV row, by the header's names.
+#[derive(Debug, serde::Deserialize)]
+struct Row {
+    t: f64,
+    tx: f64,
+    ty: f64,
+    tz: f64,
+    rx: f64,
+    ry: f64,
+    rz: f64,
+    vx: f64,
+    vy: f64,
+    vz: f64,
+    wx: f64,
+    wy: f64,
+    wz: f64,
+    ax: f64,
+    ay: f64,
+    az: f64,
+    alx: f64,
+    aly: f64,
+    alz: f64,
+}
+
+impl Row {
+    /// The values in [`HEADER`]'s order.
+    fn values(&self) -> [f64; 19] {
+        [
+            self.t, self.tx, self.ty, self.tz, self.rx, self.ry, self.rz, self.vx, self.vy,
+            self.vz, self.wx, self.wy, self.wz, self.ax, self.ay, self.az, self.alx, self.aly,
+            self.alz,
+        ]
+    }
+}
+
+/// The message for a field that is not a number in range.
+fn not_a_number(column: Option<&&str>, record: &csv::StringRecord, field: Option<u64>) -> String {
+    let text = field
+        .and_then(|k| record.get(k as usize))
+        .unwrap_or_default();
+    format!(
+        "column `{}`: `{text}` is not a number within ±{MAX_MAGNITUDE:e}",
+        column.copied().unwrap_or("?")
+    )
+}
+
 /// A demonstration: samples in increasing time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demonstration {
@@ -134,53 +180,62 @@ impl Demonstration {
         Self::parse(&text, path)
     }
 
-    /// Parse demonstration CSV text; `path` names the file in errors.
+    /// Parse demonstration CSV text; `path` names the file in errors (with the line and the
+    /// column).
     pub fn parse(text: &str, path: &Path) -> Result<Self, DemonstrationError> {
         let error = |line: usize, message: String| DemonstrationError::Format {
             file: path.to_path_buf(),
             line,
             message,
         };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
-            return Err(error(1, "the file is empty; expected a header line".into()));
+        let line_of = |position: Option<&csv::Position>| {
+            position.map_or(1, |p| usize::try_from(p.line()).unwrap_or(usize::MAX))
         };
-        let names: Vec<&str> = header.split(',').map(str::trim).collect();
-        if names != HEADER {
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let header = reader
+            .headers()
+            .map_err(|e| error(line_of(e.position()), e.to_string()))?
+            .clone();
+        if header.is_empty() || header.iter().all(str::is_empty) {
+            return Err(error(1, "the file is empty; expected a header line".into()));
+        }
+        if header.iter().ne(HEADER) {
             return Err(error(
                 1,
                 format!("the header must be `{}`", HEADER.join(",")),
             ));
         }
         let mut samples: Vec<Sample> = Vec::new();
-        for (index, line) in lines {
-            let number = index + 1;
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != HEADER.len() {
+        for record in reader.records() {
+            let record = record.map_err(|e| error(line_of(e.position()), e.to_string()))?;
+            let number = line_of(record.position());
+            if record.len() != HEADER.len() {
                 return Err(error(
                     number,
-                    format!("expected {} columns, found {}", HEADER.len(), fields.len()),
+                    format!("expected {} columns, found {}", HEADER.len(), record.len()),
                 ));
             }
-            let mut values = [0.0; 19];
+            let row: Row = record.deserialize(Some(&header)).map_err(|e| {
+                let field = match e.kind() {
+                    csv::ErrorKind::Deserialize { err, .. } => err.field(),
+                    _ => None,
+                };
+                let column = field.and_then(|k| HEADER.get(k as usize));
+                error(number, not_a_number(column, &record, field))
+            })?;
+            let values = row.values();
             // A value beyond ±MAX_MAGNITUDE is finite but squares past f64 in the fit.
-            for (column, (field, value)) in fields.iter().zip(values.iter_mut()).enumerate() {
-                *value = field
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
-                    .ok_or_else(|| {
-                        error(
-                            number,
-                            format!(
-                                "column `{}`: `{field}` is not a number within ±{MAX_MAGNITUDE:e}",
-                                HEADER[column]
-                            ),
-                        )
-                    })?;
+            if let Some(k) = values
+                .iter()
+                .position(|v| !(v.is_finite() && v.abs() <= MAX_MAGNITUDE))
+            {
+                return Err(error(
+                    number,
+                    not_a_number(HEADER.get(k), &record, Some(k as u64)),
+                ));
             }
             let sample = Sample {
                 t: values[0],
@@ -206,16 +261,26 @@ impl Demonstration {
 
     /// The CSV text of this demonstration.
     pub fn to_csv(&self) -> String {
-        let mut out = HEADER.join(",");
-        out.push('\n');
-        for s in &self.samples {
-            out.push_str(&format!("{:.6}", s.t));
-            for v in s.e_p.iter().chain(s.xi.iter()).chain(s.xi_dot.iter()) {
-                out.push_str(&format!(",{v:.9e}"));
-            }
-            out.push('\n');
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        let rows = std::iter::once(HEADER.map(str::to_owned).to_vec()).chain(
+            self.samples.iter().map(|s| {
+                std::iter::once(format!("{:.6}", s.t))
+                    .chain(
+                        s.e_p
+                            .iter()
+                            .chain(s.xi.iter())
+                            .chain(s.xi_dot.iter())
+                            .map(|v| format!("{v:.9e}")),
+                    )
+                    .collect()
+            }),
+        );
+        for row in rows {
+            // Writing numbers to memory cannot fail.
+            let _: Result<(), csv::Error> = writer.write_record(&row);
         }
-        out
+        let bytes = writer.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
     }
 
     /// Write the CSV.
@@ -285,6 +350,50 @@ fn stack(top: &Vector3<f64>, bottom: &Vector3<f64>) -> Vector6<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const SHIPPED: &str = include_str!("../../../assets/exp1_demo.csv");
+
+    /// The shipped demonstration reads, and writing it again gives the same bytes (its numbers
+    /// were written by [`Demonstration::to_csv`]).
+    #[test]
+    fn the_shipped_demonstration_round_trips_byte_for_byte() {
+        let d = Demonstration::parse(SHIPPED, Path::new("exp1_demo.csv")).expect("shipped");
+        assert_eq!(d.len(), SHIPPED.lines().count() - 1);
+        assert_eq!(d.to_csv(), SHIPPED);
+    }
+
+    /// A bad value names its line and column; blank lines and spaces around values are fine.
+    #[test]
+    fn a_bad_value_names_its_line_and_column() {
+        let mut lines: Vec<String> = SHIPPED.lines().map(str::to_owned).collect();
+        let mut fields: Vec<&str> = lines[3].split(',').collect();
+        fields[2] = "oops";
+        lines[3] = fields.join(",");
+        let error = Demonstration::parse(&lines.join("\n"), Path::new("d.csv")).expect_err("bad");
+        assert!(
+            error
+                .to_string()
+                .starts_with("d.csv:4: column `ty`: `oops`"),
+            "{error}"
+        );
+        lines[3] = lines[3].replace("oops", "1e300");
+        let error = Demonstration::parse(&lines.join("\n"), Path::new("d.csv")).expect_err("big");
+        assert!(
+            error
+                .to_string()
+                .starts_with("d.csv:4: column `ty`: `1e300`"),
+            "{error}"
+        );
+        let spaced = SHIPPED.replace(',', " , ").replacen('\n', "\n\n", 3);
+        let d = Demonstration::parse(&spaced, Path::new("d.csv")).expect("spaced");
+        assert_eq!(d.len(), SHIPPED.lines().count() - 1);
+        let short = "t,tx\n0,1\n";
+        let error = Demonstration::parse(short, Path::new("d.csv")).expect_err("header");
+        assert!(
+            error.to_string().starts_with("d.csv:1: the header must be"),
+            "{error}"
+        );
+    }
 
     /// The issue's `--rate 0` and `--duration 0` wrote a CSV of NaN; a huge rate allocated
     /// without bound. Each is refused, and a usable pair gives finite samples.

@@ -1,0 +1,512 @@
+//! The switched system of the paper without its plant: what a robot's control loop calls once
+//! per control step. The features of the latest camera frame (or their absence), the camera's
+//! pose and twist and the time go in; the commanded camera acceleration ξ̇_{c*}, the twist to
+//! command, σ and the supervisor's decision with its reason come out.
+//!
+//! One [`SwitchedController::step`] runs the blocks of the paper's diagram between the camera and
+//! the resolved rate, each a method over the state it owns: [`sense`](SwitchedController::step)
+//! (the held features and the ė̂_i filter), `supervise` (Algorithm 1 and the hand-over),
+//! `law` (the DMP of (eq:Combined_DMP_dynamics) or IBVS of (eq:IBVS_control)) and `integrate`.
+//!
+//! Frames and units: the goal frame c* is the camera frame at the goal (where the goal features
+//! s* were taken); a twist ξ_{c*} = [v; ω] is the camera's linear velocity (m/s, of its origin)
+//! and angular velocity (rad/s), both expressed in c* (see [`crate::twist`]); an acceleration
+//! ξ̇_{c*} is its derivative (m/s², rad/s²); poses are in metres; times in seconds; features are
+//! normalised image coordinates ([`crate::features`]).
+
+use crate::dmp::{self, DmpPhase, Phase, Weights};
+use crate::features::{FeatureVector, POINTS};
+use crate::handover::{Handover, HandoverSpec};
+use crate::ibvs::{self, FeatureRateEstimator, Ibvs, IbvsSpec};
+use crate::state::{self, CommonState};
+use crate::supervisor::{Decision, Mode, Supervisor, SupervisorSpec, SwitchReason};
+use crate::twist;
+use nalgebra::{Isometry3, SMatrix, UnitQuaternion, Vector6};
+
+/// Which controller runs: the paper's switched system, or one of its halves as a baseline.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    strum::Display,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::EnumIter,
+    strum::VariantNames,
+)]
+#[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
+pub enum Controller {
+    /// Algorithm 1 switches between the DMP and IBVS.
+    #[default]
+    Switched,
+    /// The DMP alone, whatever the camera sees.
+    Dmp,
+    /// IBVS alone; the camera is stopped as soon as the features are not usable (it never
+    /// moves blind).
+    Ibvs,
+}
+
+/// The parameters of a [`SwitchedController`] beyond the fitted DMP and the goal features.
+#[derive(Debug, Clone)]
+pub struct Params {
+    /// The IBVS law and its ė̂_i filter.
+    pub ibvs: IbvsSpec,
+    /// Algorithm 1's constants and the usable band [ι̲, ῑ].
+    pub supervisor: SupervisorSpec,
+    /// The hand-over options beyond the paper (off by default).
+    pub handover: HandoverSpec,
+    /// How the DMP's phase runs while IBVS is active.
+    pub phase: DmpPhase,
+    /// ε₂ of P_d in (eq:DMP_Lyapunov).
+    pub epsilon_2: f64,
+    /// The camera's focal length, px: the Kalman filter's pixel noise in normalised units.
+    pub focal_px: f64,
+    /// The switched system or a baseline.
+    pub controller: Controller,
+}
+
+impl Params {
+    /// The paper's parameters for a camera of focal length `focal_px` (px).
+    pub fn paper(focal_px: f64) -> Self {
+        Self {
+            ibvs: IbvsSpec::default(),
+            supervisor: SupervisorSpec::default(),
+            handover: HandoverSpec::default(),
+            phase: DmpPhase::default(),
+            epsilon_2: 1.0,
+            focal_px,
+            controller: Controller::default(),
+        }
+    }
+}
+
+/// The goal features: s* and the depths Z* of its points (m), as the camera sees the target
+/// from the goal pose c*.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// s*.
+    pub s_star: FeatureVector,
+    /// Z*, metres.
+    pub z_star: [f64; POINTS],
+}
+
+/// The camera's pose, as the two laws need it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraPose {
+    /// T_c^{c*}: the camera in the goal frame c*.
+    pub goal_from_camera: Isometry3<f64>,
+    /// The camera in the frame of the goal the DMP was taught (the demonstration's goal); the
+    /// same as `goal_from_camera` unless the target moved after the demonstration.
+    pub dmp_goal_from_camera: Isometry3<f64>,
+    /// c*'s orientation in the DMP's goal frame (the identity when the two agree).
+    pub dmp_from_goal: UnitQuaternion<f64>,
+}
+
+impl CameraPose {
+    /// The pose when the DMP's goal is c* itself.
+    pub fn in_goal_frame(goal_from_camera: Isometry3<f64>) -> Self {
+        Self {
+            goal_from_camera,
+            dmp_goal_from_camera: goal_from_camera,
+            dmp_from_goal: UnitQuaternion::identity(),
+        }
+    }
+}
+
+/// What the camera gave since the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Camera {
+    /// No new frame: the features of the last one hold.
+    NoNewFrame,
+    /// A frame in which all m points were found, at these normalised coordinates.
+    Found(FeatureVector),
+    /// A frame in which they were not (not all in view, or not trusted).
+    NotFound,
+}
+
+/// One control step's input.
+#[derive(Debug, Clone, Copy)]
+pub struct Input {
+    /// Time, seconds (increasing from step to step).
+    pub t: f64,
+    /// The control period the command is held for, seconds.
+    pub dt: f64,
+    /// Where the camera is.
+    pub pose: CameraPose,
+    /// ξ_{c*}, the camera's twist now (goal frame; m/s, rad/s): the twist the last step
+    /// commanded, or what the robot achieved of it.
+    pub twist: Vector6<f64>,
+    /// The camera's news.
+    pub camera: Camera,
+}
+
+/// One control step's output.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// σ, the active subsystem.
+    pub mode: Mode,
+    /// Why σ switched at this step, if it did.
+    pub switch: Option<SwitchReason>,
+    /// Algorithm 1's decision (its counters' view of this step).
+    pub decision: Decision,
+    /// The features are usable, but the average dwell-time condition holds the DMP, and it did
+    /// not at the step before.
+    pub hold_begins: bool,
+    /// Compensation time left before IBVS may resume, seconds.
+    pub compensation_left: f64,
+    /// Algorithm 1's state after the decision.
+    pub supervisor: Supervisor,
+    /// e_p = [t_c^{c*}; 2 log q_c^{c*}] (m, rad).
+    pub e_p: Vector6<f64>,
+    /// x = [e_p; ξ_{c*}] of (eq:State).
+    pub x: CommonState,
+    /// e_i = s − s* of the held features (all points found).
+    pub e_i: Option<FeatureVector>,
+    /// ė̂_i, the filter's feature-rate estimate, 1/s (all points found).
+    pub e_i_rate: Option<FeatureVector>,
+    /// All points found and e_i within [ι̲, ῑ].
+    pub usable: bool,
+    /// ξ̇_{c*}, the commanded acceleration (goal frame; m/s², rad/s²).
+    pub accel: Vector6<f64>,
+    /// ξ_{c*} to command over the next `dt`: the input twist (or the one handed over at a
+    /// switch to the DMP) plus `accel · dt`.
+    pub twist: Vector6<f64>,
+    /// V_d of (eq:DMP_Lyapunov), of the DMP's own state, while the DMP is active.
+    pub v_d: Option<f64>,
+    /// V_v of (eq:IBVS_Lyapunov) of the e_i the law is fed (the filter's ê_i with
+    /// `ibvs.filtered_error`), while IBVS is active.
+    pub v_v: Option<f64>,
+    /// V_v of the measured e_i (with the same ė̂_i), while IBVS is active.
+    pub v_v_measured: Option<f64>,
+    /// The canonical systems' phase after this step.
+    pub phase: Phase,
+    /// IBVS alone without usable features: the camera is stopped (`twist` and `accel` are zero)
+    /// rather than moved blind.
+    pub halted: bool,
+}
+
+/// A change of the controller's gains while it runs.
+#[derive(Debug, Clone)]
+pub enum Tuning {
+    /// k_p of (eq:IBVS_control).
+    KP(f64),
+    /// k_v of (eq:IBVS_control).
+    KV(f64),
+    /// ῑ, the upper end of the usable band (x, y).
+    IotaUpper([f64; 2]),
+    /// τ_a, the average dwell time, seconds.
+    TauA(f64),
+    /// The DMP refitted (new gains change the fit), with P_d recomputed.
+    Weights(Box<Weights>),
+}
+
+/// The law's output.
+struct Command {
+    accel: Vector6<f64>,
+    v_d: Option<f64>,
+    v_v: Option<f64>,
+    v_v_measured: Option<f64>,
+}
+
+impl Command {
+    /// No acceleration and no Lyapunov value: the camera is stopped.
+    const STOPPED: Command = Command {
+        accel: Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        v_d: None,
+        v_v: None,
+        v_v_measured: None,
+    };
+}
+
+/// The image error of the held features.
+struct ImageError {
+    e_i: Option<FeatureVector>,
+    e_i_rate: Option<FeatureVector>,
+    usable: bool,
+}
+
+/// The paper's switched controller (or one of its halves), a step at a time.
+#[derive(Debug, Clone)]
+pub struct SwitchedController {
+    params: Params,
+    ibvs: Ibvs,
+    estimator: FeatureRateEstimator,
+    weights: Weights,
+    p_d: SMatrix<f64, 12, 12>,
+    phase: Phase,
+    supervisor: Supervisor,
+    handover: Handover,
+    /// The features of the last frame in which all points were found, until one without.
+    features: Option<FeatureVector>,
+    previous_mode: Option<Mode>,
+    /// The DMP was held by the dwell-time condition since the features last became unusable.
+    held: bool,
+}
+
+impl SwitchedController {
+    /// A controller for the fitted DMP `weights` and the goal features `goal`, its phase at 1,
+    /// the supervisor at Algorithm 1's lines 1–5, no features yet.
+    pub fn new(params: Params, weights: Weights, goal: Goal) -> Self {
+        Self {
+            ibvs: Ibvs::new(&params.ibvs, goal.s_star, goal.z_star),
+            estimator: FeatureRateEstimator::new(&params.ibvs, params.focal_px),
+            p_d: state::dmp_lyapunov_matrix(&weights.gains, params.epsilon_2),
+            phase: Phase::START,
+            supervisor: Supervisor::new(&params.supervisor),
+            handover: Handover::new(&params.handover),
+            features: None,
+            previous_mode: None,
+            held: false,
+            weights,
+            params,
+        }
+    }
+
+    /// The parameters, with every [`Tuning`] applied.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The IBVS law (its gains, s*, Z*).
+    pub fn ibvs(&self) -> &Ibvs {
+        &self.ibvs
+    }
+
+    /// The fitted DMP.
+    pub fn weights(&self) -> &Weights {
+        &self.weights
+    }
+
+    /// P_d of (eq:DMP_Lyapunov).
+    pub fn p_d(&self) -> &SMatrix<f64, 12, 12> {
+        &self.p_d
+    }
+
+    /// Algorithm 1's state.
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
+    }
+
+    /// Change a gain from the next step on.
+    pub fn retune(&mut self, tuning: Tuning) {
+        match tuning {
+            Tuning::KP(k_p) => {
+                self.ibvs.k_p = k_p;
+                self.params.ibvs.k_p = k_p;
+            }
+            Tuning::KV(k_v) => {
+                self.ibvs.k_v = k_v;
+                self.params.ibvs.k_v = k_v;
+            }
+            Tuning::IotaUpper(iota_upper) => self.params.supervisor.iota_upper = iota_upper,
+            Tuning::TauA(tau_a) => {
+                self.supervisor.tau_a = tau_a;
+                self.params.supervisor.tau_a = Some(tau_a);
+            }
+            Tuning::Weights(weights) => {
+                self.p_d = state::dmp_lyapunov_matrix(&weights.gains, self.params.epsilon_2);
+                self.weights = *weights;
+            }
+        }
+    }
+
+    /// One control step: camera & features → supervisor → law → integrate.
+    pub fn step(&mut self, input: &Input) -> Output {
+        let pose = &input.pose;
+        let e_p = state::pose_error(&pose.goal_from_camera);
+        let x = state::common_state(&e_p, &input.twist);
+        let xi_c = twist::camera_twist(&pose.goal_from_camera.rotation, &input.twist);
+        self.sense(input.t, input.camera, &xi_c);
+        let image = self.image_error();
+        let (decision, switch, hold_begins) = self.supervise(input.t, image.usable);
+        // A switch to the DMP hands it the twist IBVS left (bounded with `handover.max_twist`).
+        let twist = match switch.map(SwitchReason::to) {
+            Some(Mode::Dmp) => self.handover.inherited_twist(&input.twist),
+            _ => input.twist,
+        };
+        let halted = self.params.controller == Controller::Ibvs && !image.usable;
+        let command = match halted {
+            true => Command::STOPPED,
+            false => self.law(decision.mode, pose, &twist, &xi_c, &image),
+        };
+        let twist = if halted { Vector6::zeros() } else { twist };
+        let twist = twist::integrate(&twist, &command.accel, input.dt);
+        self.advance_phase(decision.mode, input.dt);
+        Output {
+            mode: decision.mode,
+            switch,
+            decision,
+            hold_begins,
+            compensation_left: self.supervisor.compensation_left(input.t),
+            supervisor: self.supervisor.clone(),
+            e_p,
+            x,
+            e_i: image.e_i,
+            e_i_rate: image.e_i_rate,
+            usable: image.usable,
+            accel: command.accel,
+            twist,
+            v_d: command.v_d,
+            v_v: command.v_v,
+            v_v_measured: command.v_v_measured,
+            phase: self.phase,
+            halted,
+        }
+    }
+
+    /// Camera & features: a new frame's features are held, and ė̂_i's filter takes them with
+    /// the model's rate `L̂_i ξ_c`; a frame without them drops the held ones and resets it.
+    fn sense(&mut self, t: f64, camera: Camera, xi_c: &Vector6<f64>) {
+        match camera {
+            Camera::NoNewFrame => {}
+            Camera::Found(s) => {
+                let e_i = self.ibvs.error(&s);
+                let model = ibvs::model_feature_rate(&self.ibvs, &s, xi_c);
+                self.estimator.update(t, &e_i, &model);
+                self.features = Some(s);
+            }
+            Camera::NotFound => {
+                self.estimator.reset();
+                self.features = None;
+            }
+        }
+    }
+
+    /// `e_i`, ė̂_i and usability of the held features.
+    fn image_error(&self) -> ImageError {
+        let e_i = self.features.map(|s| self.ibvs.error(&s));
+        ImageError {
+            e_i,
+            e_i_rate: e_i.map(|_| self.estimator.rate()),
+            usable: e_i.is_some_and(|e| self.params.supervisor.within_band(&e)),
+        }
+    }
+
+    /// Algorithm 1 for the switched system (on the usability the hand-over's hysteresis lets
+    /// through), a fixed subsystem for a baseline; the `restart` phase reading resets the
+    /// canonical systems at a DMP activation. Returns the decision, why σ switched, and
+    /// whether a hold by the dwell-time condition begins.
+    fn supervise(&mut self, t: f64, usable: bool) -> (Decision, Option<SwitchReason>, bool) {
+        let seen_usable = self.handover.debounce(t, usable);
+        let fixed = |mode| Decision {
+            mode,
+            switched: false,
+            held: false,
+            compensation_set: false,
+        };
+        let decision = match self.params.controller {
+            Controller::Switched => self.supervisor.decide(t, seen_usable),
+            Controller::Dmp => fixed(Mode::Dmp),
+            Controller::Ibvs => fixed(Mode::Ibvs),
+        };
+        if decision.mode == Mode::Dmp
+            && self.params.phase == DmpPhase::Restart
+            && self.previous_mode == Some(Mode::Ibvs)
+        {
+            self.phase = Phase::START;
+        }
+        self.previous_mode = Some(decision.mode);
+        let switch = decision.switched.then(|| match decision.mode {
+            Mode::Ibvs if self.held => SwitchReason::CompensationElapsed,
+            Mode::Ibvs => SwitchReason::FeaturesUsable,
+            Mode::Dmp if self.features.is_some() => SwitchReason::LeftBand,
+            Mode::Dmp => SwitchReason::FeaturesLost,
+        });
+        let hold_begins = decision.held && !self.held;
+        self.held = decision.held || (self.held && decision.mode == Mode::Dmp && usable);
+        (decision, switch, hold_begins)
+    }
+
+    /// The active subsystem's acceleration ξ̇_{c*} (goal frame) and Lyapunov value.
+    fn law(
+        &self,
+        mode: Mode,
+        pose: &CameraPose,
+        twist: &Vector6<f64>,
+        xi_c: &Vector6<f64>,
+        image: &ImageError,
+    ) -> Command {
+        match (mode, self.features) {
+            (Mode::Dmp, _) => self.dmp_law(pose, twist),
+            (Mode::Ibvs, Some(measured)) => self.ibvs_law(pose, xi_c, &measured, image),
+            // IBVS runs on usable features only: the supervisor does not choose it without
+            // them, and the IBVS-alone baseline is halted.
+            (Mode::Ibvs, None) => Command::STOPPED,
+        }
+    }
+
+    /// (eq:Combined_DMP_dynamics) in the DMP's own goal frame (which differs from c* only when
+    /// the target moved after the demonstration); both frames are fixed, so the twist and its
+    /// derivative convert by one rotation. V_d is of the DMP's own state.
+    fn dmp_law(&self, pose: &CameraPose, twist: &Vector6<f64>) -> Command {
+        let e_p_dmp = state::pose_error(&pose.dmp_goal_from_camera);
+        let xi_dmp = twist::rotate_twist(&pose.dmp_from_goal, twist);
+        let accel_dmp = dmp::acceleration(
+            &self.weights,
+            &e_p_dmp,
+            &xi_dmp,
+            self.phase.z_p,
+            self.phase.z_o,
+        );
+        let x_dmp = state::common_state(&e_p_dmp, &xi_dmp);
+        Command {
+            accel: twist::rotate_twist(&pose.dmp_from_goal.inverse(), &accel_dmp),
+            v_d: Some(state::dmp_lyapunov(&self.p_d, &x_dmp)),
+            v_v: None,
+            v_v_measured: None,
+        }
+    }
+
+    /// (eq:IBVS_control) at the measured features (or the filter's, with
+    /// `ibvs.filtered_error`), its camera-frame acceleration converted to c*.
+    fn ibvs_law(
+        &self,
+        pose: &CameraPose,
+        xi_c: &Vector6<f64>,
+        measured: &FeatureVector,
+        image: &ImageError,
+    ) -> Command {
+        let rate = image.e_i_rate.unwrap_or_default();
+        let filtered = match (self.params.ibvs.filtered_error, self.estimator.error()) {
+            (true, Some(e)) => Some(e + self.ibvs.s_star),
+            _ => None,
+        };
+        let s = filtered.unwrap_or(*measured);
+        let (xi_c_dot, v_v) = self.ibvs.law(&s, &rate);
+        // V_v of the measured features too, so that "V_v falls" is checked on the plant and
+        // not on the filter's ê_i (the same value without the filter).
+        let v_v_measured = match filtered {
+            Some(_) => self.ibvs.lyapunov(measured, &rate),
+            None => v_v,
+        };
+        Command {
+            accel: twist::goal_acceleration_from_camera(
+                &pose.goal_from_camera.rotation,
+                xi_c,
+                &xi_c_dot,
+            ),
+            v_d: None,
+            v_v: Some(v_v),
+            v_v_measured: Some(v_v_measured),
+        }
+    }
+
+    /// Advance the canonical systems by `dt`, or hold them while IBVS runs in the `paused`
+    /// reading.
+    fn advance_phase(&mut self, mode: Mode, dt: f64) {
+        if mode == Mode::Ibvs && self.params.phase == DmpPhase::Paused {
+            return;
+        }
+        self.phase.advance(&self.weights.gains, dt);
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,109 @@
+use super::*;
+use crate::demonstration::Demonstration;
+use crate::dmp::Gains;
+use nalgebra::{Translation3, Vector3};
+
+/// A controller for a DMP taught on a straight minimum-jerk demonstration, goal features of a
+/// square seen from 0.4 m.
+fn controller(params: Params) -> SwitchedController {
+    let gains = Gains {
+        alpha_v: 140.0,
+        beta_v: 35.0,
+        alpha_w: 4.0,
+        beta_w: 1.0,
+        alpha_zp: 1.0,
+        alpha_zo: 1.0,
+        tau: 25.0,
+    };
+    let start = Isometry3::translation(0.2, 0.1, 0.3);
+    let demonstration =
+        Demonstration::minimum_jerk(&start, &Vector3::new(0.1, 0.05, 0.1), 25.0, 50.0)
+            .expect("demonstration");
+    let weights = dmp::fit(&demonstration, gains, 10, 10).expect("fit");
+    SwitchedController::new(params, weights, goal())
+}
+
+fn goal() -> Goal {
+    let h = 0.05 / 0.4;
+    Goal {
+        s_star: FeatureVector::from_column_slice(&[-h, -h, h, -h, h, h, -h, h]),
+        z_star: [0.4; POINTS],
+    }
+}
+
+fn input(t: f64, camera: Camera) -> Input {
+    Input {
+        t,
+        dt: 0.01,
+        pose: CameraPose::in_goal_frame(Isometry3::from_parts(
+            Translation3::new(0.01, 0.0, 0.0),
+            UnitQuaternion::identity(),
+        )),
+        twist: Vector6::new(0.3, 0.0, 0.0, 0.0, 0.4, 0.0),
+        camera,
+    }
+}
+
+/// The reasons of the switches follow what the camera saw: usable features bring IBVS in, an
+/// error outside the band or a lost frame hand the DMP back, each named; between frames the
+/// held features decide.
+#[test]
+fn each_switch_carries_its_reason() {
+    let mut c = controller(Params::paper(400.0));
+    let near = goal().s_star.add_scalar(0.01);
+    let far = goal().s_star.add_scalar(1.0);
+    let out = c.step(&input(0.0, Camera::NotFound));
+    assert_eq!((out.mode, out.switch), (Mode::Dmp, None));
+    let out = c.step(&input(0.01, Camera::Found(near)));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesUsable));
+    assert!(out.usable && out.v_v.is_some() && out.v_d.is_none());
+    let out = c.step(&input(0.02, Camera::NoNewFrame));
+    assert_eq!(
+        (out.mode, out.switch),
+        (Mode::Ibvs, None),
+        "the features hold"
+    );
+    let out = c.step(&input(0.03, Camera::Found(far)));
+    assert_eq!(out.switch, Some(SwitchReason::LeftBand));
+    assert!(!out.usable && out.e_i.is_some());
+    let out = c.step(&input(0.04, Camera::Found(near)));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesUsable));
+    let out = c.step(&input(0.05, Camera::NotFound));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesLost));
+    assert!(out.e_i.is_none() && out.v_d.is_some());
+}
+
+/// The twist out is the twist in plus the acceleration held over dt; at a switch to the DMP
+/// with `handover.max_twist`, from the bounded twist.
+#[test]
+fn the_twist_out_integrates_the_acceleration_from_the_handed_over_twist() {
+    let mut params = Params::paper(400.0);
+    params.handover.max_twist = Some([0.1, 0.2]);
+    let mut c = controller(params);
+    let near = goal().s_star.add_scalar(0.01);
+    // Algorithm 1 takes IBVS at t > t_v + t_c only: not at t = 0.
+    c.step(&input(0.0, Camera::NotFound));
+    let out = c.step(&input(0.01, Camera::Found(near)));
+    assert_eq!(out.mode, Mode::Ibvs);
+    let expected = input(0.0, Camera::NoNewFrame).twist + out.accel * 0.01;
+    assert!((out.twist - expected).norm() < 1e-15);
+    let out = c.step(&input(0.02, Camera::NotFound));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesLost));
+    // ‖v‖ = 0.3 bounded to 0.1, ‖ω‖ = 0.4 to 0.2.
+    let handed = Vector6::new(0.1, 0.0, 0.0, 0.0, 0.2, 0.0);
+    assert!((out.twist - (handed + out.accel * 0.01)).norm() < 1e-15);
+}
+
+/// IBVS alone without usable features stops the camera instead of moving it blind.
+#[test]
+fn ibvs_alone_halts_without_features() {
+    let mut params = Params::paper(400.0);
+    params.controller = Controller::Ibvs;
+    let mut c = controller(params);
+    let out = c.step(&input(0.0, Camera::NotFound));
+    assert!(out.halted && out.mode == Mode::Ibvs);
+    assert_eq!((out.twist, out.accel), (Vector6::zeros(), Vector6::zeros()));
+    assert!(out.v_v.is_none());
+    let out = c.step(&input(0.01, Camera::Found(goal().s_star)));
+    assert!(!out.halted && out.twist != Vector6::zeros());
+}
