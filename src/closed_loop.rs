@@ -10,7 +10,6 @@
 //! through [`Simulation::apply`].
 
 use crate::camera::Marker;
-use crate::features::Measurement;
 use crate::scene::Scene;
 use crate::vision::{Track, VisionError};
 use crate::world::World;
@@ -91,11 +90,6 @@ impl Simulation {
     /// The DMP's goal frame in world (where the marker was when it was trained).
     pub fn world_from_dmp_goal(&self) -> nalgebra::Isometry3<f64> {
         self.target.world_from_dmp_goal
-    }
-
-    /// The features held from the latest camera frame.
-    pub fn measurement(&self) -> &Measurement {
-        self.sensing.measurement()
     }
 
     /// The detector's track of the marker (detected features with `vision.search = "track"`).

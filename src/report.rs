@@ -620,3 +620,36 @@ fn write_table_csv(file: &Path, rows: &[Row]) -> Result<(), csv::Error> {
     let text = table_csv(rows)?;
     std::fs::write(file, text).map_err(csv::Error::from)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table's first columns are [`CsvRow`]'s fields, as serde writes them.
+    #[test]
+    fn the_csv_columns_are_the_fields_serde_writes() {
+        let row = CsvRow {
+            run: "exp1",
+            controller: Controller::Switched,
+            features: FeatureSource::Detected,
+            switches: "14.90".to_owned(),
+            paper_switches: "16.4",
+            x: 0.0,
+            rho: None,
+            e_i: None,
+            e_p: 0.0,
+            paper_x: None,
+            paper_rho: None,
+            paper_e_i: None,
+            paper_e_p: None,
+            converged_at: None,
+            accel_rms_linear: None,
+            accel_rms_angular: None,
+            status: "converged",
+        };
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        writer.serialize(row).expect("serialised");
+        let text = String::from_utf8(writer.into_inner().expect("flushed")).expect("UTF-8");
+        assert_eq!(text.lines().next(), Some(CSV_COLUMNS.join(",").as_str()));
+    }
+}

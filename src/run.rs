@@ -16,6 +16,7 @@ use crate::theory::{Condition, Monitor, Sample};
 use crate::vision::VisionError;
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::dmp::Weights;
+use nalgebra::Isometry3;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -28,6 +29,9 @@ pub enum RunError {
     /// OpenCV failed while rendering or detecting.
     #[error(transparent)]
     Vision(#[from] VisionError),
+    /// A step was asked of a run that cannot go on.
+    #[error("the run has ended: {0}")]
+    Ended(Stop),
 }
 
 /// What happened at a step that the event log tells.
@@ -87,6 +91,15 @@ pub trait Tap {
 
     /// Messages after a change (a gain's new theory constants).
     fn messages(&mut self, _messages: &[Message]) -> Result<(), TelemetryError> {
+        Ok(())
+    }
+
+    /// The marker was moved between steps (a nudge): where it and the goal c* are now.
+    fn marker_moved(
+        &mut self,
+        _world_from_marker: &Isometry3<f64>,
+        _world_from_goal: &Isometry3<f64>,
+    ) -> Result<(), TelemetryError> {
         Ok(())
     }
 
@@ -206,10 +219,13 @@ impl Run {
         Ok(())
     }
 
-    /// Run one control step and hand it to the taps; its record, and why the run cannot go
-    /// on when it cannot (IBVS alone without usable features, or diverged). A stopped run
-    /// takes no more steps.
+    /// Run one control step and hand it to the taps; its record. After it, [`Run::stopped`]
+    /// says why the run cannot go on when it cannot (IBVS alone without usable features, or
+    /// diverged); a stopped run takes no more steps ([`RunError::Ended`]).
     pub fn step(&mut self, taps: &mut [&mut dyn Tap]) -> Result<StepRecord, RunError> {
+        if let Some(stop) = self.stop {
+            return Err(RunError::Ended(stop));
+        }
         let record = self.sim.step()?;
         let checking = Instant::now();
         let theory = self.monitor.observe(&record);
@@ -263,6 +279,14 @@ impl Run {
     ) -> Result<Result<(), ChangeError>, RunError> {
         if let Err(error) = self.sim.apply(change) {
             return Ok(Err(error));
+        }
+        if let Change::NudgeMarker { .. } = change {
+            let sim = &self.sim;
+            let world_from_marker = sim.marker().world_from_marker_at(sim.time());
+            let world_from_goal = sim.world_from_goal();
+            for tap in taps.iter_mut() {
+                tap.marker_moved(&world_from_marker, &world_from_goal)?;
+            }
         }
         if let Change::Gain(..) = change {
             self.monitor

@@ -10,9 +10,7 @@ mod spec;
 mod validate;
 
 pub use spec::*;
-pub use validate::{
-    ARUCO_DICTIONARIES, Invalid, check_switch_counts, iota_lower_below_upper, positive,
-};
+pub use validate::{ARUCO_DICTIONARIES, Invalid, iota_lower_below_upper, positive};
 
 use std::path::{Path, PathBuf};
 
@@ -21,7 +19,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read at all.
-    #[error("{file}: cannot read the file: {source}")]
+    #[error("{file}: cannot read the file")]
     Read {
         /// The scene file.
         file: PathBuf,

@@ -51,11 +51,7 @@ impl Switch {
                 Some((rejection, _)) => Lost::Rejected(*rejection),
                 None => Lost::Corners(r.measurement.status),
             }),
-            compensation: r
-                .control
-                .decision
-                .compensation_set
-                .then_some(r.control.supervisor.t_c),
+            compensation: r.control.compensation,
         })
     }
 }
@@ -277,7 +273,7 @@ pub struct Interval {
     /// ‖e_p‖ at the end.
     pub e_p_end: f64,
     /// V_v of the measured e_i at the start and the end (IBVS intervals; see
-    /// [`StepRecord::v_v_measured`]).
+    /// [`Output::v_v_measured`](dmp_ibvs_control::controller::Output::v_v_measured)).
     pub v_measured: Option<[f64; 2]>,
 }
 

@@ -5,10 +5,12 @@
 mod findings;
 mod journal;
 mod outputs;
+mod rows;
 pub mod spec;
 
 pub use findings::{summary_markdown, wilson};
-pub use outputs::{Ending, Row, finish, merge, read_rows, write_rows};
+pub use outputs::{finish, merge, read_rows, write_rows};
+pub use rows::{Ending, Row};
 pub use spec::{Sample, SweepError, SweepSpec};
 
 use crate::closed_loop::{SetupError, StepRecord, demonstration_for};
@@ -152,7 +154,7 @@ pub fn run(
     let columns = spec.columns();
     let (shard, shards) = options.shard.unwrap_or((0, 1));
     let identity = journal::Identity::new(path, spec.seed, spec.runs, (shard, shards))?;
-    let header = outputs::runs_header(&columns);
+    let header = rows::runs_header(&columns);
     let (journal, finished) = journal::open(
         &options.out,
         &identity,

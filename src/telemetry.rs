@@ -282,7 +282,7 @@ impl Telemetry {
             step,
             [f64::from(u8::from(control.usable))],
         );
-        let s = &control.supervisor;
+        let s = &control.counters;
         c.scalars(
             "signals/supervisor",
             t,
@@ -458,7 +458,7 @@ impl Telemetry {
 
     /// Log where the marker and the goal c* are now, at the last logged step, and send it: a
     /// nudge between steps shows at once.
-    pub fn log_marker_moved(
+    fn log_marker_moved(
         &mut self,
         world_from_marker: &Isometry3<f64>,
         world_from_goal: &Isometry3<f64>,
@@ -593,6 +593,14 @@ impl Tap for Telemetry {
 
     fn messages(&mut self, messages: &[Message]) -> Result<(), TelemetryError> {
         self.log_messages(messages)
+    }
+
+    fn marker_moved(
+        &mut self,
+        world_from_marker: &Isometry3<f64>,
+        world_from_goal: &Isometry3<f64>,
+    ) -> Result<(), TelemetryError> {
+        self.log_marker_moved(world_from_marker, world_from_goal)
     }
 
     fn finish(&mut self, summary: &Summary) -> Result<(), TelemetryError> {

@@ -66,19 +66,23 @@ pub enum WindowError {
     #[error(transparent)]
     Workbench(#[from] WorkbenchError),
     /// The async runtime the viewer needs.
-    #[error("cannot start the viewer's async runtime: {0}")]
-    Runtime(String),
+    #[error("cannot start the viewer's async runtime")]
+    Runtime(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// eframe or the renderer failed.
-    #[error("the window failed: {0}")]
-    Window(String),
+    #[error("the window failed")]
+    Window(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The screenshot could not be written.
-    #[error("{file}: cannot write the screenshot: {message}")]
+    #[error("{file}: cannot write the screenshot")]
     Screenshot {
         /// The file.
         file: PathBuf,
         /// Why.
-        message: String,
+        #[source]
+        source: opencv::Error,
     },
+    /// The PNG encoder refused the screenshot's file name.
+    #[error("{0}: the PNG encoder refused the file name")]
+    ScreenshotName(PathBuf),
     /// The run failed; the recording holds what happened up to then.
     #[error("the run failed: {0}")]
     Run(String),
@@ -165,9 +169,9 @@ struct App {
 fn write_png(file: &Path, image: &egui::ColorImage) -> Result<(), WindowError> {
     use opencv::core::Mat;
     use opencv::prelude::*;
-    let error = |e: opencv::Error| WindowError::Screenshot {
+    let error = |source: opencv::Error| WindowError::Screenshot {
         file: file.to_path_buf(),
-        message: e.to_string(),
+        source,
     };
     let height = image.size[1];
     let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
@@ -180,10 +184,7 @@ fn write_png(file: &Path, image: &egui::ColorImage) -> Result<(), WindowError> {
     if written {
         Ok(())
     } else {
-        Err(WindowError::Screenshot {
-            file: file.to_path_buf(),
-            message: "the encoder refused the file name".into(),
-        })
+        Err(WindowError::ScreenshotName(file.to_path_buf()))
     }
 }
 
@@ -392,11 +393,10 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     if let Some((_, after)) = &screenshot {
         workbench.send(Command::RunUntil(*after))?;
     }
-    let runtime =
-        tokio::runtime::Runtime::new().map_err(|e| WindowError::Runtime(e.to_string()))?;
+    let runtime = tokio::runtime::Runtime::new().map_err(|e| WindowError::Runtime(Box::new(e)))?;
     let _entered = runtime.enter();
     let async_runtime = re_viewer::AsyncRuntimeHandle::from_current_tokio_runtime_or_wasmbindgen()
-        .map_err(|e| WindowError::Runtime(e.to_string()))?;
+        .map_err(|e| WindowError::Runtime(Box::new(e)))?;
     let main_thread = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let mut native = re_viewer::native::eframe_options(None);
     native.viewport = native
@@ -441,7 +441,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
             }))
         }),
     )
-    .map_err(|e| WindowError::Window(e.to_string()));
+    .map_err(|e| WindowError::Window(Box::new(e)));
     closed.store(true, Ordering::Release);
     // Whatever closed the window, the run's summary and recording are finished here.
     let finished = workbench.shutdown();

@@ -185,7 +185,7 @@ pub enum WorkbenchError {
     #[error(transparent)]
     Run(#[from] crate::run::RunError),
     /// The thread could not be started.
-    #[error("cannot start the simulation thread: {0}")]
+    #[error("cannot start the simulation thread")]
     Thread(#[from] std::io::Error),
     /// The thread has ended.
     #[error("the simulation thread has ended")]

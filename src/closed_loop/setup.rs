@@ -13,6 +13,7 @@ use crate::vision::trust::TrustGates;
 use crate::vision::{Detector, Renderer, Track, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
+use dmp_ibvs_control::check::Invalid;
 use dmp_ibvs_control::controller::{Controller, Goal, Params, SwitchedController};
 use dmp_ibvs_control::demonstration::{Demonstration, DemonstrationError, SamplingError};
 use dmp_ibvs_control::dmp::{FitError, Weights};
@@ -35,6 +36,8 @@ pub enum SetupFailure {
     Fit,
     /// OpenCV could not build the renderer or the detector.
     Vision,
+    /// A controller parameter is out of its range.
+    Params,
 }
 
 impl From<&SetupError> for SetupFailure {
@@ -45,6 +48,7 @@ impl From<&SetupError> for SetupFailure {
             SetupError::Sampling(_) => SetupFailure::Sampling,
             SetupError::Fit { .. } => SetupFailure::Fit,
             SetupError::Vision(_) => SetupFailure::Vision,
+            SetupError::Params(_) => SetupFailure::Params,
         }
     }
 }
@@ -62,7 +66,7 @@ pub enum SetupError {
     #[error(transparent)]
     Sampling(#[from] SamplingError),
     /// The DMP could not be fitted.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot fit the DMP to it")]
     Fit {
         /// The demonstration file.
         file: String,
@@ -72,6 +76,9 @@ pub enum SetupError {
     /// OpenCV could not build the renderer or the detector.
     #[error(transparent)]
     Vision(#[from] VisionError),
+    /// A controller parameter is out of its range (a scene file's validation refuses it first).
+    #[error(transparent)]
+    Params(#[from] Invalid),
 }
 
 /// T_{c*}^{marker}: the scene's goal camera frame in the marker frame.
@@ -179,7 +186,7 @@ impl Simulation {
                 marker_from_goal: marker_from_goal(&scene),
                 marker,
             },
-            controller: SwitchedController::new(params, weights, goal),
+            controller: SwitchedController::new(params, weights, goal)?,
             plant,
             sensing,
             step: 0,

@@ -43,32 +43,50 @@ pub enum GainCondition {
     },
 }
 
-impl fmt::Display for GainCondition {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            GainCondition::CriticallyDampedV => write!(f, "(eq:DMP_gain_cond) α_v = 4β_v"),
-            GainCondition::CriticallyDampedW => write!(f, "(eq:DMP_gain_cond) α_ω = 4β_ω"),
+impl GainCondition {
+    /// Whether it is one of (eq:DMP_gain_cond)'s (else (eq:IBVS_gain_cond)'s).
+    pub fn is_dmp(self) -> bool {
+        !matches!(
+            self,
+            GainCondition::LambdaV { .. } | GainCondition::SomeEpsilon1 { .. }
+        )
+    }
+
+    /// The equation it belongs to.
+    pub fn label(self) -> &'static str {
+        if self.is_dmp() {
+            "(eq:DMP_gain_cond)"
+        } else {
+            "(eq:IBVS_gain_cond)"
+        }
+    }
+
+    /// What it states, with its numbers, without the label.
+    pub fn statement(self) -> String {
+        match self {
+            GainCondition::CriticallyDampedV => "α_v = 4β_v".to_owned(),
+            GainCondition::CriticallyDampedW => "α_ω = 4β_ω".to_owned(),
             GainCondition::Epsilon2InRange { epsilon_2, bound } => {
-                write!(f, "(eq:DMP_gain_cond) ε₂ = {epsilon_2} in (0, {bound:.3})")
+                format!("ε₂ = {epsilon_2} in (0, {bound:.3})")
             }
-            GainCondition::BetaVLargeEnough => write!(f, "(eq:DMP_gain_cond) β_v > 3ε₂/8τ"),
-            GainCondition::BetaWLargeEnough => write!(f, "(eq:DMP_gain_cond) β_ω > 3ε₂/8τ"),
-            GainCondition::PdPositiveDefinite => write!(f, "(eq:DMP_gain_cond) P_d > 0"),
+            GainCondition::BetaVLargeEnough => "β_v > 3ε₂/8τ".to_owned(),
+            GainCondition::BetaWLargeEnough => "β_ω > 3ε₂/8τ".to_owned(),
+            GainCondition::PdPositiveDefinite => "P_d > 0".to_owned(),
             GainCondition::LambdaV {
                 lambda_v,
                 epsilon_1,
-            } => write!(
-                f,
-                "(eq:IBVS_gain_cond) λ_v = {lambda_v:.4} > 0 at the scene's ε₁ = {epsilon_1}"
-            ),
+            } => format!("λ_v = {lambda_v:.4} > 0 at the scene's ε₁ = {epsilon_1}"),
             GainCondition::SomeEpsilon1 {
                 lambda_v,
                 epsilon_1,
-            } => write!(
-                f,
-                "(eq:IBVS_gain_cond) some ε₁ gives λ_v > 0 (best λ_v = {lambda_v:.4} at ε₁ = {epsilon_1:.3})"
-            ),
+            } => format!("some ε₁ gives λ_v > 0 (best λ_v = {lambda_v:.4} at ε₁ = {epsilon_1:.3})"),
         }
+    }
+}
+
+impl fmt::Display for GainCondition {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.label(), self.statement())
     }
 }
 
@@ -109,26 +127,24 @@ pub fn gain_conditions(controller: &SwitchedController) -> Vec<(GainCondition, b
 }
 
 /// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), one per
-/// law, each marked as holding or not.
+/// law, each marked as holding or not: the DMP's conditions one by one, IBVS's with the
+/// constants k̲, k̄, l̄ at s*.
 pub fn gain_report(controller: &SwitchedController) -> Vec<Message> {
-    let epsilon_2 = controller.params().epsilon_2;
-    let dmp = DmpGainCheck::new(&controller.weights().gains, epsilon_2);
+    let conditions = gain_conditions(controller);
+    let dmp: Vec<&(GainCondition, bool)> = conditions.iter().filter(|(c, _)| c.is_dmp()).collect();
+    let listed: Vec<String> = dmp
+        .iter()
+        .map(|(c, holds)| format!("{} {}", c.statement(), if *holds { "✔" } else { "❌" }))
+        .collect();
     let check = ibvs::gain_check(controller.ibvs());
     vec![
         Message {
             topic: Topic::Gains,
             text: format!(
-                "DMP gain condition (eq:DMP_gain_cond): α_v = 4β_v {}, α_ω = 4β_ω {}, ε₂ = {} in (0, {:.3}) {}, β_v > 3ε₂/8τ {}, β_ω > 3ε₂/8τ {}, P_d > 0 {}",
-                dmp.critically_damped_v,
-                dmp.critically_damped_w,
-                epsilon_2,
-                dmp.epsilon_2_bound,
-                dmp.epsilon_2_in_range,
-                dmp.beta_v_large_enough,
-                dmp.beta_w_large_enough,
-                dmp.p_d_positive_definite
+                "DMP gain condition (eq:DMP_gain_cond): {}",
+                listed.join(", ")
             ),
-            holds: dmp.holds(),
+            holds: dmp.iter().all(|(_, holds)| *holds),
         },
         Message {
             topic: Topic::Gains,

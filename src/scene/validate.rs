@@ -4,9 +4,7 @@
 
 use super::spec::{MotionSpec, Scene};
 
-pub use dmp_ibvs_control::check::{
-    Invalid, check, check_switch_counts, iota_lower_below_upper, positive,
-};
+pub use dmp_ibvs_control::check::{Invalid, check, iota_lower_below_upper, positive};
 
 /// The largest image side a scene may ask for: every camera frame is rendered and searched,
 /// so an unbounded resolution allocates without bound (8192 × 8192 is 64 MB a frame).
@@ -262,18 +260,8 @@ impl Scene {
             }
         }
         let d = &self.dmp;
-        for (value, key) in [
-            (d.alpha_v, "dmp.alpha_v"),
-            (d.beta_v, "dmp.beta_v"),
-            (d.alpha_w, "dmp.alpha_w"),
-            (d.beta_w, "dmp.beta_w"),
-            (d.alpha_zp, "dmp.alpha_zp"),
-            (d.alpha_zo, "dmp.alpha_zo"),
-            (d.tau, "dmp.tau"),
-            (d.epsilon_2, "dmp.epsilon_2"),
-        ] {
-            positive(value, key)?;
-        }
+        d.gains().check()?;
+        positive(d.epsilon_2, "dmp.epsilon_2")?;
         check(
             d.basis_p >= 2,
             "dmp.basis_p",
@@ -284,35 +272,8 @@ impl Scene {
             "dmp.basis_o",
             "needs at least 2 basis functions",
         )?;
-        let i = &self.ibvs;
-        positive(i.k_p, "ibvs.k_p")?;
-        positive(i.k_v, "ibvs.k_v")?;
-        positive(i.rate_filter, "ibvs.rate_filter")?;
-        positive(i.kalman_measurement_px, "ibvs.kalman_measurement_px")?;
-        positive(i.kalman_rate_noise, "ibvs.kalman_rate_noise")?;
-        positive(i.epsilon_1, "ibvs.epsilon_1")?;
-        let s = &self.supervisor;
-        positive(s.iota_upper[0], "supervisor.iota_upper")?;
-        positive(s.iota_upper[1], "supervisor.iota_upper")?;
-        if let Some(lower) = s.iota_lower {
-            iota_lower_below_upper(lower, s.iota_upper)?;
-        }
-        check(
-            s.mu.is_finite() && s.mu >= 1.0,
-            "supervisor.mu",
-            format!("μ = κ̄/κ̲ must be at least 1, got {}", s.mu),
-        )?;
-        positive(s.beta, "supervisor.beta")?;
-        check(
-            s.epsilon_fraction > 0.0 && s.epsilon_fraction < 1.0,
-            "supervisor.epsilon_fraction",
-            "ε/β̲ must lie in (0, 1) so that 0 < ε < β̲",
-        )?;
-        check(s.n_bar >= 1, "supervisor.n_bar", "N̄ must be at least 1")?;
-        check_switch_counts(s.n_bar, s.n_0)?;
-        if let Some(tau_a) = s.tau_a {
-            positive(tau_a, "supervisor.tau_a")?;
-        }
+        self.ibvs.check()?;
+        self.supervisor.check()?;
         positive(self.resolved_rate.damping_max, "resolved_rate.damping_max")?;
         positive(
             self.resolved_rate.singular_threshold,
@@ -323,16 +284,7 @@ impl Scene {
             self.limits.converged_pose_error,
             "limits.converged_pose_error",
         )?;
-        let h = &self.handover;
-        check(
-            h.usable_dwell.is_finite() && h.usable_dwell >= 0.0,
-            "handover.usable_dwell",
-            "must be ≥ 0 seconds",
-        )?;
-        if let Some([v, w]) = h.max_twist {
-            positive(v, "handover.max_twist")?;
-            positive(w, "handover.max_twist")?;
-        }
+        self.handover.check()?;
         let f = &self.faults;
         for (value, key) in [
             (f.dropout_probability, "faults.dropout_probability"),

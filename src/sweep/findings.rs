@@ -2,7 +2,8 @@
 //! times to converge, switch counts, stop reasons), one success figure per controller and
 //! `sweep.rrd`, the camera paths coloured by outcome beside the marker.
 
-use super::outputs::{Ending, OutputError, Row, recording_error};
+use super::outputs::{OutputError, recording_error};
+use super::rows::{Ending, Row};
 use crate::closed_loop::SetupFailure;
 use crate::scene::Scene;
 use crate::theory::{ConditionKey, Verdict};
@@ -144,6 +145,7 @@ fn set_up_failure(kind: SetupFailure) -> &'static str {
         SetupFailure::Sampling => "no demonstration could be generated",
         SetupFailure::Fit => "the DMP could not be fitted",
         SetupFailure::Vision => "OpenCV could not build the renderer or the detector",
+        SetupFailure::Params => "a controller parameter is out of its range",
     }
 }
 

@@ -5,9 +5,8 @@
 //! `runs.csv`), its paths (`P` and those of `paths.csv`), then an end mark (`E` and the run's
 //! index). A kill can tear only the last run's block, which a resume drops.
 
-use super::outputs::{
-    self, Layout, OutputError, Row, csv_text, io, line_of, parse_path, path_record, row_record,
-};
+use super::outputs::{self, OutputError, csv_text, io};
+use super::rows::{Layout, Row, line_of, parse_path, path_record, row_record};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;

@@ -205,9 +205,9 @@ impl Monitor {
         let t = r.t;
         let c = &r.control;
         self.x_norm = c.x.norm();
-        self.dwell.set_tau_a(c.supervisor.tau_a);
-        self.n_0 = c.supervisor.n_0;
-        if c.decision.switched {
+        self.dwell.set_tau_a(c.counters.tau_a);
+        self.n_0 = c.counters.n_0;
+        if c.switch.is_some() {
             self.dwell.push(t);
         }
         let mut sample = Sample {

@@ -13,5 +13,5 @@ pub use track::Track;
 
 /// OpenCV failed (a bug or a broken installation, never bad user data).
 #[derive(Debug, thiserror::Error)]
-#[error("OpenCV: {0}")]
+#[error("OpenCV failed")]
 pub struct VisionError(#[from] pub opencv::Error);

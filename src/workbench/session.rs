@@ -240,13 +240,7 @@ impl Session {
             self.error = Some(message);
             return Ok(());
         }
-        let sim = self.active.run.simulation();
-        let p = sim.marker_position();
-        let world_from_marker = sim.marker().world_from_marker_at(t);
-        let world_from_goal = sim.world_from_goal();
-        self.active
-            .telemetry
-            .log_marker_moved(&world_from_marker, &world_from_goal)?;
+        let p = self.active.run.simulation().marker_position();
         self.log_ui(
             t,
             &format!(
@@ -471,8 +465,8 @@ impl Session {
             let c = &r.control;
             status.steps = r.step + 1;
             status.mode = Some(c.mode);
-            status.n_sigma = c.supervisor.n_sigma;
-            status.t_e = c.supervisor.t_e;
+            status.n_sigma = c.counters.n_sigma;
+            status.t_e = c.counters.t_e;
             status.t_c_left = c.compensation_left;
             status.e_p = c.e_p.norm();
             status.v_sigma = c.v_d.or(c.v_v);

@@ -4,16 +4,26 @@
 //! command, σ and the supervisor's decision with its reason come out.
 //!
 //! One [`SwitchedController::step`] runs the blocks of the paper's diagram between the camera and
-//! the resolved rate, each a method over the state it owns: [`sense`](SwitchedController::step)
-//! (the held features and the ė̂_i filter), `supervise` (Algorithm 1 and the hand-over),
-//! `law` (the DMP of (eq:Combined_DMP_dynamics) or IBVS of (eq:IBVS_control)) and `integrate`.
+//! the resolved rate, each a private method over the state it owns: `sense` (the held features
+//! and the ė̂_i filter), `supervise` (Algorithm 1 and the hand-over), `law` (the DMP of
+//! (eq:Combined_DMP_dynamics) or IBVS of (eq:IBVS_control)), then the twist integrator.
 //!
-//! Frames and units: the goal frame c* is the camera frame at the goal (where the goal features
-//! s* were taken); a twist ξ_{c*} = [v; ω] is the camera's linear velocity (m/s, of its origin)
-//! and angular velocity (rad/s), both expressed in c* (see [`crate::twist`]); an acceleration
-//! ξ̇_{c*} is its derivative (m/s², rad/s²); poses are in metres; times in seconds; features are
-//! normalised image coordinates ([`crate::features`]).
+//! # Frames and units
+//!
+//! - The goal frame c* is the camera frame at the goal pose, where the goal features s* are
+//!   seen. It is fixed in the world; the twist and the acceleration are expressed in it. A
+//!   robot that does not know where the target has moved since the demonstration uses the goal
+//!   it was taught: any fixed frame serves IBVS, which needs only the rotation between the
+//!   camera and that frame (see [`CameraPose`]).
+//! - A pose `T` is a rigid transform, translation in metres; a pose error
+//!   `e_p = [t; 2 log q]` is in metres and radians.
+//! - A twist ξ_{c*} = [v; ω] is the linear velocity of the camera's origin (m/s) and its
+//!   angular velocity (rad/s), both in c* (see [`crate::twist`]); an acceleration ξ̇_{c*} is its
+//!   derivative (m/s², rad/s²).
+//! - Features are normalised image coordinates (dimensionless, see [`crate::features`]);
+//!   times are seconds.
 
+use crate::check::{Invalid, check, positive};
 use crate::dmp::{self, DmpPhase, Phase, Weights};
 use crate::features::{FeatureVector, POINTS};
 use crate::handover::{Handover, HandoverSpec};
@@ -66,13 +76,23 @@ pub struct Params {
     pub phase: DmpPhase,
     /// ε₂ of P_d in (eq:DMP_Lyapunov).
     pub epsilon_2: f64,
-    /// The camera's focal length, px: the Kalman filter's pixel noise in normalised units.
+    /// The camera's focal length, px: converts the Kalman filter's corner noise
+    /// (`ibvs.kalman_measurement_px`) to normalised coordinates.
     pub focal_px: f64,
     /// The switched system or a baseline.
     pub controller: Controller,
 }
 
 impl Params {
+    /// The first parameter out of its range, named by its key.
+    pub fn check(&self) -> Result<(), Invalid> {
+        self.ibvs.check()?;
+        self.supervisor.check()?;
+        self.handover.check()?;
+        positive(self.epsilon_2, "dmp.epsilon_2")?;
+        positive(self.focal_px, "camera.fx")
+    }
+
     /// The paper's parameters for a camera of focal length `focal_px` (px).
     pub fn paper(focal_px: f64) -> Self {
         Self {
@@ -98,19 +118,26 @@ pub struct Goal {
 }
 
 /// The camera's pose, as the two laws need it.
+///
+/// IBVS needs only the rotation between the camera and the frame the twist is expressed in
+/// (`goal_from_camera`); the DMP needs the camera relative to the goal it was taught. On a robot
+/// these are one frame (use [`CameraPose::in_goal_frame`] with the taught goal). A simulation
+/// that knows where the target really is (it moved after the demonstration, as in the paper's
+/// Experiment 3) gives the true c* and the taught goal apart.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraPose {
-    /// T_c^{c*}: the camera in the goal frame c*.
+    /// T_c^{c*}: the camera in the goal frame c*, the frame the twist and the acceleration are
+    /// expressed in; `e_p` and x of the [`Output`] are relative to it.
     pub goal_from_camera: Isometry3<f64>,
-    /// The camera in the frame of the goal the DMP was taught (the demonstration's goal); the
-    /// same as `goal_from_camera` unless the target moved after the demonstration.
+    /// The camera in the frame of the goal the DMP was taught (the demonstration's goal).
     pub dmp_goal_from_camera: Isometry3<f64>,
-    /// c*'s orientation in the DMP's goal frame (the identity when the two agree).
+    /// c*'s orientation in the DMP's goal frame: `dmp_goal_from_camera.rotation ·
+    /// goal_from_camera.rotation⁻¹` (the identity when the two agree).
     pub dmp_from_goal: UnitQuaternion<f64>,
 }
 
 impl CameraPose {
-    /// The pose when the DMP's goal is c* itself.
+    /// The pose when the DMP's goal is c* itself: the camera relative to the one goal frame.
     pub fn in_goal_frame(goal_from_camera: Isometry3<f64>) -> Self {
         Self {
             goal_from_camera,
@@ -125,7 +152,8 @@ impl CameraPose {
 pub enum Camera {
     /// No new frame: the features of the last one hold.
     NoNewFrame,
-    /// A frame in which all m points were found, at these normalised coordinates.
+    /// A frame in which all m points were found, at these normalised coordinates, in the order
+    /// of [`Goal::s_star`].
     Found(FeatureVector),
     /// A frame in which they were not (not all in view, or not trusted).
     NotFound,
@@ -134,9 +162,11 @@ pub enum Camera {
 /// One control step's input.
 #[derive(Debug, Clone, Copy)]
 pub struct Input {
-    /// Time, seconds (increasing from step to step).
+    /// Time, seconds, strictly increasing from step to step (Algorithm 1's instants; the ė̂_i
+    /// filter divides by the time between frames).
     pub t: f64,
-    /// The control period the command is held for, seconds.
+    /// The control period the command is held for, seconds: the DMP's phase advances and the
+    /// twist integrates over it.
     pub dt: f64,
     /// Where the camera is.
     pub pose: CameraPose,
@@ -147,6 +177,21 @@ pub struct Input {
     pub camera: Camera,
 }
 
+/// Algorithm 1's counters after a step, as the paper names them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Counters {
+    /// N_σ, switches counted since the last compensation.
+    pub n_sigma: u32,
+    /// t_e, elapsed time accumulated over the counted switches, seconds.
+    pub t_e: f64,
+    /// t_c, the compensation time, seconds.
+    pub t_c: f64,
+    /// τ_a, the average dwell time, seconds.
+    pub tau_a: f64,
+    /// N_0, the chatter bound.
+    pub n_0: u32,
+}
+
 /// One control step's output.
 #[derive(Debug, Clone)]
 pub struct Output {
@@ -154,16 +199,17 @@ pub struct Output {
     pub mode: Mode,
     /// Why σ switched at this step, if it did.
     pub switch: Option<SwitchReason>,
-    /// Algorithm 1's decision (its counters' view of this step).
-    pub decision: Decision,
-    /// The features are usable, but the average dwell-time condition holds the DMP, and it did
-    /// not at the step before.
+    /// The features are usable, but the average dwell-time condition holds the DMP.
+    pub held: bool,
+    /// A hold began at this step (it did not hold at the step before).
     pub hold_begins: bool,
+    /// The compensation time t_c this step set (N_σ reached N̄), seconds.
+    pub compensation: Option<f64>,
     /// Compensation time left before IBVS may resume, seconds.
     pub compensation_left: f64,
-    /// Algorithm 1's state after the decision.
-    pub supervisor: Supervisor,
-    /// e_p = [t_c^{c*}; 2 log q_c^{c*}] (m, rad).
+    /// Algorithm 1's counters after the decision.
+    pub counters: Counters,
+    /// e_p = [t_c^{c*}; 2 log q_c^{c*}] (m, rad), of [`CameraPose::goal_from_camera`].
     pub e_p: Vector6<f64>,
     /// x = [e_p; ξ_{c*}] of (eq:State).
     pub x: CommonState,
@@ -175,8 +221,8 @@ pub struct Output {
     pub usable: bool,
     /// ξ̇_{c*}, the commanded acceleration (goal frame; m/s², rad/s²).
     pub accel: Vector6<f64>,
-    /// ξ_{c*} to command over the next `dt`: the input twist (or the one handed over at a
-    /// switch to the DMP) plus `accel · dt`.
+    /// ξ_{c*} to command over the next `dt` (m/s, rad/s, goal frame): the input twist (or the
+    /// one handed over at a switch to the DMP) plus `accel · dt`; zero when halted.
     pub twist: Vector6<f64>,
     /// V_d of (eq:DMP_Lyapunov), of the DMP's own state, while the DMP is active.
     pub v_d: Option<f64>,
@@ -195,11 +241,11 @@ pub struct Output {
 /// A change of the controller's gains while it runs.
 #[derive(Debug, Clone)]
 pub enum Tuning {
-    /// k_p of (eq:IBVS_control).
+    /// k_p of (eq:IBVS_control), 1/s².
     KP(f64),
-    /// k_v of (eq:IBVS_control).
+    /// k_v of (eq:IBVS_control), 1/s.
     KV(f64),
-    /// ῑ, the upper end of the usable band (x, y).
+    /// ῑ, the upper end of the usable band (x, y), normalised image coordinates.
     IotaUpper([f64; 2]),
     /// τ_a, the average dwell time, seconds.
     TauA(f64),
@@ -252,9 +298,15 @@ pub struct SwitchedController {
 
 impl SwitchedController {
     /// A controller for the fitted DMP `weights` and the goal features `goal`, its phase at 1,
-    /// the supervisor at Algorithm 1's lines 1–5, no features yet.
-    pub fn new(params: Params, weights: Weights, goal: Goal) -> Self {
-        Self {
+    /// the supervisor at Algorithm 1's lines 1–5, no features yet; or the first parameter out
+    /// of its range, named by its key.
+    pub fn new(params: Params, weights: Weights, goal: Goal) -> Result<Self, Invalid> {
+        params.check()?;
+        weights.gains.check()?;
+        let goal_ok = goal.s_star.iter().all(|v| v.is_finite())
+            && goal.z_star.iter().all(|z| z.is_finite() && *z > 0.0);
+        check(goal_ok, "goal", "s* must be finite and every Z* positive")?;
+        Ok(Self {
             ibvs: Ibvs::new(&params.ibvs, goal.s_star, goal.z_star),
             estimator: FeatureRateEstimator::new(&params.ibvs, params.focal_px),
             p_d: state::dmp_lyapunov_matrix(&weights.gains, params.epsilon_2),
@@ -266,7 +318,7 @@ impl SwitchedController {
             held: false,
             weights,
             params,
-        }
+        })
     }
 
     /// The parameters, with every [`Tuning`] applied.
@@ -339,13 +391,21 @@ impl SwitchedController {
         let twist = if halted { Vector6::zeros() } else { twist };
         let twist = twist::integrate(&twist, &command.accel, input.dt);
         self.advance_phase(decision.mode, input.dt);
+        let s = &self.supervisor;
         Output {
             mode: decision.mode,
             switch,
-            decision,
+            held: decision.held,
             hold_begins,
-            compensation_left: self.supervisor.compensation_left(input.t),
-            supervisor: self.supervisor.clone(),
+            compensation: decision.compensation_set.then_some(s.t_c),
+            compensation_left: s.compensation_left(input.t),
+            counters: Counters {
+                n_sigma: s.n_sigma,
+                t_e: s.t_e,
+                t_c: s.t_c,
+                tau_a: s.tau_a,
+                n_0: s.n_0,
+            },
             e_p,
             x,
             e_i: image.e_i,

@@ -86,12 +86,22 @@ pub struct Demonstration {
 #[derive(Debug, thiserror::Error)]
 pub enum DemonstrationError {
     /// The file could not be read or written.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot read or write it")]
     Io {
         /// The file.
         file: PathBuf,
         /// The I/O error.
+        #[source]
         source: std::io::Error,
+    },
+    /// The CSV could not be written.
+    #[error("{file}: cannot write it as CSV")]
+    Csv {
+        /// The file.
+        file: PathBuf,
+        /// The CSV writer's error.
+        #[source]
+        source: csv::Error,
     },
     /// A line is malformed.
     #[error("{file}:{line}: {message}")]
@@ -260,7 +270,7 @@ impl Demonstration {
     }
 
     /// The CSV text of this demonstration.
-    pub fn to_csv(&self) -> String {
+    pub fn to_csv(&self) -> Result<String, csv::Error> {
         let mut writer = csv::Writer::from_writer(Vec::new());
         let rows = std::iter::once(HEADER.map(str::to_owned).to_vec()).chain(
             self.samples.iter().map(|s| {
@@ -276,16 +286,19 @@ impl Demonstration {
             }),
         );
         for row in rows {
-            // Writing numbers to memory cannot fail.
-            let _: Result<(), csv::Error> = writer.write_record(&row);
+            writer.write_record(&row)?;
         }
-        let bytes = writer.into_inner().unwrap_or_default();
-        String::from_utf8(bytes).unwrap_or_default()
+        let bytes = writer.into_inner().map_err(|e| e.into_error())?;
+        Ok(String::from_utf8_lossy(&bytes).into_owned())
     }
 
     /// Write the CSV.
     pub fn write(&self, path: &Path) -> Result<(), DemonstrationError> {
-        std::fs::write(path, self.to_csv()).map_err(|source| DemonstrationError::Io {
+        let text = self.to_csv().map_err(|source| DemonstrationError::Csv {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        std::fs::write(path, text).map_err(|source| DemonstrationError::Io {
             file: path.to_path_buf(),
             source,
         })
@@ -359,7 +372,7 @@ mod tests {
     fn the_shipped_demonstration_round_trips_byte_for_byte() {
         let d = Demonstration::parse(SHIPPED, Path::new("exp1_demo.csv")).expect("shipped");
         assert_eq!(d.len(), SHIPPED.lines().count() - 1);
-        assert_eq!(d.to_csv(), SHIPPED);
+        assert_eq!(d.to_csv().expect("CSV"), SHIPPED);
     }
 
     /// A bad value names its line and column; blank lines and spaces around values are fine.

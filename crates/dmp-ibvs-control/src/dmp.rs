@@ -2,6 +2,7 @@
 //! (eq:forcing_fn), the canonical systems (eq:Canonical System) and the least-squares fit
 //! (eq:Optimization).
 
+use crate::check::{Invalid, positive};
 use crate::demonstration::Demonstration;
 use nalgebra::{DMatrix, DVector, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
@@ -95,6 +96,22 @@ pub struct Gains {
 }
 
 impl Gains {
+    /// The first gain that is not a positive number, named by its key (`dmp.alpha_v`, …).
+    pub fn check(&self) -> Result<(), Invalid> {
+        for (value, key) in [
+            (self.alpha_v, "dmp.alpha_v"),
+            (self.beta_v, "dmp.beta_v"),
+            (self.alpha_w, "dmp.alpha_w"),
+            (self.beta_w, "dmp.beta_w"),
+            (self.alpha_zp, "dmp.alpha_zp"),
+            (self.alpha_zo, "dmp.alpha_zo"),
+            (self.tau, "dmp.tau"),
+        ] {
+            positive(value, key)?;
+        }
+        Ok(())
+    }
+
     /// Diagonal of Γ.
     pub fn gamma(&self) -> Vector6<f64> {
         let p = self.alpha_v * self.beta_v;

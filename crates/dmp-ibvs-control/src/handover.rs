@@ -1,8 +1,8 @@
-//! The hand-over between the subsystems, beyond the paper (issue 7's "behind the walls" case).
-//! Algorithm 1 as printed switches on every change of usability and hands the DMP whatever
-//! velocity IBVS left behind; with the paper's gains the DMP's orientation part damps that at
-//! only α_ω/τ = 0.16 s⁻¹. Two scene options (`[handover]`, both off by default, so the paper's
-//! experiments run Algorithm 1 as printed) act around Algorithm 1 without changing it:
+//! The hand-over between the subsystems, beyond the paper (for corners that come and go, as
+//! behind walls). Algorithm 1 as printed switches on every change of usability and hands the DMP
+//! whatever velocity IBVS left behind; with the paper's gains the DMP's orientation part damps
+//! that at only α_ω/τ = 0.16 s⁻¹. Two options (a scene's `[handover]`, both off by default, so
+//! Algorithm 1 runs as printed) act around Algorithm 1 without changing it:
 //!
 //! - `usable_dwell`: hysteresis on usability. The supervisor sees the features usable only once
 //!   they have stayed usable for this long, so corners flickering behind a wall do not start a
@@ -11,11 +11,12 @@
 //!   at most `[linear m/s, angular rad/s]` (each part separately), so a short IBVS burst cannot
 //!   leave the slow DMP spinning.
 
+use crate::check::{Invalid, check, positive};
 use nalgebra::Vector6;
 use serde::Deserialize;
 
-/// Hand-over options beyond the paper (see `handover.rs`); the defaults are Algorithm 1 as
-/// printed.
+/// Hand-over options beyond the paper (see the module's documentation); the defaults are
+/// Algorithm 1 as printed.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HandoverSpec {
@@ -23,6 +24,24 @@ pub struct HandoverSpec {
     pub usable_dwell: f64,
     /// Bound on the twist the DMP inherits from IBVS, [linear m/s, angular rad/s].
     pub max_twist: Option<[f64; 2]>,
+}
+
+impl HandoverSpec {
+    /// The first option out of its range, named by its key (`handover.usable_dwell`, …).
+    pub fn check(&self) -> Result<(), Invalid> {
+        check(
+            self.usable_dwell.is_finite() && self.usable_dwell >= 0.0,
+            "handover.usable_dwell",
+            "must be ≥ 0 seconds",
+        )?;
+        match self.max_twist {
+            Some([v, w]) => {
+                positive(v, "handover.max_twist")?;
+                positive(w, "handover.max_twist")
+            }
+            None => Ok(()),
+        }
+    }
 }
 
 /// Hand-over state of one run.

@@ -1,6 +1,7 @@
 //! Image-based visual servoing with an acceleration law: Eq. (eq:Li), (eq:IBVS_control), the
 //! Lyapunov function (eq:IBVS_Lyapunov) and the feature-rate estimate ė̂_i (Assumption 1).
 
+use crate::check::{Invalid, positive};
 use crate::features::{FeatureVector, POINTS};
 use nalgebra::{SMatrix, SVector, Vector6};
 use serde::Deserialize;
@@ -44,6 +45,19 @@ impl Default for IbvsSpec {
             kalman_measurement_px: 3.0,
             kalman_rate_noise: 0.0003,
         }
+    }
+}
+
+impl IbvsSpec {
+    /// The first parameter out of its range, named by its key (`ibvs.k_p`, …): every gain,
+    /// time constant and noise level positive.
+    pub fn check(&self) -> Result<(), Invalid> {
+        positive(self.k_p, "ibvs.k_p")?;
+        positive(self.k_v, "ibvs.k_v")?;
+        positive(self.rate_filter, "ibvs.rate_filter")?;
+        positive(self.kalman_measurement_px, "ibvs.kalman_measurement_px")?;
+        positive(self.kalman_rate_noise, "ibvs.kalman_rate_noise")?;
+        positive(self.epsilon_1, "ibvs.epsilon_1")
     }
 }
 

@@ -1,6 +1,7 @@
 //! Algorithm 1: switching between IBVS and the DMP on feature visibility, keeping the
 //! average-dwell-time condition (eq:Dwell_time_condition) with the compensation time `t_c`.
 
+use crate::check::{Invalid, check, check_switch_counts, iota_lower_below_upper, positive};
 use crate::features::FeatureVector;
 use serde::Deserialize;
 
@@ -116,6 +117,33 @@ pub struct Supervisor {
 }
 
 impl SupervisorSpec {
+    /// The first constant out of its range, named by its key (`supervisor.mu`, …): the band
+    /// positive with ι̲ below ῑ, μ ≥ 1, 0 < ε < β̲, N_0 ≥ 1 below N̄, τ_a positive when set.
+    pub fn check(&self) -> Result<(), Invalid> {
+        positive(self.iota_upper[0], "supervisor.iota_upper")?;
+        positive(self.iota_upper[1], "supervisor.iota_upper")?;
+        if let Some(lower) = self.iota_lower {
+            iota_lower_below_upper(lower, self.iota_upper)?;
+        }
+        check(
+            self.mu.is_finite() && self.mu >= 1.0,
+            "supervisor.mu",
+            format!("μ = κ̄/κ̲ must be at least 1, got {}", self.mu),
+        )?;
+        positive(self.beta, "supervisor.beta")?;
+        check(
+            self.epsilon_fraction > 0.0 && self.epsilon_fraction < 1.0,
+            "supervisor.epsilon_fraction",
+            "ε/β̲ must lie in (0, 1) so that 0 < ε < β̲",
+        )?;
+        check(self.n_bar >= 1, "supervisor.n_bar", "N̄ must be at least 1")?;
+        check_switch_counts(self.n_bar, self.n_0)?;
+        match self.tau_a {
+            Some(tau_a) => positive(tau_a, "supervisor.tau_a"),
+            None => Ok(()),
+        }
+    }
+
     /// Whether `e_i` lies within `[ι̲, ῑ]` element-wise (per point x, y): with all points
     /// found, Algorithm 1's "features usable".
     pub fn within_band(&self, e_i: &FeatureVector) -> bool {
@@ -212,7 +240,7 @@ impl Supervisor {
                 self.accumulate(self.t_v - self.t_d);
                 if self.n_sigma >= self.n_bar {
                     // (N_σ − N_0) in f64: it cannot wrap whatever the counts
-                    // (crate::check::check_switch_counts refuses N_0 ≥ N̄ in a scene).
+                    // ([`SupervisorSpec::check`] refuses N_0 ≥ N̄ in a scene).
                     let excess = f64::from(self.n_sigma) - f64::from(self.n_0);
                     self.t_c = excess * self.tau_a - self.t_e;
                     self.t_e = 0.0;

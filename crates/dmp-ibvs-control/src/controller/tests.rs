@@ -20,7 +20,7 @@ fn controller(params: Params) -> SwitchedController {
         Demonstration::minimum_jerk(&start, &Vector3::new(0.1, 0.05, 0.1), 25.0, 50.0)
             .expect("demonstration");
     let weights = dmp::fit(&demonstration, gains, 10, 10).expect("fit");
-    SwitchedController::new(params, weights, goal())
+    SwitchedController::new(params, weights, goal()).expect("valid parameters")
 }
 
 fn goal() -> Goal {
@@ -106,4 +106,32 @@ fn ibvs_alone_halts_without_features() {
     assert!(out.v_v.is_none());
     let out = c.step(&input(0.01, Camera::Found(goal().s_star)));
     assert!(!out.halted && out.twist != Vector6::zeros());
+}
+
+/// Parameters out of range are refused at construction, named by the key a scene file gives
+/// them, before a step can run on them.
+#[test]
+fn bad_parameters_are_refused_with_their_key() {
+    let refused = |change: &dyn Fn(&mut Params)| {
+        let mut params = Params::paper(400.0);
+        change(&mut params);
+        let weights = controller(Params::paper(400.0)).weights().clone();
+        SwitchedController::new(params, weights, goal())
+            .err()
+            .map(|e| e.key)
+    };
+    assert_eq!(refused(&|_| {}), None);
+    assert_eq!(
+        refused(&|p| p.supervisor.n_0 = p.supervisor.n_bar),
+        Some("supervisor.n_0".to_owned())
+    );
+    assert_eq!(
+        refused(&|p| p.ibvs.k_v = f64::NAN),
+        Some("ibvs.k_v".to_owned())
+    );
+    assert_eq!(
+        refused(&|p| p.handover.usable_dwell = -1.0),
+        Some("handover.usable_dwell".to_owned())
+    );
+    assert_eq!(refused(&|p| p.focal_px = 0.0), Some("camera.fx".to_owned()));
 }
