@@ -187,17 +187,21 @@ impl Run {
     /// What the run says before its first step: the gain conditions and the theorems'
     /// constants, with each false premise.
     pub fn messages(&self) -> Vec<Message> {
-        let gains = gain_report(self.sim.controller()).into_iter();
-        let theory = self
-            .monitor
-            .start_messages()
-            .into_iter()
+        let mut messages = gain_report(self.sim.controller());
+        messages.extend(self.theory_messages());
+        messages
+    }
+
+    /// The theorems' constants, with each false premise.
+    fn theory_messages(&self) -> Vec<Message> {
+        let premises = self.monitor.start_messages().into_iter();
+        premises
             .map(|(text, holds)| Message {
                 topic: Topic::Theory,
                 text,
                 holds,
-            });
-        gains.chain(theory).collect()
+            })
+            .collect()
     }
 
     /// Every condition of the paper as the run so far says.
@@ -291,16 +295,7 @@ impl Run {
         if let Change::Gain(..) = change {
             self.monitor
                 .retune(self.sim.controller(), self.sim.control_dt());
-            let messages: Vec<Message> = self
-                .monitor
-                .start_messages()
-                .into_iter()
-                .map(|(text, holds)| Message {
-                    topic: Topic::Theory,
-                    text,
-                    holds,
-                })
-                .collect();
+            let messages = self.theory_messages();
             for tap in taps.iter_mut() {
                 tap.messages(&messages)?;
             }

@@ -8,7 +8,7 @@ mod session;
 pub mod interrupt;
 pub mod panel;
 
-use crate::closed_loop::Gain;
+use crate::closed_loop::{Change, Gain};
 use crate::run::GainCondition;
 use crate::scene::FeatureSource;
 use crate::summary::{Stop, Switch};
@@ -74,19 +74,8 @@ pub enum Command {
     Controller(Controller),
     /// The feature source for the next Reset.
     Features(FeatureSource),
-    /// Change a gain or threshold now.
-    Gain(Gain, f64),
-    /// Hold the sheet over the marker (`true`) or take it away.
-    Cover(bool),
-    /// Move the marker by (dx, dy) metres in world and turn it by yaw radians, now.
-    NudgeMarker {
-        /// Along world x, metres.
-        dx: f64,
-        /// Along world y, metres.
-        dy: f64,
-        /// About the marker's normal, radians.
-        yaw: f64,
-    },
+    /// Change the running simulation now: a gain, the hand-held sheet, a nudge of the marker.
+    Change(Change),
     /// Load another scene file and start it; on an error the running scene goes on.
     Scene(PathBuf),
     /// Finish the run (its summary and recording) and end the thread.

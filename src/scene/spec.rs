@@ -485,22 +485,22 @@ impl DmpSpec {
 }
 
 fn d_alpha_v() -> f64 {
-    140.0
+    Gains::PAPER.alpha_v
 }
 fn d_beta_v() -> f64 {
-    35.0
+    Gains::PAPER.beta_v
 }
 fn d_alpha_w() -> f64 {
-    4.0
+    Gains::PAPER.alpha_w
 }
 fn d_beta_w() -> f64 {
-    1.0
+    Gains::PAPER.beta_w
 }
 fn d_one() -> f64 {
     1.0
 }
 fn d_tau() -> f64 {
-    25.0
+    Gains::PAPER.tau
 }
 fn d_basis() -> usize {
     30

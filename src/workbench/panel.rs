@@ -2,7 +2,7 @@
 //! [`Command`]s. It holds no simulation state of its own beyond the sliders being dragged.
 
 use super::{Command, RunState, Speed, Status};
-use crate::closed_loop::Gain;
+use crate::closed_loop::{Change, Gain};
 use crate::scene::FeatureSource;
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::supervisor::Mode;
@@ -133,7 +133,7 @@ impl Panel {
                     .labelled_by(label.id)
                     .changed();
                 if changed {
-                    send(Command::Gain(*gain, *value));
+                    send(Command::Change(Change::Gain(*gain, *value)));
                 }
                 ui.end_row();
             }
@@ -154,7 +154,7 @@ impl Panel {
         let held = ui.button(COVER_LABEL).is_pointer_button_down_on();
         if held != self.covering {
             self.covering = held;
-            send(Command::Cover(held));
+            send(Command::Change(Change::Cover(held)));
         }
         let (m, deg) = (NUDGE_METRES, NUDGE_DEGREES.to_radians());
         ui.horizontal(|ui| {
@@ -167,7 +167,7 @@ impl Panel {
                 ("yaw +5°", 0.0, 0.0, deg),
             ] {
                 if ui.small_button(label).clicked() {
-                    send(Command::NudgeMarker { dx, dy, yaw });
+                    send(Command::Change(Change::NudgeMarker { dx, dy, yaw }));
                 }
             }
         });

@@ -218,9 +218,9 @@ impl Session {
                 self.next_features = Some(*f);
                 self.log_ui(t, &format!("features at the next Reset: {f:?}"), None)
             }
-            Command::Gain(gain, value) => self.set_gain(*gain, *value),
-            Command::Cover(covered) => self.cover(*covered),
-            Command::NudgeMarker { dx, dy, yaw } => self.nudge(*dx, *dy, *yaw),
+            Command::Change(Change::Gain(gain, value)) => self.set_gain(*gain, *value),
+            Command::Change(Change::Cover(covered)) => self.cover(*covered),
+            Command::Change(Change::NudgeMarker { dx, dy, yaw }) => self.nudge(*dx, *dy, *yaw),
             Command::Scene(path) => self.restart(path.clone()),
             Command::Quit => Ok(()),
         };

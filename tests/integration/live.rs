@@ -3,6 +3,7 @@
 //! viewer channel would), and after Pause, Step and a nudge the arm, camera and signals it
 //! holds reach the step the status reports, without another step being run.
 
+use dmp_ibvs::closed_loop::Change;
 use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
 use rerun::log::{Chunk, LogMsg};
 use std::collections::BTreeMap;
@@ -128,11 +129,11 @@ fn the_viewer_holds_the_step_the_loop_is_at_after_pause_step_and_nudge() {
         stepped.steps - 1
     );
 
-    w.send(Command::NudgeMarker {
+    w.send(Command::Change(Change::NudgeMarker {
         dx: 0.01,
         dy: 0.0,
         yaw: 0.0,
-    })
+    }))
     .expect("running");
     let nudged = wait(&w, "nudged", |s| s.marker[0] != stepped.marker[0]);
     assert_eq!(nudged.steps, stepped.steps, "a nudge runs no step");

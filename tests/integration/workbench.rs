@@ -99,7 +99,7 @@ fn step_advances_exactly_one_camera_frame() {
 fn covering_the_marker_hands_over_to_the_dmp_at_the_next_frame() {
     let w = start(fastest());
     let before = run_into_ibvs(&w);
-    send(&w, Command::Cover(true));
+    send(&w, Command::Change(Change::Cover(true)));
     let s = apply(&w, Command::Step, |s| s.frames == before.frames + 1);
     assert!(s.covered);
     assert!(!s.usable);
@@ -111,7 +111,7 @@ fn covering_the_marker_hands_over_to_the_dmp_at_the_next_frame() {
         "{switch}"
     );
     // Taken away, the marker is seen again.
-    send(&w, Command::Cover(false));
+    send(&w, Command::Change(Change::Cover(false)));
     let s = apply(&w, Command::Step, |s| s.frames == before.frames + 2);
     assert_eq!(s.corners_visible, 4);
 }
@@ -131,7 +131,7 @@ fn a_gain_out_of_its_condition_shows_which_condition_fails() {
         !before.contains(&GainCondition::CriticallyDampedV),
         "{before:?}"
     );
-    let s = apply(&w, Command::Gain(Gain::AlphaV, 30.0), |s| {
+    let s = apply(&w, Command::Change(Change::Gain(Gain::AlphaV, 30.0)), |s| {
         s.gains.contains(&(Gain::AlphaV, 30.0))
     });
     let newly: Vec<GainCondition> = failing(&s)
@@ -139,7 +139,9 @@ fn a_gain_out_of_its_condition_shows_which_condition_fails() {
         .filter(|c| !before.contains(c))
         .collect();
     assert_eq!(newly, [GainCondition::CriticallyDampedV]);
-    let s = apply(&w, Command::Gain(Gain::KP, -1.0), |s| s.error.is_some());
+    let s = apply(&w, Command::Change(Change::Gain(Gain::KP, -1.0)), |s| {
+        s.error.is_some()
+    });
     assert!(
         s.error
             .as_deref()
@@ -154,16 +156,16 @@ fn reset_restores_the_scene() {
     let start_status = w.status();
     send(&w, Command::RunUntil(2.0));
     wait(&w, "paused at 2 s", |s| s.t >= 2.0 && paused(s));
-    send(&w, Command::Gain(Gain::KP, 3.0));
+    send(&w, Command::Change(Change::Gain(Gain::KP, 3.0)));
     send(
         &w,
-        Command::NudgeMarker {
+        Command::Change(Change::NudgeMarker {
             dx: 0.02,
             dy: 0.0,
             yaw: 0.1,
-        },
+        }),
     );
-    send(&w, Command::Cover(true));
+    send(&w, Command::Change(Change::Cover(true)));
     let changed = apply(&w, Command::Features(FeatureSource::Projected), |s| {
         s.next_features == Some(FeatureSource::Projected)
     });
@@ -222,14 +224,14 @@ fn every_panel_action_is_in_the_recording() {
     });
     let actions = [
         Command::Step,
-        Command::Gain(Gain::KV, 2.5),
-        Command::Cover(true),
-        Command::Cover(false),
-        Command::NudgeMarker {
+        Command::Change(Change::Gain(Gain::KV, 2.5)),
+        Command::Change(Change::Cover(true)),
+        Command::Change(Change::Cover(false)),
+        Command::Change(Change::NudgeMarker {
             dx: 0.0,
             dy: 0.01,
             yaw: 0.0,
-        },
+        }),
         Command::Speed(Speed::RealTime),
     ];
     for action in actions.iter().cloned() {

@@ -70,15 +70,7 @@ pub fn main() -> Result<(), Box<dyn std::error::Error>> {
     assert!(project(&start, &points).is_none(), "a blind start");
 
     // Teach the DMP once: a minimum-jerk demonstration from the start to the taught goal.
-    let gains = Gains {
-        alpha_v: 140.0,
-        beta_v: 35.0,
-        alpha_w: 4.0,
-        beta_w: 1.0,
-        alpha_zp: 1.0,
-        alpha_zo: 1.0,
-        tau: 25.0,
-    };
+    let gains = Gains::PAPER;
     let goal_from_start = taught_goal.inverse() * start;
     let via = goal_from_start.translation.vector / 2.0 + Vector3::new(0.0, 0.0, -0.08);
     let demonstration = Demonstration::minimum_jerk(&goal_from_start, &via, gains.tau, 50.0)?;

@@ -96,6 +96,18 @@ pub struct Gains {
 }
 
 impl Gains {
+    /// The paper's gains (its Experiment 1): α_v = 140, β_v = 35, α_ω = 4, β_ω = 1,
+    /// α_{z_p} = α_{z_o} = 1, τ = 25 s.
+    pub const PAPER: Gains = Gains {
+        alpha_v: 140.0,
+        beta_v: 35.0,
+        alpha_w: 4.0,
+        beta_w: 1.0,
+        alpha_zp: 1.0,
+        alpha_zo: 1.0,
+        tau: 25.0,
+    };
+
     /// The first gain that is not a positive number, named by its key (`dmp.alpha_v`, …).
     pub fn check(&self) -> Result<(), Invalid> {
         for (value, key) in [

@@ -6,15 +6,7 @@ use nalgebra::{Translation3, Vector3};
 /// A controller for a DMP taught on a straight minimum-jerk demonstration, goal features of a
 /// square seen from 0.4 m.
 fn controller(params: Params) -> SwitchedController {
-    let gains = Gains {
-        alpha_v: 140.0,
-        beta_v: 35.0,
-        alpha_w: 4.0,
-        beta_w: 1.0,
-        alpha_zp: 1.0,
-        alpha_zo: 1.0,
-        tau: 25.0,
-    };
+    let gains = Gains::PAPER;
     let start = Isometry3::translation(0.2, 0.1, 0.3);
     let demonstration =
         Demonstration::minimum_jerk(&start, &Vector3::new(0.1, 0.05, 0.1), 25.0, 50.0)
