@@ -254,7 +254,10 @@ impl Simulation {
                 upper: *range.end(),
             });
         }
-        let s = &mut self.scene;
+        // The scene is the record of the current values: it changes once the controller took
+        // the value.
+        let mut scene = self.scene.clone();
+        let s = &mut scene;
         let tuning = match gain {
             Gain::KP => {
                 s.ibvs.k_p = value;
@@ -278,7 +281,8 @@ impl Simulation {
             Gain::BetaW => return self.refit(gain, value, |d| d.beta_w = value),
             Gain::Tau => return self.refit(gain, value, |d| d.tau = value),
         };
-        self.controller.retune(tuning);
+        self.controller.retune(tuning)?;
+        self.scene = scene;
         Ok(())
     }
 
@@ -307,7 +311,7 @@ impl Simulation {
                 value,
                 source,
             })?;
-        self.controller.retune(Tuning::Weights(Box::new(weights)));
+        self.controller.retune(Tuning::Weights(Box::new(weights)))?;
         self.scene.dmp = spec;
         Ok(())
     }

@@ -346,8 +346,18 @@ impl SwitchedController {
         &self.supervisor
     }
 
-    /// Change a gain from the next step on.
-    pub fn retune(&mut self, tuning: Tuning) {
+    /// Change a gain from the next step on; a value its parameter's check refuses is refused
+    /// with the same key and message, and nothing changes.
+    pub fn retune(&mut self, tuning: Tuning) -> Result<(), Invalid> {
+        let mut params = self.params.clone();
+        match &tuning {
+            Tuning::KP(k_p) => params.ibvs.k_p = *k_p,
+            Tuning::KV(k_v) => params.ibvs.k_v = *k_v,
+            Tuning::IotaUpper(iota_upper) => params.supervisor.iota_upper = *iota_upper,
+            Tuning::TauA(tau_a) => params.supervisor.tau_a = Some(*tau_a),
+            Tuning::Weights(weights) => weights.gains.check()?,
+        }
+        params.check()?;
         match tuning {
             Tuning::KP(k_p) => {
                 self.ibvs.k_p = k_p;
@@ -367,6 +377,7 @@ impl SwitchedController {
                 self.weights = *weights;
             }
         }
+        Ok(())
     }
 
     /// One control step: camera & features → supervisor → law → integrate.

@@ -127,3 +127,14 @@ fn bad_parameters_are_refused_with_their_key() {
     );
     assert_eq!(refused(&|p| p.focal_px = 0.0), Some("camera.fx".to_owned()));
 }
+
+/// A retune its parameter's check refuses changes nothing.
+#[test]
+fn a_refused_retune_changes_nothing() {
+    let mut c = controller(Params::paper(400.0));
+    let error = c.retune(Tuning::KP(-1.0)).expect_err("refused");
+    assert_eq!(error.key, "ibvs.k_p");
+    assert_eq!(c.ibvs().k_p, IbvsSpec::default().k_p);
+    c.retune(Tuning::KP(2.0)).expect("accepted");
+    assert_eq!((c.ibvs().k_p, c.params().ibvs.k_p), (2.0, 2.0));
+}
