@@ -4,15 +4,27 @@
 //! measured or the filtered e_i in the law (`ibvs.filtered_error`). The goal (issue 7) is a ratio
 //! of at most 4 for the defaults. A second table runs the Kalman filter with the detector's
 //! measured corner noise as `R` and bias walks (`ibvs.kalman_rate_noise`) from slow to fast,
-//! beside the defaults: the command noise and the final accuracy each gives. Run:
+//! beside the defaults: the command noise and the final accuracy each gives. Experiment 2 runs
+//! with `dmp.resume = "as_printed"`: resumed from the current state its last IBVS interval starts
+//! at the goal and the ratio is noise over nothing (`tests/integration/command_noise.rs`). Run:
 //! `cargo bench --bench accel_noise`.
 
 use dmp_ibvs::run::Run;
 use dmp_ibvs::scene::{FeatureSource, Scene};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::dmp::DmpResume;
 use dmp_ibvs_control::ibvs::FeatureRate;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
+
+/// A scene as the noise goal reads it: Experiment 2 with the DMP resumed as printed.
+fn scene_for(name: &str) -> anyhow::Result<Scene> {
+    let mut scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
+    if name == "exp2" {
+        scene.dmp.resume = DmpResume::AsPrinted;
+    }
+    Ok(scene)
+}
 
 fn rms(
     scene: &Scene,
@@ -50,7 +62,7 @@ fn main() -> anyhow::Result<()> {
     );
     println!("|---|---|---|---|---|---|---|");
     for name in ["exp1", "exp2"] {
-        let scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
+        let scene = scene_for(name)?;
         for estimator in [
             (FeatureRate::Kalman, true),
             (FeatureRate::Kalman, false),
@@ -77,7 +89,7 @@ fn main() -> anyhow::Result<()> {
     );
     println!("|---|---|---|---|---|---|---|---|");
     for name in ["exp1", "exp2"] {
-        let scene = dmp_ibvs::scene::load(Path::new(&format!("scenes/{name}.toml")))?;
+        let scene = scene_for(name)?;
         let defaults = (
             scene.ibvs.kalman_measurement_px,
             scene.ibvs.kalman_rate_noise,

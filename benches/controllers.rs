@@ -48,8 +48,8 @@ fn bench(name: &str) -> anyhow::Result<()> {
             &weights,
             black_box(&e_p),
             black_box(&xi),
-            z,
-            z,
+            &dmp_ibvs_control::dmp::Phase { z_p: z, z_o: z },
+            &Vector6::repeat(1.0),
         ));
     });
     let jacobian = sim.world().arm_state().jacobian;

@@ -11,6 +11,7 @@ use crate::summary::{Outcome, Summary};
 use crate::telemetry::{Sinks, Telemetry, TelemetryError};
 use crate::theory::{Cell, ConditionKey};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::dmp::DmpResume;
 use dmp_ibvs_control::handover::HandoverSpec;
 use dmp_ibvs_control::supervisor::Mode;
 use std::path::{Path, PathBuf};
@@ -49,8 +50,8 @@ pub struct RunSpec {
 pub enum Variant {
     /// The scene as written.
     AsScene,
-    /// `[handover]` reset to its defaults and the detector searching every frame whole: the
-    /// paper's pipeline and Algorithm 1 as printed.
+    /// `[handover]` reset to its defaults, the DMP resumed as printed (`dmp.resume`) and the
+    /// detector searching every frame whole: the paper's pipeline and Algorithm 1 as printed.
     AsPrinted,
     /// The detector's trust gates off (every detection handed on).
     Untrusted,
@@ -63,6 +64,7 @@ impl Variant {
     pub fn apply(self, scene: &mut scene::Scene) {
         if matches!(self, Variant::AsPrinted | Variant::UntrustedAsPrinted) {
             scene.handover = HandoverSpec::default();
+            scene.dmp.resume = DmpResume::AsPrinted;
             // The tracked search is beyond the paper too. (Without the trust gates the
             // as-printed run behind the walls is chaotic, and sub-pixel differences between
             // the two searches' false corners change its outcome: `tests/walls.rs`.)

@@ -167,6 +167,7 @@ impl Simulation {
             supervisor: scene.supervisor.clone(),
             handover: scene.handover.clone(),
             phase: scene.dmp.phase,
+            resume: scene.dmp.resume,
             epsilon_2: scene.dmp.epsilon_2,
             focal_px: pinhole.fx,
             controller,

@@ -1,7 +1,7 @@
 //! The scene schema: one struct per TOML table, with defaults from the paper where it gives them.
 
 use dmp_ibvs_control::demonstration::Demonstration;
-use dmp_ibvs_control::dmp::{self, DmpPhase, FitError, Gains, Weights};
+use dmp_ibvs_control::dmp::{self, DmpPhase, DmpResume, FitError, Gains, Weights};
 use dmp_ibvs_control::handover::HandoverSpec;
 use dmp_ibvs_control::ibvs::IbvsSpec;
 use dmp_ibvs_control::supervisor::SupervisorSpec;
@@ -454,6 +454,11 @@ pub struct DmpSpec {
     /// Canonical-system behaviour across switches.
     #[serde(default = "d_phase")]
     pub phase: DmpPhase,
+    /// What the DMP starts from when it takes over: `from_state` (at rest, phase 1, forcing
+    /// scaled to the current start) or `as_printed` (the paper: phase, forcing and the twist
+    /// IBVS left go on).
+    #[serde(default)]
+    pub resume: DmpResume,
     /// Where the marker was when the demonstration was recorded (world, m); the DMP's goal is
     /// the scene's goal relative to this pose. Default: `marker.position` (Experiment 3 moves the
     /// marker without telling the DMP).

@@ -10,7 +10,7 @@ use dmp_ibvs_control::supervisor::{Mode, SupervisorSpec};
 use dmp_ibvs_control::theory::dmp_bound::DmpConstants;
 use dmp_ibvs_control::theory::ibvs_bound::{IbvsSample, IbvsTheory};
 use dmp_ibvs_control::theory::switched::{DwellTime, MeasuredMu};
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, Vector6};
 
 mod conditions;
 
@@ -94,7 +94,12 @@ impl Worst {
 pub struct Monitor {
     weights: Weights,
     dmp_gain: DmpGainCheck,
+    /// The constants of the fitted DMP.
+    base_dmp: DmpConstants,
+    /// The constants of the DMP interval running, whose forcing term is scaled by `dmp_scale`.
     dmp: DmpConstants,
+    dmp_scale: Vector6<f64>,
+    epsilon_2: f64,
     p_d: SMatrix<f64, 12, 12>,
     ibvs_theory: IbvsTheory,
     supervisor: SupervisorSpec,
@@ -120,10 +125,14 @@ impl Monitor {
         let params = controller.params();
         let weights = controller.weights();
         let epsilon_2 = params.epsilon_2;
+        let dmp = DmpConstants::new(weights, epsilon_2);
         Self {
             weights: weights.clone(),
             dmp_gain: DmpGainCheck::new(&weights.gains, epsilon_2),
-            dmp: DmpConstants::new(weights, epsilon_2),
+            base_dmp: dmp.clone(),
+            dmp,
+            dmp_scale: Vector6::repeat(1.0),
+            epsilon_2,
             p_d: state::dmp_lyapunov_matrix(&weights.gains, epsilon_2),
             ibvs_theory: IbvsTheory::new(controller.ibvs()),
             supervisor: params.supervisor.clone(),
@@ -267,6 +276,12 @@ impl Monitor {
             self.dmp_start = None;
             return;
         };
+        if self.dmp_start.is_none() && r.control.forcing_scale != self.dmp_scale {
+            self.dmp_scale = r.control.forcing_scale;
+            self.dmp = self
+                .base_dmp
+                .scaled(&self.weights, &self.dmp_scale, self.epsilon_2);
+        }
         let start = *self.dmp_start.get_or_insert(Start { t: r.t, v: v_d });
         let elapsed = r.t - start.t;
         let bound = self.dmp.envelope(start.v, elapsed);
@@ -282,7 +297,11 @@ impl Monitor {
         }
         // The record's phase is the one after this step's advance.
         let phase = r.control.phase;
-        let forcing = self.weights.forcing(phase.z_p, phase.z_o).norm();
+        let forcing = self
+            .weights
+            .forcing(phase.z_p, phase.z_o)
+            .component_mul(&r.control.forcing_scale)
+            .norm();
         let forcing_bound = self.dmp.forcing_bound(elapsed + self.control_dt);
         sample.forcing = Some([forcing, forcing_bound]);
         if self.forcing.observe(forcing, forcing_bound, r.t) {

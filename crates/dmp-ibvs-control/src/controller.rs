@@ -24,7 +24,7 @@
 //!   times are seconds.
 
 use crate::check::{Invalid, check, positive};
-use crate::dmp::{self, DmpPhase, Phase, Weights};
+use crate::dmp::{self, DmpPhase, DmpResume, Phase, Weights};
 use crate::features::{FeatureVector, POINTS};
 use crate::handover::{Handover, HandoverSpec};
 use crate::ibvs::{self, FeatureRateEstimator, Ibvs, IbvsSpec};
@@ -74,6 +74,8 @@ pub struct Params {
     pub handover: HandoverSpec,
     /// How the DMP's phase runs while IBVS is active.
     pub phase: DmpPhase,
+    /// What the DMP starts from when it takes over (the run's start, every hand-back).
+    pub resume: DmpResume,
     /// ε₂ of P_d in (eq:DMP_Lyapunov).
     pub epsilon_2: f64,
     /// The camera's focal length, px: converts the Kalman filter's corner noise
@@ -100,6 +102,7 @@ impl Params {
             supervisor: SupervisorSpec::default(),
             handover: HandoverSpec::default(),
             phase: DmpPhase::default(),
+            resume: DmpResume::default(),
             epsilon_2: 1.0,
             focal_px,
             controller: Controller::default(),
@@ -233,6 +236,9 @@ pub struct Output {
     pub v_v_measured: Option<f64>,
     /// The canonical systems' phase after this step.
     pub phase: Phase,
+    /// The per-component scale of the DMP's forcing term (ones as the paper; see
+    /// [`DmpResume::FromState`]).
+    pub forcing_scale: Vector6<f64>,
     /// IBVS alone without usable features: the camera is stopped (`twist` and `accel` are zero)
     /// rather than moved blind.
     pub halted: bool,
@@ -287,6 +293,8 @@ pub struct SwitchedController {
     weights: Weights,
     p_d: SMatrix<f64, 12, 12>,
     phase: Phase,
+    /// The forcing term's scale for the DMP's current start.
+    forcing_scale: Vector6<f64>,
     supervisor: Supervisor,
     handover: Handover,
     /// The features of the last frame in which all points were found, until one without.
@@ -311,6 +319,7 @@ impl SwitchedController {
             estimator: FeatureRateEstimator::new(&params.ibvs, params.focal_px),
             p_d: state::dmp_lyapunov_matrix(&weights.gains, params.epsilon_2),
             phase: Phase::START,
+            forcing_scale: Vector6::repeat(1.0),
             supervisor: Supervisor::new(&params.supervisor),
             handover: Handover::new(&params.handover),
             features: None,
@@ -389,11 +398,7 @@ impl SwitchedController {
         self.sense(input.t, input.camera, &xi_c);
         let image = self.image_error();
         let (decision, switch, hold_begins) = self.supervise(input.t, image.usable);
-        // A switch to the DMP hands it the twist IBVS left (bounded with `handover.max_twist`).
-        let twist = match switch.map(SwitchReason::to) {
-            Some(Mode::Dmp) => self.handover.inherited_twist(&input.twist),
-            _ => input.twist,
-        };
+        let twist = self.take_over(decision.mode, switch, pose, &input.twist);
         let halted = self.params.controller == Controller::Ibvs && !image.usable;
         let command = match halted {
             true => Command::STOPPED,
@@ -428,7 +433,35 @@ impl SwitchedController {
             v_v: command.v_v,
             v_v_measured: command.v_v_measured,
             phase: self.phase,
+            forcing_scale: self.forcing_scale,
             halted,
+        }
+    }
+
+    /// The twist the law and the integrator go on from. When the DMP takes over (at the first
+    /// step, or from IBVS) it starts as `params.resume` says: from the current state at rest
+    /// with its phase at 1 and its forcing term scaled to this start, or as the paper, with the
+    /// twist IBVS left (bounded with `handover.max_twist`).
+    fn take_over(
+        &mut self,
+        mode: Mode,
+        switch: Option<SwitchReason>,
+        pose: &CameraPose,
+        twist: &Vector6<f64>,
+    ) -> Vector6<f64> {
+        let first = self.previous_mode.is_none();
+        let handed_back = switch.map(SwitchReason::to) == Some(Mode::Dmp);
+        self.previous_mode = Some(mode);
+        let starts = mode == Mode::Dmp && (first || handed_back);
+        match (starts, self.params.resume) {
+            (true, DmpResume::FromState) => {
+                self.phase = Phase::START;
+                let e_p = state::pose_error(&pose.dmp_goal_from_camera);
+                self.forcing_scale = self.weights.scale_for(&e_p);
+                if first { *twist } else { Vector6::zeros() }
+            }
+            (true, DmpResume::AsPrinted) if handed_back => self.handover.inherited_twist(twist),
+            _ => *twist,
         }
     }
 
@@ -483,7 +516,6 @@ impl SwitchedController {
         {
             self.phase = Phase::START;
         }
-        self.previous_mode = Some(decision.mode);
         let switch = decision.switched.then(|| match decision.mode {
             Mode::Ibvs if self.held => SwitchReason::CompensationElapsed,
             Mode::Ibvs => SwitchReason::FeaturesUsable,
@@ -523,8 +555,8 @@ impl SwitchedController {
             &self.weights,
             &e_p_dmp,
             &xi_dmp,
-            self.phase.z_p,
-            self.phase.z_o,
+            &self.phase,
+            &self.forcing_scale,
         );
         let x_dmp = state::common_state(&e_p_dmp, &xi_dmp);
         Command {

@@ -24,6 +24,30 @@ pub enum DmpPhase {
     Restart,
 }
 
+/// What the DMP starts from when it takes over: at the run's start and at every hand-back from
+/// IBVS.
+///
+/// The paper's DMP (eq:Combined_DMP_dynamics) has no start in it: its forcing term ΘᵀΨ is the one
+/// fitted to the demonstration, whatever the state, and Algorithm 1 hands it the twist IBVS left.
+/// A DMP resumed that way after a short IBVS interval replays the demonstration's forcing from
+/// somewhere else and damps the inherited twist at only α_ω/τ (0.16 s⁻¹ with the paper's gains):
+/// on the UR5e a 0.13 s burst of IBVS at the usable band's edge left ω = 0.35 rad/s, which turned
+/// the camera 1.4 rad away before the DMP's weak orientation spring could bring it back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DmpResume {
+    /// As a DMP started from the current state: at rest, its phase at 1, and its forcing term
+    /// scaled per component by the current pose error over the demonstration's start
+    /// ([`Weights::scale_for`]), the goal-minus-start scaling of Ijspeert's DMPs: a start near
+    /// the goal gets a small forcing term. By linearity the DMP then follows the demonstration
+    /// scaled to the new start, and reaches the goal when the demonstration did.
+    #[default]
+    FromState,
+    /// As the paper: the DMP goes on with its phase (see [`DmpPhase`]), the demonstration's
+    /// forcing term, and the twist IBVS left (bounded with `handover.max_twist`).
+    AsPrinted,
+}
+
 /// Normalised radial basis functions on one canonical variable, with the paper's centres
 /// `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`, `h_N = h_{N−1}`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -151,9 +175,31 @@ pub struct Weights {
     pub theta_p: Vec<[f64; 3]>,
     /// θ_o, N_o × 3, row-major.
     pub theta_o: Vec<[f64; 3]>,
+    /// The demonstration's first pose error e_p: the start the forcing term was fitted for
+    /// (m, rad).
+    pub start: [f64; 6],
 }
 
+/// Below this magnitude a demonstration's start component is taken as zero: its forcing term is
+/// not scaled up from it (m, rad).
+const START_FLOOR: f64 = 1e-6;
+
 impl Weights {
+    /// The per-component scale of the forcing term for a DMP started at pose error `e_p`:
+    /// `e_p / start`, clamped to [−1, 1] so that a start farther than the demonstration's does
+    /// not amplify it, and 0 where the demonstration's start is 0.
+    pub fn scale_for(&self, e_p: &Vector6<f64>) -> Vector6<f64> {
+        Vector6::from_fn(|k, _| {
+            let start = self.start[k];
+            let limit = if k < 3 { 1.0 } else { f64::INFINITY };
+            if start.abs() < START_FLOOR {
+                0.0
+            } else {
+                (e_p[k] / start).clamp(-limit, limit)
+            }
+        })
+    }
+
     /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn).
     pub fn forcing(&self, z_p: f64, z_o: f64) -> Vector6<f64> {
         let psi_p = self.basis_p.weighted(z_p);
@@ -200,18 +246,19 @@ impl Phase {
 }
 
 /// Eq. (eq:Combined_DMP_dynamics) solved for the acceleration:
-/// `ξ̇_{c*} = (−Γ e_p − τ Λ ξ_{c*} + Θᵀ Ψ(z_p, z_o)) / τ²`.
+/// `ξ̇_{c*} = (−Γ e_p − τ Λ ξ_{c*} + S Θᵀ Ψ(z_p, z_o)) / τ²`, with the forcing term scaled per
+/// component by `scale` (S = I as the paper; see [`DmpResume::FromState`]).
 pub fn acceleration(
     weights: &Weights,
     e_p: &Vector6<f64>,
     xi: &Vector6<f64>,
-    z_p: f64,
-    z_o: f64,
+    phase: &Phase,
+    scale: &Vector6<f64>,
 ) -> Vector6<f64> {
     let g = &weights.gains;
     let tau = g.tau;
-    (-g.gamma().component_mul(e_p) - tau * g.lambda().component_mul(xi) + weights.forcing(z_p, z_o))
-        / (tau * tau)
+    let forcing = weights.forcing(phase.z_p, phase.z_o).component_mul(scale);
+    (-g.gamma().component_mul(e_p) - tau * g.lambda().component_mul(xi) + forcing) / (tau * tau)
 }
 
 /// The target of the fit at one sample: `τ² ξ̇ + Γ e_p + τ Λ ξ` (eq:Optimization).
@@ -288,12 +335,14 @@ pub fn fit(
                 .collect::<Vec<_>>(),
         )
     };
+    let e_p = demonstration.samples[0].e_p;
     Ok(Weights {
         theta_p: solve(rows_p, 0..3)?,
         theta_o: solve(rows_o, 3..6)?,
         gains,
         basis_p,
         basis_o,
+        start: [e_p[0], e_p[1], e_p[2], e_p[3], e_p[4], e_p[5]],
     })
 }
 
@@ -322,9 +371,11 @@ pub fn rollout(
             break;
         }
         let t = k as f64 * dt;
-        let z_p = canonical(g.alpha_zp, g.tau, t);
-        let z_o = canonical(g.alpha_zo, g.tau, t);
-        let xi_dot = acceleration(weights, &current, &xi, z_p, z_o);
+        let phase = Phase {
+            z_p: canonical(g.alpha_zp, g.tau, t),
+            z_o: canonical(g.alpha_zo, g.tau, t),
+        };
+        let xi_dot = acceleration(weights, &current, &xi, &phase, &Vector6::repeat(1.0));
         xi += xi_dot * dt;
         position += xi.fixed_rows::<3>(0) * dt;
         // ω is expressed in c*, the fixed frame: R ← exp(ω dt) R.

@@ -66,10 +66,11 @@ fn each_switch_carries_its_reason() {
 }
 
 /// The twist out is the twist in plus the acceleration held over dt; at a switch to the DMP
-/// with `handover.max_twist`, from the bounded twist.
+/// resumed as printed with `handover.max_twist`, from the bounded twist.
 #[test]
 fn the_twist_out_integrates_the_acceleration_from_the_handed_over_twist() {
     let mut params = Params::paper(400.0);
+    params.resume = DmpResume::AsPrinted;
     params.handover.max_twist = Some([0.1, 0.2]);
     let mut c = controller(params);
     let near = goal().s_star.add_scalar(0.01);
@@ -84,6 +85,51 @@ fn the_twist_out_integrates_the_acceleration_from_the_handed_over_twist() {
     // ‖v‖ = 0.3 bounded to 0.1, ‖ω‖ = 0.4 to 0.2.
     let handed = Vector6::new(0.1, 0.0, 0.0, 0.0, 0.2, 0.0);
     assert!((out.twist - (handed + out.accel * 0.01)).norm() < 1e-15);
+}
+
+/// Resumed from the current state (the default), a hand-back starts the DMP at rest with its
+/// phase at 1 and its forcing term scaled by e_p over the demonstration's start: the
+/// acceleration is (eq:Combined_DMP_dynamics) with ξ = 0, computed here from the gains and the
+/// forcing term at z = 1, and the twist out is that acceleration over dt.
+#[test]
+fn a_hand_back_resumes_the_dmp_from_the_current_state() {
+    let mut c = controller(Params::paper(400.0));
+    let near = goal().s_star.add_scalar(0.01);
+    c.step(&input(0.0, Camera::NotFound));
+    let out = c.step(&input(0.01, Camera::Found(near)));
+    assert_eq!(out.mode, Mode::Ibvs);
+    let out = c.step(&input(0.02, Camera::NotFound));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesLost));
+    let w = c.weights();
+    let e_p = Vector6::new(0.01, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let scale = Vector6::from_fn(|k, _| match w.start[k] {
+        s if s.abs() < 1e-6 => 0.0,
+        s if k < 3 => (e_p[k] / s).clamp(-1.0, 1.0),
+        s => e_p[k] / s,
+    });
+    assert_eq!(out.forcing_scale, scale);
+    let g = &w.gains;
+    let stiffness = Vector6::new(
+        g.alpha_v * g.beta_v,
+        g.alpha_v * g.beta_v,
+        g.alpha_v * g.beta_v,
+        g.alpha_w * g.beta_w,
+        g.alpha_w * g.beta_w,
+        g.alpha_w * g.beta_w,
+    );
+    let forcing = w.forcing(1.0, 1.0).component_mul(&scale);
+    let expected = (-stiffness.component_mul(&e_p) + forcing) / (g.tau * g.tau);
+    assert!(
+        (out.accel - expected).norm() < 1e-12,
+        "{} against {expected}",
+        out.accel
+    );
+    assert!((out.twist - out.accel * 0.01).norm() < 1e-15, "from rest");
+    assert!(
+        out.phase.z_p > 0.999 && out.phase.z_o > 0.999,
+        "{:?}",
+        out.phase
+    );
 }
 
 /// IBVS alone without usable features stops the camera instead of moving it blind.

@@ -3,7 +3,7 @@
 use super::{max, min};
 use crate::dmp::Weights;
 use crate::state::dmp_lyapunov_matrix;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector6};
 
 /// Every constant of Theorem 2's proof, from the gains, ε₂ and the fitted weights, named as the
 /// paper names them.
@@ -51,6 +51,30 @@ impl DmpConstants {
     /// The constants for `weights` (its gains and bases) and `ε₂`.
     pub fn new(weights: &Weights, epsilon_2: f64) -> Self {
         let g = &weights.gains;
+        let alpha_lower = g.alpha_zp.min(g.alpha_zo) / g.tau;
+        Self::with_psi_bar(weights, epsilon_2, psi_bar(weights, alpha_lower))
+    }
+
+    /// The constants of the same DMP with its forcing term scaled per component by `scale`
+    /// (a DMP started from another state, [`crate::dmp::DmpResume::FromState`]): Θ̄ is that of
+    /// the scaled weights, and with it C, ϖ and ϱ̄; Ψ̄ does not depend on the weights.
+    pub fn scaled(&self, weights: &Weights, scale: &Vector6<f64>, epsilon_2: f64) -> Self {
+        let column = |rows: &[[f64; 3]], offset: usize| -> Vec<[f64; 3]> {
+            let s = |k: usize| scale[offset + k];
+            rows.iter()
+                .map(|r| [r[0] * s(0), r[1] * s(1), r[2] * s(2)])
+                .collect()
+        };
+        let scaled = Weights {
+            theta_p: column(&weights.theta_p, 0),
+            theta_o: column(&weights.theta_o, 3),
+            ..weights.clone()
+        };
+        Self::with_psi_bar(&scaled, epsilon_2, self.psi_bar)
+    }
+
+    fn with_psi_bar(weights: &Weights, epsilon_2: f64, psi_bar: f64) -> Self {
+        let g = &weights.gains;
         let tau = g.tau;
         let lambda_d = [
             epsilon_2 * g.beta_v * g.beta_v / (tau * tau),
@@ -64,7 +88,6 @@ impl DmpConstants {
         let (gamma_d_lower, gamma_d_upper) = (eigen.min(), eigen.max());
         let theta_bar = max(theta_bar(&weights.theta_p), theta_bar(&weights.theta_o));
         let alpha_lower = g.alpha_zp.min(g.alpha_zo) / tau;
-        let psi_bar = psi_bar(weights, alpha_lower);
         let c_1 = epsilon_2 * theta_bar * psi_bar / (2.0 * tau * tau);
         let c_2 = 2.0 * tau * tau * c_1 / epsilon_2;
         let c = c_1.max(c_2);
@@ -198,6 +221,7 @@ mod tests {
             basis_o: one,
             theta_p: vec![[3.0, 0.0, 4.0]],
             theta_o: vec![[0.0, 1.0, 0.0]],
+            start: [0.0; 6],
         }
     }
 
