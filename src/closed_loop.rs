@@ -22,12 +22,25 @@ mod sense;
 mod setup;
 mod target;
 mod tuning;
+mod watchdog;
 
 pub use record::{CameraFrame, FixtureState, RejectedCorners, StepRecord, Timings, VisionTimings};
 pub use setup::{
     SetupError, SetupFailure, demonstration_for, world_from_dmp_goal, world_from_goal,
 };
 pub use tuning::{Change, ChangeError, Gain, HAND_SHEET, with_hand_sheet};
+pub use watchdog::{Quantity, Tripped};
+
+/// A control step that could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// OpenCV failed while rendering or detecting.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+    /// The watchdog found the state not finite or the time stalled.
+    #[error(transparent)]
+    Watchdog(#[from] Tripped),
+}
 
 /// The closed-loop simulation of one scene.
 pub struct Simulation {
@@ -106,14 +119,16 @@ impl Simulation {
         }
     }
 
-    /// Run one control step: one call per block of the paper's diagram.
-    pub fn step(&mut self) -> Result<StepRecord, VisionError> {
+    /// Run one control step: one call per block of the paper's diagram, with the watchdog
+    /// between the blocks that a non-finite state would hang or crash.
+    pub fn step(&mut self) -> Result<StepRecord, StepError> {
         let started = Instant::now();
         let (vision_before, physics_before) = (self.vision_time(), self.plant.physics_time);
         let t = self.time();
         let dt = self.control_dt();
         // 1. The simulated arm (or the free camera), and the target where it is now.
         let arm = self.plant.read();
+        watchdog::arm(&arm, &self.plant.world().arm.joints, self.step, t)?;
         let frames = self.target.at(t, &arm.world_from_camera);
         // 2. Camera & features, at the camera rate.
         let sensed = self.sensing.sense(
@@ -130,10 +145,12 @@ impl Simulation {
             twist: self.plant.twist(),
             camera: sensed.camera,
         });
+        watchdog::twist(&control.twist, self.step, t)?;
         // 6–7. Resolved rate, and the arm (or the free camera) moves.
         let actuation = self
             .plant
             .actuate(&arm, &control.twist, &frames.world_from_goal, dt);
+        watchdog::time(t, self.time(), self.step)?;
         let record = StepRecord {
             step: self.step,
             t,

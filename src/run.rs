@@ -8,12 +8,13 @@ mod gains;
 
 pub use gains::{GainCondition, gain_conditions, gain_report};
 
-use crate::closed_loop::{Change, ChangeError, SetupError, Simulation, StepRecord, Timings};
+use crate::closed_loop::{
+    Change, ChangeError, SetupError, Simulation, StepError, StepRecord, Timings,
+};
 use crate::scene::Scene;
 use crate::summary::{Stop, Summary, SummaryBuilder, Switch};
 use crate::telemetry::TelemetryError;
 use crate::theory::{Condition, Monitor, Sample};
-use crate::vision::VisionError;
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::dmp::Weights;
 use nalgebra::Isometry3;
@@ -26,9 +27,9 @@ pub enum RunError {
     /// Telemetry failed.
     #[error(transparent)]
     Telemetry(#[from] TelemetryError),
-    /// OpenCV failed while rendering or detecting.
+    /// A step could not be taken: OpenCV failed, or the watchdog ended the run.
     #[error(transparent)]
-    Vision(#[from] VisionError),
+    Step(#[from] StepError),
     /// A step was asked of a run that cannot go on.
     #[error("the run has ended: {0}")]
     Ended(Stop),

@@ -7,6 +7,7 @@
 pub mod chain;
 mod keys;
 mod spec;
+pub mod urdf_check;
 mod validate;
 
 pub use spec::*;

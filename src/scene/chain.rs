@@ -9,6 +9,7 @@
 //! - `robot.initial_q`: one angle per actuated joint, inside its limits.
 
 use super::spec::Robot as RobotSpec;
+use super::urdf_check::{self, Defect};
 use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
 
 /// One actuated joint, as the URDF gives it.
@@ -48,6 +49,15 @@ pub enum ChainError {
         /// The reader's or the parser's message (the parser's names the line where it can).
         message: String,
     },
+    /// The URDF parses but describes no arm that can be simulated: a non-finite or unphysical
+    /// number, a name defined twice, links that are not one tree, a missing mesh.
+    #[error("{file}: {defect}")]
+    Defect {
+        /// The URDF path.
+        file: String,
+        /// What is wrong, and in which link or joint.
+        defect: Defect,
+    },
     /// A `[robot]` key does not fit the URDF.
     #[error("{message}")]
     Key {
@@ -62,7 +72,7 @@ impl ChainError {
     /// The scene key the error is about.
     pub fn key(&self) -> &'static str {
         match self {
-            Self::Urdf { .. } => "robot.urdf",
+            Self::Urdf { .. } | Self::Defect { .. } => "robot.urdf",
             Self::Key { key, .. } => key,
         }
     }
@@ -83,7 +93,16 @@ pub fn read(robot: &RobotSpec) -> Result<Chain, ChainError> {
         message,
     };
     let text = std::fs::read_to_string(&robot.urdf).map_err(|e| urdf_error(e.to_string()))?;
-    let description = urdf_rs::read_from_string(&text).map_err(|e| urdf_error(e.to_string()))?;
+    let mut description =
+        urdf_rs::read_from_string(&text).map_err(|e| urdf_error(e.to_string()))?;
+    let dir = robot
+        .urdf
+        .parent()
+        .unwrap_or_else(|| std::path::Path::new("."));
+    urdf_check::check(&mut description, &text, dir).map_err(|defect| ChainError::Defect {
+        file: file.clone(),
+        defect,
+    })?;
     let camera_link = camera_link(&description, robot.camera_link.as_deref(), &file)?;
     let on_chain = chain_to(&description, &camera_link, &file)?;
     let movable: Vec<&urdf_rs::Joint> = on_chain
