@@ -34,7 +34,7 @@ pub enum Delivery {
     #[default]
     Batched,
     /// A viewer watches (the window, `--spawn`, `--connect`, `--serve-web`): the columns go out
-    /// at every camera frame, but not more often than a viewer draws ([`VIEWER_FRAME`]), and at
+    /// at every camera frame (rendered or projected: a step with a measurement), but not more often than a viewer draws ([`VIEWER_FRAME`]), and at
     /// least every [`LIVE_PERIOD`] of wall time; the SDK's batcher ticks every 8 ms, and
     /// [`Telemetry::send_now`] sends everything at once.
     Live,
@@ -307,7 +307,7 @@ impl Telemetry {
         let full = c.end_row();
         let since = self.sent.elapsed();
         let live_due = self.delivery == Delivery::Live
-            && ((r.camera_frame.is_some() && since >= VIEWER_FRAME) || since >= LIVE_PERIOD);
+            && ((r.frame.is_some() && since >= VIEWER_FRAME) || since >= LIVE_PERIOD);
         if full || live_due {
             c.flush(&self.rec)?;
             self.sent = Instant::now();
