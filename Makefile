@@ -83,7 +83,7 @@ web-screenshot: build browser-deps
 ## All tests (unit + integration, real physics, the real Rerun SDK, the window under Xvfb, the
 ## web viewer in headless chromium, the Slurm job array on a one-node Slurm).
 test: build browser-deps slurm-deps viewer
-	cargo test --release --locked --workspace $(CARGO_TEST_FLAGS)
+	DMP_IBVS_SLURM_REQUIRED=$$( [ "$$(id -u)" = 0 ] && echo 1 ) cargo test --release --locked --workspace $(CARGO_TEST_FLAGS)
 
 ## Speed of Experiment 1 headless with --save (see README "Speed"), how much detector noise
 ## reaches the commanded acceleration (README "Vision"), a sweep's throughput (README "Sweeps").

@@ -45,10 +45,9 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
     let dt = 1.0 / scene.rates.control_hz;
     let summary = run(scene, Controller::Switched);
     assert!(!summary.nan && summary.stop.is_none(), "{:?}", summary.stop);
-    // Measured 1.2e-3 m (docs/report); the bound is under 2× of it: the run is deterministic,
-    // the factor absorbs other machines' rounding, not a regression.
+    // Measured 1.6e-3 m (docs/report, 2026-12-18); the bound is 3× it.
     assert!(
-        summary.final_norms.e_p <= 2e-3,
+        summary.final_norms.e_p <= 4.8e-3,
         "final ‖e_p‖ = {}",
         summary.final_norms.e_p
     );
@@ -85,11 +84,27 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
             resume.t
         );
     }
-    // Lyapunov functions, per active interval: every DMP interval long enough for its forcing
-    // term to fade (≥ τ/5) decreases V_d; every IBVS interval decreases the pose error, and the
-    // last one takes V_v down by two orders of magnitude. (Short IBVS intervals need not
-    // decrease V_v itself: with detected corners its ė̂_i term carries the detector's noise, about
-    // 1e-2 here, above the V_v of a nearly converged start: V_v falls to its bound, not to 0.)
+    assert_lyapunov_per_interval(&summary);
+    // The DMP resumed from the current state takes the camera to the goal during the hold, so the
+    // last IBVS interval starts within the detected features' floor and stays there.
+    let last = summary.intervals.last().expect("intervals");
+    assert_eq!(last.mode, Mode::Ibvs);
+    assert!(
+        last.e_p_start <= DETECTED_FLOOR && last.e_p_end <= DETECTED_FLOOR,
+        "{last:?}"
+    );
+}
+
+/// Below this ‖e_p‖ the detector's corner bias decides where IBVS settles (it ends Experiment 1
+/// at 9e-4 and Experiment 2 at 1.6e-3 with detected features, 2026-12-18).
+const DETECTED_FLOOR: f64 = 5e-3;
+
+/// Lyapunov functions, per active interval: every DMP interval long enough for its forcing
+/// term to fade (≥ τ/5) decreases V_d; every IBVS interval that starts above the detected
+/// features' floor decreases the pose error, and one that starts within it ends within it.
+/// (Short IBVS intervals need not decrease V_v itself: with detected corners its ė̂_i term
+/// carries the detector's noise, about 1e-2 here, above the V_v of a nearly converged start.)
+fn assert_lyapunov_per_interval(summary: &dmp_ibvs::summary::Summary) {
     for interval in &summary.intervals {
         let long = interval.end - interval.start >= 5.0;
         let context = format!("{:?} [{}, {}]", interval.mode, interval.start, interval.end);
@@ -101,18 +116,46 @@ fn experiment_2_switches_often_holds_the_dmp_and_converges() {
                 interval.v_end
             ),
             Mode::Dmp => {}
-            Mode::Ibvs => assert!(
+            Mode::Ibvs if interval.e_p_start > DETECTED_FLOOR => assert!(
                 interval.e_p_end < interval.e_p_start,
+                "{context}: ‖e_p‖ {} → {}",
+                interval.e_p_start,
+                interval.e_p_end
+            ),
+            Mode::Ibvs => assert!(
+                interval.e_p_end <= DETECTED_FLOOR,
                 "{context}: ‖e_p‖ {} → {}",
                 interval.e_p_start,
                 interval.e_p_end
             ),
         }
     }
+}
+
+/// Experiment 2 with the DMP resumed as printed: the hold takes the camera away from the goal
+/// (to ‖e_p‖ ≈ 0.03) and the last IBVS interval brings it back, V_v down by two orders of
+/// magnitude.
+#[test]
+fn experiment_2_as_printed_drifts_in_the_hold_and_ibvs_brings_it_back() {
+    let mut scene = load("exp2");
+    scene.dmp.resume = dmp_ibvs_control::dmp::DmpResume::AsPrinted;
+    let summary = run(scene, Controller::Switched);
+    assert!(summary.converged, "{}", summary.outcome);
+    assert_lyapunov_per_interval(&summary);
     let last = summary.intervals.last().expect("intervals");
     assert_eq!(last.mode, Mode::Ibvs);
+    assert!(
+        last.e_p_start > 0.02,
+        "the hold drifted only to {}",
+        last.e_p_start
+    );
     common::assert_v_v_falls_100_fold(last, "the last IBVS interval");
 }
+
+/// Final ‖e_p‖ of Experiment 3's switched run, measured 2026-12-18.
+const M_EXP3: f64 = 1.9e-3;
+/// Final ‖e_p‖ of IBVS alone from a visible start, measured 2026-12-18.
+const M_IBVS: f64 = 1.4e-3;
 
 #[test]
 fn experiment_3_dmp_alone_misses_the_moved_goal_and_the_switched_system_reaches_it() {
@@ -132,8 +175,13 @@ fn experiment_3_dmp_alone_misses_the_moved_goal_and_the_switched_system_reaches_
         dmp_only.final_norms.e_p
     );
     assert_eq!(switched.switches.len(), 1);
+    // Measured 2026-12-18 (`-- --nocapture`); the bound is 3× it.
+    eprintln!(
+        "exp3 switched: final ‖e_p‖ = {:.3e}",
+        switched.final_norms.e_p
+    );
     assert!(
-        switched.final_norms.e_p <= 0.02,
+        switched.final_norms.e_p <= 3.0 * M_EXP3,
         "switched ends at {}",
         switched.final_norms.e_p
     );
@@ -147,8 +195,9 @@ fn ibvs_alone_converges_from_a_start_where_the_marker_is_visible() {
     let summary = run(scene, Controller::Ibvs);
     assert_eq!(summary.corners_visible_at_start, 4);
     assert!(summary.stop.is_none(), "{:?}", summary.stop);
+    eprintln!("IBVS alone: final ‖e_p‖ = {:.3e}", summary.final_norms.e_p);
     assert!(
-        summary.final_norms.e_p <= 0.02,
+        summary.final_norms.e_p <= 3.0 * M_IBVS,
         "final ‖e_p‖ = {}",
         summary.final_norms.e_p
     );

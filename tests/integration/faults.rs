@@ -16,12 +16,26 @@ fn exp1_with(change: impl FnOnce(&mut Scene)) -> Summary {
     common::run(scene)
 }
 
-fn assert_converged(summary: &Summary) {
+/// The run converged, and its final ‖e_p‖ is within 3× of `measured` (the value measured on
+/// 2026-12-18 with `cargo test --release --test integration faults -- --nocapture`).
+fn assert_converged(summary: &Summary, measured: f64) {
     assert!(!summary.nan, "NaN: {summary}");
     assert!(summary.stop.is_none(), "stopped: {summary}");
     assert!(summary.converged, "{}", summary.outcome);
-    assert!(summary.final_norms.e_p <= 0.02, "{summary}");
+    let e_p = summary.final_norms.e_p;
+    eprintln!("final ‖e_p‖ = {e_p:.3e} (measured {measured:.3e})");
+    assert!(
+        e_p <= 3.0 * measured,
+        "final ‖e_p‖ = {e_p}, measured {measured}: {summary}"
+    );
 }
+
+// Final ‖e_p‖ measured per run (see `assert_converged`).
+const M_DROPOUTS: f64 = 7.2e-4;
+const M_FALSE_DETECTIONS: f64 = 5.7e-4;
+const M_LATE: f64 = 3.0e-3;
+const M_TEN_FPS: f64 = 8.6e-4;
+const M_DISTORTION: f64 = 1.8e-3;
 
 /// Frames a camera with faults may miss in a row before the marker counts as lost.
 const HOLD_FRAMES: usize = 3;
@@ -33,7 +47,7 @@ fn detection_dropouts_of_one_frame_in_five_converge_when_short_gaps_are_held() {
         s.vision.hold_frames = HOLD_FRAMES;
     });
     assert!(summary.faulted_frames > 100, "{summary}");
-    assert_converged(&summary);
+    assert_converged(&summary, M_DROPOUTS);
 }
 
 /// As the paper: every frame without the marker loses it. Dropouts then switch σ so often that
@@ -77,13 +91,13 @@ fn false_detections_are_caught_by_the_trust_gates_and_the_run_converges() {
         caught, spiked,
         "{caught} of {spiked} spiked detections rejected"
     );
-    assert_converged(&summary);
+    assert_converged(&summary, M_FALSE_DETECTIONS);
 }
 
 #[test]
 fn features_three_frames_late_still_converge() {
     let summary = exp1_with(|s| s.faults.latency_frames = 3);
-    assert_converged(&summary);
+    assert_converged(&summary, M_LATE);
 }
 
 #[test]
@@ -92,7 +106,7 @@ fn a_camera_at_10_fps_still_converges() {
         s.rates.camera_hz = 10.0;
         s.vision.image_log_hz = 5.0;
     });
-    assert_converged(&summary);
+    assert_converged(&summary, M_TEN_FPS);
 }
 
 #[test]
@@ -101,7 +115,7 @@ fn the_published_lens_distortion_in_the_loop_still_converges() {
         s.vision.distortion = Some([0.01534, -0.04326, -0.00119, -0.00148, 0.00896]);
     });
     assert_eq!(summary.switches.len(), 1, "{summary}");
-    assert_converged(&summary);
+    assert_converged(&summary, M_DISTORTION);
 }
 
 /// The track follows accepted detections only: after a detection the gates reject (here a

@@ -1,10 +1,11 @@
-//! A mutation fuzz of the three parsers a user's files reach: scene TOML, sweep TOML and
-//! demonstration CSV. Each case takes a shipped file and mutates it (a value replaced by
+//! A mutation fuzz of the four parsers a user's files reach: scene TOML, sweep TOML,
+//! demonstration CSV and URDF. Each case takes a shipped file and mutates it (a value replaced by
 //! another of any type, a key renamed, a line dropped or doubled, the text truncated, bytes
 //! changed); the properties: the parser does not panic; an error names the file and a line
 //! (≥ 1) or a key; what it accepts holds no NaN or infinity where the loop would read it (a
 //! scene builds a simulation whose first steps are finite, a demonstration fits to finite
-//! weights). Deterministic (seeded); `SHORT_CASES` per parser in `make test`, `LONG_CASES` with
+//! weights, a URDF is refused with its element or runs its first steps finite, or is ended by
+//! the watchdog, within a minute). Deterministic (seeded); `SHORT_CASES` per parser in `make test`, `LONG_CASES` with
 //! `cargo test --release --test integration fuzz -- --ignored`.
 
 use dmp_ibvs::closed_loop::Simulation;
@@ -19,6 +20,8 @@ use std::path::{Path, PathBuf};
 const SHORT_CASES: usize = 300;
 /// Cases per parser in the long (ignored) run.
 const LONG_CASES: usize = 20_000;
+/// Mutated URDFs in the default run (each accepted one builds a simulation).
+const URDF_CASES: usize = 150;
 
 /// Values a mutation may put in place of another: every TOML type, and the numbers that
 /// break arithmetic.
@@ -278,4 +281,155 @@ fn long_fuzz_of_the_parsers() {
     fuzz_scenes(LONG_CASES);
     fuzz_sweeps(LONG_CASES);
     fuzz_demonstrations(LONG_CASES);
+    fuzz_urdfs(LONG_CASES / 10);
+}
+
+/// Values a URDF mutation may put in an attribute: the numbers that break arithmetic or
+/// physics, vectors of them, and text.
+const URDF_VALUES: [&str; 16] = [
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "1e300",
+    "-1e-300",
+    "0 0 0",
+    "nan 0 0",
+    "1e300 0 0",
+    "-1 0 0",
+    "0 0 1e300",
+    "1 2",
+    "text",
+    "",
+    "base_link",
+    "wrist_3_link",
+];
+
+/// One to three mutations of a URDF: an attribute's value replaced, a name given to another
+/// element, a line (an element, mostly) deleted or doubled.
+fn mutate_urdf(text: &str, rng: &mut Rng) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    for _ in 0..=index(rng, 3) {
+        let l = index(rng, lines.len());
+        let attributes: Vec<(usize, usize)> = lines[l]
+            .match_indices("=\"")
+            .filter_map(|(at, _)| {
+                let start = at + 2;
+                lines[l][start..].find('"').map(|len| (start, start + len))
+            })
+            .collect();
+        match index(rng, 4) {
+            0 | 1 if !attributes.is_empty() => {
+                let (start, end) = attributes[index(rng, attributes.len())];
+                let value = pick(rng, &URDF_VALUES);
+                lines[l].replace_range(start..end, value);
+            }
+            2 => {
+                lines.remove(l);
+            }
+            _ => {
+                let copy = lines[l].clone();
+                lines.insert(l, copy);
+            }
+        }
+    }
+    lines.join("\n") + "\n"
+}
+
+/// What a mutated URDF did: refused at load with its place, or built and ran its first steps
+/// finite, or was ended by the watchdog.
+fn check_urdf_case(scene: &scene::Scene, file: &Path, text: &str) -> bool {
+    let mut robot = scene.robot.clone();
+    robot.urdf = file.to_path_buf();
+    let loaded = catch_unwind(AssertUnwindSafe(|| scene::chain::read(&robot)))
+        .unwrap_or_else(|_| panic!("the URDF loader panicked on\n{text}"));
+    match loaded {
+        Err(error @ scene::chain::ChainError::Defect { .. }) => {
+            let message = error.to_string();
+            let scene::chain::ChainError::Defect { defect, .. } = &error else {
+                unreachable!()
+            };
+            assert!(
+                message.starts_with(&file.display().to_string()),
+                "{message}"
+            );
+            match &defect.element {
+                scene::urdf_check::Element::Link(name)
+                | scene::urdf_check::Element::Joint(name) => assert!(
+                    text.contains(&format!("name=\"{name}\"")),
+                    "the defect names an element the URDF does not have: {message}\n{text}"
+                ),
+                scene::urdf_check::Element::Robot => {}
+            }
+            false
+        }
+        Err(error @ scene::chain::ChainError::Urdf { .. }) => {
+            let message = error.to_string();
+            assert!(
+                message.starts_with(&file.display().to_string()),
+                "{message}"
+            );
+            false
+        }
+        // A `[robot]` key that no longer fits: the scene's loader names the key.
+        Err(scene::chain::ChainError::Key { .. }) => false,
+        Ok(_) => {
+            run_urdf_case(scene, robot, text);
+            true
+        }
+    }
+}
+
+/// A URDF the loader accepted: its simulation's first steps, in a thread of their own so that
+/// a hang fails the test instead of stopping it.
+fn run_urdf_case(scene: &scene::Scene, robot: scene::Robot, text: &str) {
+    let mut scene = scene.clone();
+    scene.robot = robot;
+    let (sender, receiver) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            let Ok(mut sim) = Simulation::new(scene, Controller::Switched) else {
+                return Ok(());
+            };
+            for _ in 0..20 {
+                let Ok(record) = sim.step() else {
+                    // The watchdog, or the vision, ended the run with an error.
+                    return Ok(());
+                };
+                let finite = record.control.x.iter().chain(record.control.accel.iter());
+                if !finite.clone().all(|v| v.is_finite()) {
+                    return Err(format!("a NaN reached the loop at t = {}", record.t));
+                }
+            }
+            Ok(())
+        }));
+        sender.send(outcome).ok();
+    });
+    match receiver.recv_timeout(std::time::Duration::from_secs(60)) {
+        Ok(Ok(Ok(()))) => {}
+        Ok(Ok(Err(message))) => panic!("{message}\n{text}"),
+        Ok(Err(_)) => panic!("the simulation panicked on\n{text}"),
+        Err(_) => panic!("20 steps took over 60 s (a hang) on\n{text}"),
+    }
+}
+
+fn fuzz_urdfs(cases: usize) {
+    let scratch = tempfile::tempdir().expect("temp folder");
+    let scene = scene::load(Path::new("scenes/ur5e.toml")).expect("scene");
+    let shipped = std::fs::read_to_string("assets/ur5e.urdf").expect("urdf");
+    let mut rng = Rng::new(19);
+    let mut accepted = 0;
+    for k in 0..cases {
+        let text = mutate_urdf(&shipped, &mut rng);
+        let file = scratch.path().join(format!("case{k}.urdf"));
+        std::fs::write(&file, &text).expect("write");
+        accepted += usize::from(check_urdf_case(&scene, &file, &text));
+        std::fs::remove_file(&file).ok();
+    }
+    eprintln!("URDFs: {cases} cases, {accepted} accepted and run");
+}
+
+#[test]
+fn mutated_urdfs_are_refused_with_their_element_or_run_finite_without_a_hang() {
+    fuzz_urdfs(URDF_CASES);
 }

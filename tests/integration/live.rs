@@ -1,7 +1,9 @@
 //! Live means live (issue 15): what reaches a viewer's sink is the step the loop is at. The
 //! workbench streams into an in-process sink (the real SDK's CallbackSink, as the window's
 //! viewer channel would), and after Pause, Step and a nudge the arm, camera and signals it
-//! holds reach the step the status reports, without another step being run.
+//! holds reach the step the status reports, without another step being run. While time runs,
+//! the sink is never more than the bound of `docs/telemetry.md` behind the loop (issue 26),
+//! with rendered and with projected features.
 
 use dmp_ibvs::closed_loop::Change;
 use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
@@ -153,4 +155,118 @@ fn the_viewer_holds_the_step_the_loop_is_at_after_pause_step_and_nudge() {
         "the marker is drawn where the nudge put it ({:?}), not at {drawn:?}",
         nudged.marker
     );
+}
+
+/// When each step of `signals/e_p` reached the sink.
+type Arrivals = Arc<Mutex<Vec<(Instant, i64)>>>;
+
+fn arrivals_sink(arrivals: &Arrivals) -> Arc<dyn rerun::sink::LogSink> {
+    let arrivals = Arc::clone(arrivals);
+    Arc::new(rerun::sink::CallbackSink::new(
+        move |messages: &[LogMsg]| {
+            let now = Instant::now();
+            let mut arrivals = arrivals.lock().expect("not poisoned");
+            for message in messages {
+                let LogMsg::ArrowMsg(_, arrow) = message else {
+                    continue;
+                };
+                let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
+                    continue;
+                };
+                if chunk.entity_path().to_string() != "/signals/e_p" {
+                    continue;
+                }
+                if let Some(steps) = chunk.timelines().get(&"step".into()) {
+                    arrivals.push((now, steps.time_range().max().as_i64()));
+                }
+            }
+        },
+    ))
+}
+
+/// The bound of `docs/telemetry.md`: one viewer frame plus the SDK's batcher tick of wall time.
+const WALL_BOUND: Duration = Duration::from_micros(16_667 + 8_000);
+
+/// How far over [`WALL_BOUND`] a sample may be on a loaded machine (the test's poller, the loop,
+/// the batcher and the other tests share 2 cores): 1.5×, below the 50 ms + 8 ms that projected
+/// features had when only a rendered frame triggered a send.
+const SLACK: f64 = 1.5;
+
+/// Runs `scene` at the fastest pace for about 2 s of wall time, polling the status every 2 ms;
+/// returns the worst wall time by which the sink trailed a step the loop had reached, over the
+/// samples where it was also more than a camera frame behind, and the number of samples.
+fn worst_lag_while_running(scene: &Path) -> (Duration, usize) {
+    let arrivals: Arrivals = Arc::default();
+    let w = Workbench::start(
+        scene,
+        Options {
+            sinks: vec![arrivals_sink(&arrivals)],
+            run: true,
+            speed: Speed::Fastest,
+        },
+    )
+    .expect("workbench");
+    let loaded = dmp_ibvs::scene::load(scene).expect("scene");
+    let camera_steps = (loaded.rates.control_hz / loaded.rates.camera_hz).round() as i64;
+    wait(&w, "running", |s| s.steps > 10);
+    let mut samples = Vec::new();
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(2) {
+        let status = w.status();
+        if status.state == RunState::Running {
+            samples.push((Instant::now(), status.steps as i64 - 1));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    w.send(Command::Pause).expect("running");
+    wait(&w, "paused", |s| s.state == RunState::Paused);
+    // Let what was sent before the pause land; later arrivals only make the lags measured below
+    // longer, never shorter.
+    std::thread::sleep(Duration::from_millis(200));
+    let arrivals = arrivals.lock().expect("not poisoned").clone();
+    // The first arrival at or after `at` whose step reaches `step`, given that arrivals come in
+    // time order and hold ever newer steps.
+    let reached = |step: i64| arrivals.iter().find(|(_, s)| *s >= step).map(|(t, _)| *t);
+    let mut worst = Duration::ZERO;
+    for (at, step) in &samples {
+        let within_a_frame = reached(step - camera_steps).is_some_and(|t| t <= *at);
+        if within_a_frame {
+            continue;
+        }
+        let lag = reached(*step).map_or(Duration::MAX, |t| t.saturating_duration_since(*at));
+        worst = worst.max(lag);
+    }
+    (worst, samples.len())
+}
+
+fn assert_live_while_running(scene: &Path) {
+    let (worst, samples) = worst_lag_while_running(scene);
+    println!(
+        "{}: over {samples} samples the sink trailed the loop by at most {:.1} ms beyond a camera frame",
+        scene.display(),
+        worst.as_secs_f64() * 1e3
+    );
+    assert!(samples > 100, "{samples} samples");
+    assert!(
+        worst.as_secs_f64() <= SLACK * WALL_BOUND.as_secs_f64(),
+        "{}: the sink trailed the loop by {worst:?}, more than {SLACK} × {WALL_BOUND:?}",
+        scene.display()
+    );
+}
+
+#[test]
+fn while_time_runs_the_viewer_is_within_the_bound_with_rendered_features() {
+    assert_live_while_running(Path::new("scenes/exp1.toml"));
+}
+
+#[test]
+fn while_time_runs_the_viewer_is_within_the_bound_with_projected_features() {
+    let dir = tempfile::tempdir().expect("scratch");
+    let scenes = std::fs::canonicalize("scenes").expect("scenes");
+    let text = std::fs::read_to_string("scenes/exp1.toml")
+        .expect("scene")
+        .replace("\"../", &format!("\"{}/../", scenes.display()));
+    let file = dir.path().join("exp1_projected.toml");
+    std::fs::write(&file, format!("features = \"projected\"\n{text}")).expect("scene");
+    assert_live_while_running(&file);
 }

@@ -36,6 +36,8 @@ fn a_urdf_mesh_visual_is_drawn_from_its_file() {
          vertex 0 0.05 0\nendloop\nendfacet\nendsolid flange\n",
     )
     .expect("STL");
+    // A mesh file must exist (the URDF check refuses a missing one), but COLLADA is not drawn.
+    std::fs::write(dir.join("meshes/flange.dae"), "<COLLADA/>\n").expect("COLLADA");
     let urdf = std::fs::read_to_string("assets/ur5e.urdf").expect("the UR5e's URDF");
     let cylinder = r#"<geometry><cylinder radius="0.045" length="0.04"/></geometry><material"#;
     assert_eq!(urdf.matches(cylinder).count(), 1, "wrist 3's first visual");

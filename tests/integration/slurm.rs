@@ -1,14 +1,35 @@
 //! The shipped Slurm job array, `docs/cluster/slurm_sweep.sh`, submitted to a real one-node Slurm
 //! (Debian's slurm-wlm and munge, brought up by `tests/slurm/cluster.sh` in a network namespace
 //! that has only its loopback): its shards, merged by the dependent job its header shows, give the
-//! unsharded sweep's `runs.csv`.
+//! unsharded sweep's `runs.csv`. Without root or the packages it skips with what to install,
+//! unless `make test` (as root, where it installed them) asks for it.
 
 use crate::common::Watched;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const INSTALL: &str = "this test needs root and Debian's slurm-wlm and munge: `make test` installs them (its `slurm-deps` step)";
+const INSTALL: &str = "it needs root (its daemons run in a network namespace of their own) and Debian's slurm-wlm, munge and iproute2: run `make test` as root, whose `slurm-deps` step installs them";
+
+/// Set to 1 by `make test` run as root, which installs what the test needs: then a missing
+/// piece fails the test instead of skipping it.
+const REQUIRED: &str = "DMP_IBVS_SLURM_REQUIRED";
+
+/// Why this machine cannot run the cluster, if it cannot.
+fn unavailable() -> Option<String> {
+    let uid = Command::new("id").arg("-u").output().expect("id -u");
+    if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
+        return Some("not running as root".into());
+    }
+    let missing = Command::new("sh")
+        .args(["-c", "for t in munged slurmctld slurmd sbatch sinfo ip; do command -v $t >/dev/null || echo $t; done"])
+        .output()
+        .expect("sh");
+    let missing = String::from_utf8_lossy(&missing.stdout)
+        .trim()
+        .replace('\n', ", ");
+    (!missing.is_empty()).then(|| format!("{missing} not found"))
+}
 
 /// The cluster of `tests/slurm/cluster.sh start DIR`; dropping it runs `stop DIR` (jobs cancelled,
 /// exactly the daemons it started stopped), also when the test fails.
@@ -20,20 +41,6 @@ struct Cluster {
 
 impl Cluster {
     fn start(dir: &Path) -> Self {
-        let root = Command::new("id").arg("-u").output().expect("id -u");
-        assert_eq!(
-            String::from_utf8_lossy(&root.stdout).trim(),
-            "0",
-            "not root: {INSTALL}"
-        );
-        let missing = Command::new("sh")
-            .args(["-c", "for t in munged slurmctld slurmd sbatch sinfo; do command -v $t >/dev/null || echo $t; done"])
-            .output()
-            .expect("sh");
-        let missing = String::from_utf8_lossy(&missing.stdout)
-            .trim()
-            .replace('\n', ", ");
-        assert!(missing.is_empty(), "{missing} not found: {INSTALL}");
         // The guard exists before the daemons do, so that a failed start is cleaned up too.
         let cluster = Self {
             script: std::fs::canonicalize("tests/slurm/cluster.sh").expect("cluster.sh"),
@@ -115,6 +122,12 @@ fn the_shipped_job_array_on_a_one_node_slurm_merges_to_the_unsharded_sweep() {
     .expect("sweep file");
     let out = dir.join("out");
 
+    if let Some(why) = unavailable() {
+        let required = std::env::var(REQUIRED).is_ok_and(|v| v == "1");
+        assert!(!required, "{why}: {INSTALL}");
+        eprintln!("skipped: {why}; {INSTALL}");
+        return;
+    }
     let started = Instant::now();
     let mut cluster = Cluster::start(&dir.join("cluster"));
     let start_time = started.elapsed();

@@ -11,8 +11,10 @@ use dmp_ibvs::summary::Summary;
 use dmp_ibvs::telemetry::{Sinks, Telemetry};
 use dmp_ibvs::theory::{Condition, ConditionKey, Verdict};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::dmp::Weights;
 use dmp_ibvs_control::supervisor::Mode;
 use dmp_ibvs_control::theory::dmp_bound::DmpConstants;
+use nalgebra::DMatrix;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -24,18 +26,85 @@ fn condition(summary: &Summary, key: ConditionKey) -> &Condition {
         .unwrap_or_else(|| panic!("no condition {key} in {:#?}", summary.theory))
 }
 
+/// The largest V_d over (eq:Vd_soln)'s envelope measured per experiment on 2026-12-18
+/// (`cargo test --release --test integration theory::v_d -- --nocapture`); the test allows 3×.
+/// The worst is the first DMP sample, V_d(t₀)/(V_d(t₀) + ϱ̄), the same start in all three.
+const MEASURED_WORST: [(&str, f64); 3] = [("exp1", 3.5e-10), ("exp2", 3.5e-10), ("exp3", 3.5e-10)];
+
+/// (eq:Vd_soln)'s envelope computed here from the gains, ε₂, the fitted weights scaled as the
+/// controller scaled its forcing term, and Ψ̄ (whose search the crate's unit tests check):
+/// λ_d, γ̄_d (P_d's 2×2 blocks in closed form), Θ̄ (the largest singular value of each weight
+/// matrix), C, β₂, ϖ, ϱ̄ and c̲₃ as Theorem 2's proof writes them.
+struct Envelope {
+    beta_2: f64,
+    c_3: f64,
+    varrho_bar: f64,
+}
+
+impl Envelope {
+    fn new(weights: &Weights, epsilon_2: f64, psi_bar: f64, scale: &[f64]) -> Self {
+        let g = &weights.gains;
+        let (tau, e) = (g.tau, epsilon_2);
+        let lambda_d = [
+            e * g.beta_v.powi(2) / tau.powi(2),
+            4.0 * tau * g.beta_v - 1.5 * e,
+            e * g.beta_w.powi(2) / tau.powi(2),
+            4.0 * tau * g.beta_w - 1.5 * e,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+        let block_max = |a: f64| {
+            let d = tau * tau / 2.0;
+            (a + d) / 2.0 + (((a - d) / 2.0).powi(2) + (e / 4.0).powi(2)).sqrt()
+        };
+        let gamma_d_upper =
+            block_max(g.alpha_v * g.beta_v / 2.0).max(block_max(g.alpha_w * g.beta_w / 2.0));
+        let largest_singular = |rows: &[[f64; 3]], offset: usize| {
+            let m = DMatrix::from_fn(rows.len(), 3, |i, j| rows[i][j] * scale[offset + j]);
+            m.singular_values().max()
+        };
+        let theta_bar =
+            largest_singular(&weights.theta_p, 0).max(largest_singular(&weights.theta_o, 3));
+        let alpha_lower = g.alpha_zp.min(g.alpha_zo) / tau;
+        let c = (e * theta_bar * psi_bar / (2.0 * tau * tau)).max(theta_bar * psi_bar);
+        let beta_2 = lambda_d / (2.0 * gamma_d_upper);
+        let varpi = c * c / lambda_d;
+        Self {
+            beta_2,
+            c_3: beta_2.min(2.0 * alpha_lower),
+            varrho_bar: varpi / (beta_2 - 2.0 * alpha_lower).abs(),
+        }
+    }
+
+    fn at(&self, v_d_start: f64, elapsed: f64) -> f64 {
+        v_d_start * (-self.beta_2 * elapsed).exp() + self.varrho_bar * (-self.c_3 * elapsed).exp()
+    }
+}
+
 /// Replays (eq:Vd_soln) from the records alone: each DMP interval's envelope from its first
-/// sample, checked at every DMP sample. Returns the samples checked and the largest ratio.
-fn replay_vd_envelope(constants: &DmpConstants, records: &[StepRecord]) -> (usize, f64) {
+/// sample (and the forcing scale the controller took then), checked at every DMP sample.
+/// Returns the samples checked and the largest ratio.
+fn replay_vd_envelope(
+    weights: &Weights,
+    epsilon_2: f64,
+    psi_bar: f64,
+    records: &[StepRecord],
+) -> (usize, f64) {
     let (mut start, mut checked, mut worst) = (None, 0, 0.0_f64);
     for r in records {
         let (Mode::Dmp, Some(v_d)) = (r.control.mode, r.control.v_d) else {
             start = None;
             continue;
         };
-        let (t_0, v_0) = *start.get_or_insert((r.t, v_d));
-        let bound = constants.envelope(v_0, r.t - t_0);
-        worst = worst.max(v_d / bound);
+        let (t_0, v_0, envelope) = start.get_or_insert_with(|| {
+            let scale = r.control.forcing_scale;
+            (
+                r.t,
+                v_d,
+                Envelope::new(weights, epsilon_2, psi_bar, scale.as_slice()),
+            )
+        });
+        worst = worst.max(v_d / envelope.at(*v_0, r.t - *t_0));
         checked += 1;
     }
     (checked, worst)
@@ -43,28 +112,34 @@ fn replay_vd_envelope(constants: &DmpConstants, records: &[StepRecord]) -> (usiz
 
 #[test]
 fn v_d_stays_under_its_envelope_in_experiments_1_to_3_with_projected_features() {
-    for name in ["exp1", "exp2", "exp3"] {
+    for (name, measured) in MEASURED_WORST {
         let mut scene = load(name);
         scene.features = FeatureSource::Projected;
-        let constants = {
+        let (weights, epsilon_2, psi_bar) = {
             let sim = Simulation::new(scene.clone(), Controller::Switched).expect("simulation");
             let controller = sim.controller();
-            DmpConstants::new(controller.weights(), controller.params().epsilon_2)
+            let epsilon_2 = controller.params().epsilon_2;
+            let constants = DmpConstants::new(controller.weights(), epsilon_2);
+            assert!(constants.premises_hold(), "{name}: {constants:?}");
+            (controller.weights().clone(), epsilon_2, constants.psi_bar)
         };
-        assert!(constants.premises_hold(), "{name}: {constants:?}");
         let mut records = Vec::new();
         let summary = common::run_observed(scene, Controller::Switched, &mut |r| {
             records.push(r.clone())
         });
-        let (checked, worst) = replay_vd_envelope(&constants, &records);
+        let (checked, worst) = replay_vd_envelope(&weights, epsilon_2, psi_bar, &records);
+        println!("{name}: V_d at most {worst:.3e} of its envelope over {checked} DMP samples");
         assert!(checked > 100, "{name}: {checked} DMP samples");
-        assert!(worst <= 1.0, "{name}: V_d reached {worst} of its envelope");
+        assert!(
+            worst <= 3.0 * measured,
+            "{name}: V_d reached {worst} of its envelope, measured {measured}"
+        );
         let vd = condition(&summary, ConditionKey::VdSoln);
         assert_eq!(vd.verdict, Verdict::Holds, "{name}: {vd:?}");
         let reported = vd.value.expect("the ratio");
         assert!(
-            (reported - worst).abs() <= 1e-9 * worst.max(1e-300),
-            "{name}: the summary says {reported}, the replay {worst}"
+            (reported - worst).abs() <= 1e-6 * worst,
+            "{name}: the summary says {reported}, the independent replay {worst}"
         );
         // Assumption 4 holds with Θ̄ and Ψ̄ computed from the fitted weights.
         let forcing = condition(&summary, ConditionKey::Assumption4);

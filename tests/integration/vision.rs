@@ -209,16 +209,63 @@ fn poses() -> Vec<(String, Isometry3<f64>)> {
     out
 }
 
+/// The marker's corners in the camera frame of `world_from_camera`, projected by hand with the
+/// pinhole's fx, fy, cx, cy (independently of `features::project`).
+fn pixels_by_hand(pinhole: &Pinhole, world_from_camera: &Isometry3<f64>) -> Vec<Point2<f64>> {
+    marker(7)
+        .corners_in_world()
+        .iter()
+        .map(|corner| {
+            let c = world_from_camera.inverse_transform_point(corner);
+            Point2::new(
+                pinhole.fx * c.x / c.z + pinhole.cx,
+                pinhole.fy * c.y / c.z + pinhole.cy,
+            )
+        })
+        .collect()
+}
+
 #[test]
 fn the_pose_set_spans_the_fill_and_tilt_range() {
+    let p = pinhole();
     let poses = poses();
     assert!(poses.len() >= 20, "{} poses", poses.len());
-    for needle in ["fill 0.02 ", "fill 0.55 ", "tilt 50°"] {
+    let (mut fills, mut tilts) = (Vec::new(), Vec::new());
+    for (name, pose) in &poses {
+        // The fill: the projected square's area (shoelace) over the frame's.
+        let px = pixels_by_hand(&p, pose);
+        let twice_area: f64 = (0..4)
+            .map(|j| {
+                let (a, b) = (px[j], px[(j + 1) % 4]);
+                a.x * b.y - b.x * a.y
+            })
+            .sum();
+        fills.push(twice_area.abs() / 2.0 / f64::from(p.width * p.height));
+        // The tilt: the optical axis against the marker's normal (world z, pointing at the camera).
+        let axis = pose.rotation * Vector3::z();
+        tilts.push((-axis.z).clamp(-1.0, 1.0).acos().to_degrees());
         assert!(
-            poses.iter().any(|(name, _)| name.contains(needle)),
-            "no pose with {needle}"
+            px.iter().all(|q| q.x >= 5.0 && q.y >= 5.0),
+            "{name}: {px:?}"
         );
     }
+    let range = |v: &[f64]| {
+        (
+            v.iter().copied().fold(f64::INFINITY, f64::min),
+            v.iter().copied().fold(0.0, f64::max),
+        )
+    };
+    let (fill_low, fill_high) = range(&fills);
+    let (tilt_low, tilt_high) = range(&tilts);
+    println!("fill {fill_low:.3}–{fill_high:.3}, tilt {tilt_low:.2}°–{tilt_high:.2}°");
+    assert!(
+        fill_low <= 0.025 && fill_high >= 0.45,
+        "fill {fill_low}–{fill_high}"
+    );
+    assert!(
+        tilt_low <= 0.01 && (tilt_high - 50.0).abs() <= 0.01,
+        "tilt {tilt_low}–{tilt_high}"
+    );
 }
 
 #[test]
@@ -294,15 +341,24 @@ fn a_marker_with_another_id_is_ignored() {
 
 #[test]
 fn projected_corners_are_where_the_pinhole_puts_them() {
-    // Sanity of the reference itself: the marker centre head-on projects to the principal point.
-    let pinhole = pinhole();
-    let pose = camera(0.4, 0.0, 0.0, 0.0);
-    let m = project(&pinhole, &pose.inverse(), &marker(7).corners_in_world());
-    let centre = m
-        .pixels
-        .iter()
-        .fold(Point2::origin(), |acc: Point2<f64>, p| acc + p.coords / 4.0);
-    assert!((centre - Point2::new(pinhole.cx, pinhole.cy)).norm() < 1e-9);
+    // The reference itself, against the pinhole by hand, with fx ≠ fy and an oblique pose.
+    let mut pinhole = pinhole();
+    (pinhole.fx, pinhole.fy, pinhole.cx, pinhole.cy) = (407.1, 351.3, 330.2, 198.7);
+    for pose in [camera(0.4, 0.6, 1.1, 0.3), camera(0.3, 0.0, 0.0, 0.0)] {
+        let m = project(&pinhole, &pose.inverse(), &marker(7).corners_in_world());
+        for (j, (got, want)) in m
+            .pixels
+            .iter()
+            .zip(pixels_by_hand(&pinhole, &pose))
+            .enumerate()
+        {
+            assert!(
+                (got - want).norm() < 1e-9,
+                "corner {j}: {got} against {want}"
+            );
+            assert_eq!(m.status[j], CornerStatus::Visible);
+        }
+    }
 }
 
 /// OpenCV's three corner refinements over the pose set: every pose detected and trusted, and

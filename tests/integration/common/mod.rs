@@ -115,6 +115,26 @@ pub fn rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize>
     rows
 }
 
+/// How many rows each entity of a recording holds on the `step` timeline (its static rows, a
+/// series' names or a camera's intrinsics, not counted).
+pub fn step_rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let mut rows = std::collections::BTreeMap::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            if chunk.timelines().contains_key(&"step".into()) {
+                let path = chunk.entity_path().to_string();
+                *rows
+                    .entry(path.trim_start_matches('/').to_owned())
+                    .or_default() += chunk.num_rows();
+            }
+        }
+    }
+    rows
+}
+
 /// Every entity path a recording holds, and every `entity:component` pair.
 pub fn entity_paths(
     file: &Path,
