@@ -34,8 +34,9 @@ pub enum Delivery {
     #[default]
     Batched,
     /// A viewer watches (the window, `--spawn`, `--connect`, `--serve-web`): the columns go out
-    /// at every camera frame (rendered or projected: a step with a measurement), but not more often than a viewer draws ([`VIEWER_FRAME`]), and at
-    /// least every [`LIVE_PERIOD`] of wall time; the SDK's batcher ticks every 8 ms, and
+    /// at every camera frame (rendered or projected: a step with a measurement), but not more
+    /// often than a viewer draws ([`VIEWER_FRAME`]), and at least every [`LIVE_PERIOD`] of wall
+    /// time; the SDK's batcher ticks every 8 ms, and
     /// [`Telemetry::send_now`] sends everything at once.
     Live,
 }

@@ -90,7 +90,9 @@ pub fn twist(twist: &Vector6<f64>, step: u64, t: f64) -> Result<(), Tripped> {
     }
 }
 
-/// The simulated time after the step's physics.
+/// The simulated time after the step's physics. A validated scene takes at least one physics
+/// step per control step, so this guards the loop's end (a run's steps are counted by its time)
+/// against a world whose clock stopped, rather than anything a scene can write today.
 pub fn time(before: f64, after: f64, step: u64) -> Result<(), Tripped> {
     match after > before {
         true => Ok(()),

@@ -17,6 +17,10 @@ pub const MAX_OFFSET: f64 = 1e3;
 /// matters, and beyond this the f32 physics keeps it to worse than 1e-4 rad.
 pub const MAX_ANGLE: f64 = 1e3;
 
+/// The largest magnitude any number may have: the physics runs in f32, and a mass or an inertia
+/// of 1e300 passes every other check to become infinite there.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
 /// The shortest joint axis that is normalised rather than refused.
 pub const MIN_AXIS: f64 = 1e-3;
 
@@ -96,9 +100,15 @@ pub fn check(robot: &mut Robot, text: &str, dir: &Path) -> Result<(), Defect> {
     check_tree(robot).map_err(|(element, problem)| defect(element, 1, problem))
 }
 
+/// Every value finite and within ±[`MAX_MAGNITUDE`].
 fn finite(what: &str, values: &[f64]) -> Result<(), String> {
-    match values.iter().find(|v| !v.is_finite()) {
-        Some(v) => Err(format!("{what} has the non-finite value {v}")),
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        return Err(format!("{what} has the non-finite value {v}"));
+    }
+    match values.iter().find(|v| v.abs() > MAX_MAGNITUDE) {
+        Some(v) => Err(format!(
+            "{what} has {v:e}, beyond ±{MAX_MAGNITUDE:e} (the physics runs in f32)"
+        )),
         None => Ok(()),
     }
 }

@@ -98,7 +98,9 @@ pub struct Monitor {
     base_dmp: DmpConstants,
     /// The constants of the DMP interval running, whose forcing term is scaled by `dmp_scale`.
     dmp: DmpConstants,
+    /// The forcing scale `dmp` was computed for.
     dmp_scale: Vector6<f64>,
+    /// ε₂ of P_d, for the rescaled constants.
     epsilon_2: f64,
     p_d: SMatrix<f64, 12, 12>,
     ibvs_theory: IbvsTheory,

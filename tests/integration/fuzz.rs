@@ -5,8 +5,9 @@
 //! (≥ 1) or a key; what it accepts holds no NaN or infinity where the loop would read it (a
 //! scene builds a simulation whose first steps are finite, a demonstration fits to finite
 //! weights, a URDF is refused with its element or runs its first steps finite, or is ended by
-//! the watchdog, within a minute). Deterministic (seeded); `SHORT_CASES` per parser in `make test`, `LONG_CASES` with
-//! `cargo test --release --test integration fuzz -- --ignored`.
+//! the watchdog, within a minute). Deterministic (seeded); `SHORT_CASES` per parser (and
+//! `URDF_CASES` URDFs) in `make test`, `LONG_CASES` with `cargo test --release --test
+//! integration fuzz -- --ignored`.
 
 use dmp_ibvs::closed_loop::Simulation;
 use dmp_ibvs::{scene, sweep};
@@ -427,6 +428,10 @@ fn fuzz_urdfs(cases: usize) {
         std::fs::remove_file(&file).ok();
     }
     eprintln!("URDFs: {cases} cases, {accepted} accepted and run");
+    assert!(
+        accepted * 10 >= cases,
+        "only {accepted} of {cases} URDFs ran: the run path is hardly exercised"
+    );
 }
 
 #[test]

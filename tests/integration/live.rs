@@ -224,8 +224,7 @@ fn worst_lag_while_running(scene: &Path) -> (Duration, usize) {
     // longer, never shorter.
     std::thread::sleep(Duration::from_millis(200));
     let arrivals = arrivals.lock().expect("not poisoned").clone();
-    // The first arrival at or after `at` whose step reaches `step`, given that arrivals come in
-    // time order and hold ever newer steps.
+    // When the sink first held `step` or a newer one (arrivals come in time order).
     let reached = |step: i64| arrivals.iter().find(|(_, s)| *s >= step).map(|(t, _)| *t);
     let mut worst = Duration::ZERO;
     for (at, step) in &samples {

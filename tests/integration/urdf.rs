@@ -80,7 +80,19 @@ fn the_issues_poisoned_urdfs_are_refused_with_their_element() {
         },
         "joint `shoulder_lift_joint`",
         lift,
-        "rpy has 1e300 rad, beyond ±1000 rad",
+        "the <origin> rpy has 1e300, beyond ±1e9 (the physics runs in f32)",
+    );
+    assert_refused(
+        |u| {
+            u.replacen(
+                "<origin xyz=\"0 0 0.1625\" rpy=\"1.5707963267948966 0 0\"/>",
+                "<origin xyz=\"0 0 0.1625\" rpy=\"1e5 0 0\"/>",
+                1,
+            )
+        },
+        "joint `shoulder_lift_joint`",
+        lift,
+        "rpy has 1e5 rad, beyond ±1000 rad",
     );
     assert_refused(
         |u| u.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1),
@@ -106,6 +118,12 @@ fn the_issues_poisoned_urdfs_are_refused_with_their_element() {
 #[test]
 fn unphysical_inertia_a_missing_mesh_and_a_broken_tree_are_refused() {
     let shoulder = line_with("<link name=\"shoulder_link\"");
+    assert_refused(
+        |u| u.replacen("<mass value=\"3.761\"/>", "<mass value=\"1e300\"/>", 1),
+        "link `shoulder_link`",
+        shoulder,
+        "the mass has 1e300, beyond ±1e9 (the physics runs in f32)",
+    );
     // Principal moments 0.007, 0.0066, 0.0065 → izz = 0.02 exceeds ixx + iyy.
     assert_refused(
         |u| u.replacen("izz=\"0.00648091\"", "izz=\"0.02\"", 1),

@@ -186,8 +186,14 @@ const START_FLOOR: f64 = 1e-6;
 
 impl Weights {
     /// The per-component scale of the forcing term for a DMP started at pose error `e_p`:
-    /// `e_p / start`, clamped to [−1, 1] so that a start farther than the demonstration's does
-    /// not amplify it, and 0 where the demonstration's start is 0.
+    /// `e_p / start`, and 0 where the demonstration's start is 0 ([`START_FLOOR`]). Position
+    /// components are clamped to [−1, 1]: beyond the demonstration's start the spring alone
+    /// brings the camera in. Orientation components are not clamped, by measurement: the paper's
+    /// orientation spring is too slow to converge in a run without the forcing term, and the
+    /// UR5e's (generated, noise-free) demonstration starts at rx = 4.2e-6 rad, so its rx and ry
+    /// scales reach ~1e4; clamped to ±1, or capped at ±10 with the floor at 1e-3 of ‖θu‖, the
+    /// UR5e's seed-2 sweep fell to 22 of 24 (`docs/paper.md`). A recorded demonstration whose start
+    /// component is noise would have that noise amplified as much.
     pub fn scale_for(&self, e_p: &Vector6<f64>) -> Vector6<f64> {
         Vector6::from_fn(|k, _| {
             let start = self.start[k];

@@ -100,31 +100,27 @@ pub fn run_trusting(scene: Scene, controller: Controller) -> Summary {
 
 /// Every entity path of a recording (without the leading `/`) and how many rows it holds.
 pub fn rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
-    let mut rows = std::collections::BTreeMap::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            let path = chunk.entity_path().to_string();
-            *rows
-                .entry(path.trim_start_matches('/').to_owned())
-                .or_default() += chunk.num_rows();
-        }
-    }
-    rows
+    rows_where(file, |_| true)
 }
 
 /// How many rows each entity of a recording holds on the `step` timeline (its static rows, a
 /// series' names or a camera's intrinsics, not counted).
 pub fn step_rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, usize> {
+    rows_where(file, |chunk| chunk.timelines().contains_key(&"step".into()))
+}
+
+/// The rows per entity of the chunks that `keep` keeps.
+fn rows_where(
+    file: &Path,
+    keep: impl Fn(&rerun::log::Chunk) -> bool,
+) -> std::collections::BTreeMap<String, usize> {
     use rerun::external::re_log_encoding::DecoderApp;
     let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let mut rows = std::collections::BTreeMap::new();
     for message in DecoderApp::decode_lazy(reader) {
         if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
             let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            if chunk.timelines().contains_key(&"step".into()) {
+            if keep(&chunk) {
                 let path = chunk.entity_path().to_string();
                 *rows
                     .entry(path.trim_start_matches('/').to_owned())
