@@ -16,7 +16,7 @@ pub enum Ending {
     /// The run could not be set up (a start outside the joint limits, a demonstration that
     /// cannot be generated or fitted): not a controller outcome.
     SetUpFailed(SetupFailure),
-    /// The run failed while it ran (the renderer or the detector).
+    /// The run failed while it ran (the renderer or the detector, or the watchdog ended it).
     Failed,
 }
 
