@@ -104,7 +104,7 @@ pub fn read(robot: &RobotSpec) -> Result<Chain, ChainError> {
         defect,
     })?;
     let camera_link = camera_link(&description, robot.camera_link.as_deref(), &file)?;
-    let on_chain = chain_to(&description, &camera_link, &file)?;
+    let on_chain = chain_to(&description, &camera_link);
     let movable: Vec<&urdf_rs::Joint> = on_chain
         .iter()
         .copied()
@@ -196,31 +196,17 @@ fn camera_link(description: &Robot, named: Option<&str>, file: &str) -> Result<S
     }
 }
 
-/// The joints from the root link to `link`, root first.
-fn chain_to<'a>(
-    description: &'a Robot,
-    link: &str,
-    file: &str,
-) -> Result<Vec<&'a urdf_rs::Joint>, ChainError> {
+/// The joints from the root link to `link`, root first. The walk ends at the root because
+/// `urdf_check` made the links one tree (no cycle, one parent per link).
+fn chain_to<'a>(description: &'a Robot, link: &str) -> Vec<&'a urdf_rs::Joint> {
     let mut chain = Vec::new();
     let mut child = link;
-    // At most one step per joint: a cycle in a malformed URDF ends the walk.
-    for _ in 0..=description.joints.len() {
-        match description.joints.iter().find(|j| j.child.link == child) {
-            Some(joint) => {
-                chain.push(joint);
-                child = &joint.parent.link;
-            }
-            None => {
-                chain.reverse();
-                return Ok(chain);
-            }
-        }
+    while let Some(joint) = description.joints.iter().find(|j| j.child.link == child) {
+        chain.push(joint);
+        child = &joint.parent.link;
     }
-    Err(ChainError::Urdf {
-        file: file.to_owned(),
-        message: format!("the joints above `{link}` form a cycle"),
-    })
+    chain.reverse();
+    chain
 }
 
 /// `robot.joints` resolved against the chain's movable joints: each on the chain, in order.

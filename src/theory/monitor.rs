@@ -94,8 +94,6 @@ impl Worst {
 pub struct Monitor {
     weights: Weights,
     dmp_gain: DmpGainCheck,
-    /// The constants of the fitted DMP.
-    base_dmp: DmpConstants,
     /// The constants of the DMP interval running, whose forcing term is scaled by `dmp_scale`.
     dmp: DmpConstants,
     /// The forcing scale `dmp` was computed for.
@@ -131,7 +129,6 @@ impl Monitor {
         Self {
             weights: weights.clone(),
             dmp_gain: DmpGainCheck::new(&weights.gains, epsilon_2),
-            base_dmp: dmp.clone(),
             dmp,
             dmp_scale: Vector6::repeat(1.0),
             epsilon_2,
@@ -281,7 +278,7 @@ impl Monitor {
         if self.dmp_start.is_none() && r.control.forcing_scale != self.dmp_scale {
             self.dmp_scale = r.control.forcing_scale;
             self.dmp = self
-                .base_dmp
+                .dmp
                 .scaled(&self.weights, &self.dmp_scale, self.epsilon_2);
         }
         let start = *self.dmp_start.get_or_insert(Start { t: r.t, v: v_d });

@@ -30,29 +30,36 @@ fn last_translation(chunk: &Chunk) -> Option<[f32; 3]> {
     Some([values.value(0), values.value(1), values.value(2)])
 }
 
+/// The chunks of `messages` on the `step` timeline, each with the newest step it holds.
+fn step_chunks(messages: &[LogMsg]) -> impl Iterator<Item = (Chunk, i64)> + '_ {
+    messages.iter().filter_map(|message| {
+        let LogMsg::ArrowMsg(_, arrow) = message else {
+            return None;
+        };
+        let chunk = Chunk::from_arrow_msg(arrow).ok()?;
+        let step = chunk
+            .timelines()
+            .get(&"step".into())?
+            .time_range()
+            .max()
+            .as_i64();
+        Some((chunk, step))
+    })
+}
+
 fn watching_sink(newest: &Newest, marker: &MarkerAt) -> Arc<dyn rerun::sink::LogSink> {
     let newest = Arc::clone(newest);
     let marker = Arc::clone(marker);
     Arc::new(rerun::sink::CallbackSink::new(
         move |messages: &[LogMsg]| {
             let mut newest = newest.lock().expect("not poisoned");
-            for message in messages {
-                let LogMsg::ArrowMsg(_, arrow) = message else {
-                    continue;
-                };
-                let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
-                    continue;
-                };
-                let Some(steps) = chunk.timelines().get(&"step".into()) else {
-                    continue;
-                };
+            for (chunk, step) in step_chunks(messages) {
                 let path = chunk.entity_path().to_string();
                 if path == "/world/marker"
                     && let Some(at) = last_translation(&chunk)
                 {
                     *marker.lock().expect("not poisoned") = Some(at);
                 }
-                let step = steps.time_range().max().as_i64();
                 let entry = newest
                     .entry(path.trim_start_matches('/').to_owned())
                     .or_insert(step);
@@ -166,18 +173,9 @@ fn arrivals_sink(arrivals: &Arrivals) -> Arc<dyn rerun::sink::LogSink> {
         move |messages: &[LogMsg]| {
             let now = Instant::now();
             let mut arrivals = arrivals.lock().expect("not poisoned");
-            for message in messages {
-                let LogMsg::ArrowMsg(_, arrow) = message else {
-                    continue;
-                };
-                let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
-                    continue;
-                };
-                if chunk.entity_path().to_string() != "/signals/e_p" {
-                    continue;
-                }
-                if let Some(steps) = chunk.timelines().get(&"step".into()) {
-                    arrivals.push((now, steps.time_range().max().as_i64()));
+            for (chunk, step) in step_chunks(messages) {
+                if chunk.entity_path().to_string() == "/signals/e_p" {
+                    arrivals.push((now, step));
                 }
             }
         },
