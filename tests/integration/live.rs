@@ -185,15 +185,17 @@ fn arrivals_sink(arrivals: &Arrivals) -> Arc<dyn rerun::sink::LogSink> {
 /// The bound of `docs/telemetry.md`: one viewer frame plus the SDK's batcher tick of wall time.
 const WALL_BOUND: Duration = Duration::from_micros(16_667 + 8_000);
 
-/// How far over [`WALL_BOUND`] a sample may be on a loaded machine (the test's poller, the loop,
-/// the batcher and the other tests share 2 cores): 1.5×, below the 50 ms + 8 ms that projected
-/// features had when only a rendered frame triggered a send.
-const SLACK: f64 = 1.5;
+/// The share of samples that must be within [`WALL_BOUND`]. The bound is a wall time on a
+/// machine whose 2 cores the test's poller, the loop, the batcher and the other tests share, so
+/// a descheduled thread puts some samples over it: 89-99 % were within it with both cores also
+/// busy in two spin loops, 96-100 % idle; a send that waits for a rendered frame (as projected
+/// features once did: every 50 ms) leaves only 64-65 % within it.
+const WITHIN_SHARE: f64 = 0.8;
 
 /// Runs `scene` at the fastest pace for about 2 s of wall time, polling the status every 2 ms;
-/// returns the worst wall time by which the sink trailed a step the loop had reached, over the
-/// samples where it was also more than a camera frame behind, and the number of samples.
-fn worst_lag_while_running(scene: &Path) -> (Duration, usize) {
+/// returns, per sample, the wall time by which the sink trailed the step the loop had reached,
+/// or zero where the sink already held a step within a camera frame of it.
+fn lags_while_running(scene: &Path) -> Vec<Duration> {
     let arrivals: Arrivals = Arc::default();
     let w = Workbench::start(
         scene,
@@ -224,30 +226,39 @@ fn worst_lag_while_running(scene: &Path) -> (Duration, usize) {
     let arrivals = arrivals.lock().expect("not poisoned").clone();
     // When the sink first held `step` or a newer one (arrivals come in time order).
     let reached = |step: i64| arrivals.iter().find(|(_, s)| *s >= step).map(|(t, _)| *t);
-    let mut worst = Duration::ZERO;
-    for (at, step) in &samples {
-        let within_a_frame = reached(step - camera_steps).is_some_and(|t| t <= *at);
-        if within_a_frame {
-            continue;
-        }
-        let lag = reached(*step).map_or(Duration::MAX, |t| t.saturating_duration_since(*at));
-        worst = worst.max(lag);
-    }
-    (worst, samples.len())
+    samples
+        .iter()
+        .map(|(at, step)| {
+            if reached(step - camera_steps).is_some_and(|t| t <= *at) {
+                Duration::ZERO
+            } else {
+                reached(*step).map_or(Duration::MAX, |t| t.saturating_duration_since(*at))
+            }
+        })
+        .collect()
 }
 
 fn assert_live_while_running(scene: &Path) {
-    let (worst, samples) = worst_lag_while_running(scene);
+    let mut lags = lags_while_running(scene);
+    lags.sort();
+    let ms = |q: f64| lags[((lags.len() - 1) as f64 * q) as usize].as_secs_f64() * 1e3;
     println!(
-        "{}: over {samples} samples the sink trailed the loop by at most {:.1} ms beyond a camera frame",
+        "{}: over {} samples the sink trailed the loop beyond a camera frame by \
+         median {:.1} ms, 90th percentile {:.1} ms, at most {:.1} ms",
         scene.display(),
-        worst.as_secs_f64() * 1e3
+        lags.len(),
+        ms(0.5),
+        ms(0.9),
+        ms(1.0)
     );
-    assert!(samples > 100, "{samples} samples");
+    assert!(lags.len() > 100, "{} samples", lags.len());
+    let within = lags.iter().filter(|l| **l <= WALL_BOUND).count() as f64 / lags.len() as f64;
     assert!(
-        worst.as_secs_f64() <= SLACK * WALL_BOUND.as_secs_f64(),
-        "{}: the sink trailed the loop by {worst:?}, more than {SLACK} × {WALL_BOUND:?}",
-        scene.display()
+        within >= WITHIN_SHARE,
+        "{}: only {:.0} % of samples within {WALL_BOUND:?} of the loop (at least {:.0} % must be)",
+        scene.display(),
+        within * 100.0,
+        WITHIN_SHARE * 100.0
     );
 }
 
