@@ -3,6 +3,7 @@
 //! (eq:IBVS_gain_cond) and (eq:IBVS_error_bound) ([`ibvs_bound`]), and the switched system's μ,
 //! the average dwell time over every window and (eq:Switched-bound) ([`switched`]).
 
+pub mod corrected;
 pub mod dmp_bound;
 pub mod ibvs_bound;
 pub mod switched;
