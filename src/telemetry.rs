@@ -165,6 +165,16 @@ fn buffer_theory(c: &mut columns::Columns, s: &crate::theory::Sample, t: f64, st
         ("signals/theory/lambda_v", s.lambda_v),
         ("signals/theory/mu", s.mu),
         ("signals/theory/mu_bound", s.mu.map(|_| s.mu_bound)),
+        ("signals/theory/V_c", s.corrected.v_c),
+        ("signals/theory/log10_V_c", s.corrected.v_c.map(log10)),
+        ("signals/theory/V_c_bound", s.corrected.v_c_bound),
+        (
+            "signals/theory/log10_V_c_bound",
+            s.corrected.v_c_bound.map(log10),
+        ),
+        ("signals/theory/V_c_dot", s.corrected.v_c_dot),
+        ("signals/theory/V_c_dot_bound", s.corrected.v_c_dot_bound),
+        ("signals/theory/lambda_c", s.corrected.lambda_c),
     ];
     for (path, value) in optional {
         if let Some(value) = value {

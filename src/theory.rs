@@ -4,13 +4,14 @@
 //! quantities, with the bounds of the control crate ([`dmp_ibvs_control::theory`]): the DMP's
 //! constants and the envelope of (eq:Vd_soln) from each DMP interval's start; χ = ė_i − ė̂_i,
 //! λ_v along the run and the envelope of (eq:IBVS_error_bound) when its premise holds; μ as
-//! measured, the average dwell time over every window and (eq:Switched-bound).
+//! measured, the average dwell time over every window and (eq:Switched-bound); and beside them
+//! the corrected Theorem 1 (`docs/theorem1.md`) carried through Theorem 3.
 //! [`Monitor::conditions`] says which held, which failed and which had a false premise, each
 //! with its number.
 
 mod monitor;
 
-pub use monitor::{Monitor, Sample};
+pub use monitor::{CorrectedValues, Monitor, Sample};
 
 use std::fmt;
 
@@ -87,6 +88,45 @@ pub enum ConditionKey {
     DecayRates,
     /// (eq:Switched-bound).
     SwitchedBound,
+    /// (eq:time_cond) with the paper's μ = κ̄/κ̲.
+    TimeCondKappa,
+    /// (eq:Condition2), with δ₁ and δ₂ as the run defines them.
+    #[strum(serialize = "condition_2")]
+    #[serde(rename = "condition_2")]
+    Condition2,
+    /// Theorem 1's ultimate bound on ‖x‖.
+    #[strum(serialize = "theorem_1_ultimate_bound")]
+    #[serde(rename = "theorem_1_ultimate_bound")]
+    Theorem1UltimateBound,
+    /// The region where (eq:Vp_dot_ub2) is valid.
+    #[strum(serialize = "vp_dot_ub2_region")]
+    #[serde(rename = "vp_dot_ub2_region")]
+    VpDotUb2Region,
+    /// The corrected gain condition (eq:Vc_gain_cond): λ_c > 0 (`docs/theorem1.md`).
+    CorrectedGainCond,
+    /// (eq:Vc_dot_ub): V̇_c measured under its bound at every IBVS sample.
+    CorrectedDerivative,
+    /// (eq:Vc_error_bound): V_c under its envelope.
+    CorrectedErrorBound,
+    /// The corrected Theorem 1's ultimate bound on ‖x‖.
+    CorrectedUltimateBound,
+    /// The corrected Theorem 1 on the run's tail: λ_c > 0 over the region the run stays in
+    /// from some time on, and V_c under that region's envelope.
+    CorrectedTail,
+    /// (eq:Multiple_Lyapunov_Functions) between V_c and V_d, measured.
+    CorrectedMultipleLyapunov,
+    /// (eq:time_cond) with the corrected constants and μ measured between V_c and V_d.
+    CorrectedTimeCond,
+    /// (eq:time_cond) with the corrected constants and μ = κ̄/κ̲.
+    CorrectedTimeCondKappa,
+    /// Theorem 3's decay rates with β_c: 0 < ε < β̲ ≤ min{β_c, c̲₃}.
+    CorrectedDecayRates,
+    /// (eq:Condition2) with the corrected κ̄, κ̲ and η_c.
+    #[strum(serialize = "corrected_condition_2")]
+    #[serde(rename = "corrected_condition_2")]
+    CorrectedCondition2,
+    /// (eq:Switched-bound) with the corrected constants.
+    CorrectedSwitchedBound,
 }
 
 impl ConditionKey {
@@ -110,9 +150,26 @@ impl ConditionKey {
             ConditionKey::IbvsErrorBound => "eq:IBVS_error_bound",
             ConditionKey::MultipleLyapunov => "eq:Multiple_Lyapunov_Functions",
             ConditionKey::DwellTimeCondition => "eq:Dwell_time_condition",
-            ConditionKey::TimeCond => "eq:time_cond",
+            ConditionKey::TimeCond => "eq:time_cond (μ measured)",
             ConditionKey::DecayRates => "Theorem 3: 0 < ε < β̲ ≤ min{β₁/γ̄_v, c̲₃}",
             ConditionKey::SwitchedBound => "eq:Switched-bound",
+            ConditionKey::TimeCondKappa => "eq:time_cond (μ = κ̄/κ̲)",
+            ConditionKey::Condition2 => "eq:Condition2",
+            ConditionKey::Theorem1UltimateBound => "Theorem 1: ultimate bound",
+            ConditionKey::VpDotUb2Region => "eq:Vp_dot_ub2: its region",
+            ConditionKey::CorrectedGainCond => "corrected eq:Vc_gain_cond: λ_c",
+            ConditionKey::CorrectedDerivative => "corrected eq:Vc_dot_ub: V̇_c",
+            ConditionKey::CorrectedErrorBound => "corrected eq:Vc_error_bound",
+            ConditionKey::CorrectedUltimateBound => "corrected Theorem 1: ultimate bound",
+            ConditionKey::CorrectedTail => "corrected Theorem 1 on the run's tail",
+            ConditionKey::CorrectedMultipleLyapunov => {
+                "corrected eq:Multiple_Lyapunov_Functions (V_c, V_d)"
+            }
+            ConditionKey::CorrectedTimeCond => "corrected eq:time_cond (μ measured)",
+            ConditionKey::CorrectedTimeCondKappa => "corrected eq:time_cond (μ = κ̄/κ̲)",
+            ConditionKey::CorrectedDecayRates => "corrected Theorem 3: 0 < ε < β̲ ≤ min{β_c, c̲₃}",
+            ConditionKey::CorrectedCondition2 => "corrected eq:Condition2",
+            ConditionKey::CorrectedSwitchedBound => "corrected eq:Switched-bound",
         }
     }
 
@@ -125,6 +182,13 @@ impl ConditionKey {
                 | ConditionKey::TimeCond
                 | ConditionKey::DecayRates
                 | ConditionKey::SwitchedBound
+                | ConditionKey::TimeCondKappa
+                | ConditionKey::Condition2
+                | ConditionKey::CorrectedTimeCond
+                | ConditionKey::CorrectedTimeCondKappa
+                | ConditionKey::CorrectedDecayRates
+                | ConditionKey::CorrectedCondition2
+                | ConditionKey::CorrectedSwitchedBound
         )
     }
 }

@@ -90,12 +90,14 @@ pub fn default_blueprint() -> Blueprint {
         series("(b) pose error e_p", &["signals/e_p"]),
         series("(c) image error e_i", &["signals/e_i"]),
         series(
-            "(d) Lyapunov log10 V_d, log10 V_v, their envelopes; ◆ switches",
+            "(d) Lyapunov log10 V_d, log10 V_v, their envelopes, the corrected log10 V_c; ◆ switches",
             &[
                 "signals/log10_V_d",
                 "signals/log10_V_v",
                 "signals/theory/log10_V_d_bound",
                 "signals/theory/log10_V_v_bound",
+                "signals/theory/log10_V_c",
+                "signals/theory/log10_V_c_bound",
                 "signals/log10_V_switch",
             ],
         ),
@@ -143,13 +145,26 @@ pub fn default_blueprint() -> Blueprint {
             "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
             &["signals/theory/forcing", "signals/theory/lambda_v"],
         ),
+        series(
+            "corrected Theorem 1: V_c, its envelope, λ_c",
+            &[
+                "signals/theory/V_c",
+                "signals/theory/V_c_bound",
+                "signals/theory/lambda_c",
+            ],
+        ),
         series("panel actions", &["signals/ui/**"]),
     ]);
     let chi = series(
         "χ = ė_i − ė̂_i and χ̄ (Assumption 1)",
         &["signals/theory/chi", "signals/theory/chi_bar"],
     );
-    let bottom = Horizontal::new([more.into(), chi]).with_column_shares([0.62, 0.38]);
+    let derivative = series(
+        "corrected Theorem 1: V̇_c measured and its bound (eq:Vc_dot_ub)",
+        &["signals/theory/V_c_dot", "signals/theory/V_c_dot_bound"],
+    );
+    let right = Vertical::new([chi, derivative]);
+    let bottom = Horizontal::new([more.into(), right.into()]).with_column_shares([0.62, 0.38]);
     let plots = Vertical::new([figures.into(), lane.into(), bottom.into()])
         .with_row_shares([0.58, 0.17, 0.25]);
     Blueprint::new(Horizontal::new([plots.into(), scene.into()]).with_column_shares([0.62, 0.38]))

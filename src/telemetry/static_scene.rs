@@ -165,7 +165,8 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
 /// Names and colours of the theory's series: each bound in a paler shade of its value.
 fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
     let bound: [u8; 3] = [170, 170, 170];
-    let lines: [(&str, &str, [u8; 3]); 13] = [
+    let corrected: [u8; 3] = [90, 210, 200];
+    let lines: [(&str, &str, [u8; 3]); 20] = [
         ("signals/theory/V_d", "V_d(x)", [80, 160, 255]),
         ("signals/theory/V_v", "V_v(x) of the true ρ", [255, 140, 60]),
         (
@@ -199,6 +200,41 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
         ("signals/theory/mu_bound", "Algorithm 1's μ", bound),
         ("signals/theory/N_sigma", "N_σ(t, 0)", [120, 220, 120]),
         ("signals/theory/N_sigma_bound", "N_0 + t/τ_a", bound),
+        (
+            "signals/theory/V_c",
+            "V_c(x), corrected Theorem 1",
+            corrected,
+        ),
+        (
+            "signals/theory/log10_V_c",
+            "log10 V_c (corrected)",
+            corrected,
+        ),
+        (
+            "signals/theory/V_c_bound",
+            "V_c envelope (eq:Vc_error_bound)",
+            bound,
+        ),
+        (
+            "signals/theory/log10_V_c_bound",
+            "log10 V_c envelope (eq:Vc_error_bound)",
+            bound,
+        ),
+        (
+            "signals/theory/V_c_dot",
+            "V̇_c measured over a control step",
+            corrected,
+        ),
+        (
+            "signals/theory/V_c_dot_bound",
+            "its bound (eq:Vc_dot_ub)",
+            bound,
+        ),
+        (
+            "signals/theory/lambda_c",
+            "λ_c (eq:Vc_gain_cond)",
+            corrected,
+        ),
     ];
     for (path, name, color) in lines {
         rec.log_static(

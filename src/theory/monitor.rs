@@ -13,6 +13,11 @@ use dmp_ibvs_control::theory::switched::{DwellTime, MeasuredMu};
 use nalgebra::{SMatrix, Vector6};
 
 mod conditions;
+mod corrected;
+mod corrected_conditions;
+
+pub use corrected::CorrectedValues;
+use corrected::{CorrectedCheck, Found};
 
 /// A measured value is over its bound when it exceeds it by more than this fraction (the
 /// arithmetic of the bound itself).
@@ -45,6 +50,8 @@ pub struct Sample {
     pub n_sigma: usize,
     /// N_0 + t/τ_a.
     pub n_sigma_bound: f64,
+    /// The corrected Theorem 1's values (`docs/theorem1.md`).
+    pub corrected: CorrectedValues,
     /// Violations that began at this step, as text naming the equation and the numbers.
     pub violations: Vec<String>,
 }
@@ -115,6 +122,14 @@ pub struct Monitor {
     n_0: u32,
     x_norm: f64,
     failing: Vec<ConditionKey>,
+    corrected: CorrectedCheck,
+    /// δ₁ as the run defines it: the largest ‖x‖ at an IBVS sample (Condition I holds with it).
+    delta_1: f64,
+    /// δ₂ as the run defines it: the smallest ‖x‖ at a step the DMP kept (Condition II holds
+    /// with it).
+    delta_2: f64,
+    /// σ at the last step.
+    last_mode: Option<Mode>,
     /// Whether the switched system runs (a baseline runs one subsystem).
     switched: bool,
 }
@@ -147,6 +162,10 @@ impl Monitor {
             n_0: controller.supervisor().n_0,
             x_norm: f64::NAN,
             failing: Vec::new(),
+            corrected: CorrectedCheck::new(controller.ibvs()),
+            delta_1: 0.0,
+            delta_2: f64::INFINITY,
+            last_mode: None,
             switched: params.controller == Controller::Switched,
         }
     }
@@ -203,7 +222,7 @@ impl Monitor {
         out
     }
 
-    fn decay_rates(&self) -> (f64, f64) {
+    pub(super) fn decay_rates(&self) -> (f64, f64) {
         let beta = self.supervisor.beta;
         (beta, self.supervisor.epsilon_fraction * beta)
     }
@@ -213,6 +232,11 @@ impl Monitor {
         let t = r.t;
         let c = &r.control;
         self.x_norm = c.x.norm();
+        self.last_mode = Some(c.mode);
+        match c.mode {
+            Mode::Ibvs => self.delta_1 = self.delta_1.max(self.x_norm),
+            Mode::Dmp => self.delta_2 = self.delta_2.min(self.x_norm),
+        }
         self.dwell.set_tau_a(c.counters.tau_a);
         self.n_0 = c.counters.n_0;
         if c.switch.is_some() {
@@ -326,6 +350,14 @@ impl Monitor {
         if !in_front {
             self.ibvs_start = None;
             return;
+        }
+        let mut found = Vec::new();
+        sample.corrected = self.corrected.observe(r, sample.v_d, &mut found);
+        for f in found {
+            failing.push(match f {
+                Found::Derivative(text) => (ConditionKey::CorrectedDerivative, text),
+                Found::Envelope(text) => (ConditionKey::CorrectedErrorBound, text),
+            });
         }
         self.previous_truth = Some((r.t, truth.s));
         // ė_i of the plant: the backward difference of the true features over one control

@@ -3,6 +3,7 @@
 //! rerun + OpenCV stack once instead of once per file.
 
 mod common;
+mod corrected;
 
 mod cli;
 mod command_noise;

@@ -1,8 +1,9 @@
 //! Image-based visual servoing with an acceleration law: Eq. (eq:Li), (eq:IBVS_control), the
 //! Lyapunov function (eq:IBVS_Lyapunov) and the feature-rate estimate ė̂_i (Assumption 1).
 
-use crate::check::{Invalid, positive};
+use crate::check::{Invalid, check, positive};
 use crate::features::{FeatureVector, POINTS};
+use crate::theory::corrected::CorrectedLyapunov;
 use nalgebra::{SMatrix, SVector, Vector6};
 use serde::Deserialize;
 
@@ -22,8 +23,12 @@ pub struct IbvsSpec {
     pub feature_rate: FeatureRate,
     /// Time constant of the first-order filter on the finite difference, seconds.
     pub rate_filter: f64,
-    /// ε_1 of Q in (eq:IBVS_Lyapunov).
+    /// ε_1 of Q in (eq:IBVS_Lyapunov): in (0, 2], where Q ≥ 0.
     pub epsilon_1: f64,
+    /// ε_c of the corrected Lyapunov function (eq:Vc) (`docs/theorem1.md`): in
+    /// (0, min{k_v, √k_p}), where V_c > 0; none for k_p/k_v, where the interaction-matrix
+    /// mismatch drops out of the corrected gain condition.
+    pub epsilon_c: Option<f64>,
     /// Feed the Kalman estimator's filtered `ê_i` to (eq:IBVS_control) instead of the measured
     /// `e_i` (the features measured through the filter; `false` is the paper's law literally).
     pub filtered_error: bool,
@@ -41,6 +46,7 @@ impl Default for IbvsSpec {
             feature_rate: FeatureRate::Kalman,
             rate_filter: 0.05,
             epsilon_1: 1.0,
+            epsilon_c: None,
             filtered_error: true,
             kalman_measurement_px: 3.0,
             kalman_rate_noise: 0.0003,
@@ -50,14 +56,35 @@ impl Default for IbvsSpec {
 
 impl IbvsSpec {
     /// The first parameter out of its range, named by its key (`ibvs.k_p`, …): every gain,
-    /// time constant and noise level positive.
+    /// time constant and noise level positive, ε_1 where the paper's Q ≥ 0 (Q = K ⊗ M with
+    /// K = [[½, ε₁/4], [ε₁/4, ½]], whose eigenvalues ½ ± ε₁/4 are ≥ 0 for ε₁ ≤ 2), ε_c where
+    /// V_c > 0.
     pub fn check(&self) -> Result<(), Invalid> {
         positive(self.k_p, "ibvs.k_p")?;
         positive(self.k_v, "ibvs.k_v")?;
         positive(self.rate_filter, "ibvs.rate_filter")?;
         positive(self.kalman_measurement_px, "ibvs.kalman_measurement_px")?;
         positive(self.kalman_rate_noise, "ibvs.kalman_rate_noise")?;
-        positive(self.epsilon_1, "ibvs.epsilon_1")
+        positive(self.epsilon_1, "ibvs.epsilon_1")?;
+        check(
+            self.epsilon_1 <= 2.0,
+            "ibvs.epsilon_1",
+            format!(
+                "must be at most 2 (the paper's Q is indefinite above: its eigenvalues are ½ ± ε₁/4), got {}",
+                self.epsilon_1
+            ),
+        )?;
+        if let Some(epsilon_c) = self.epsilon_c {
+            let limit = self.k_v.min(self.k_p.sqrt());
+            check(
+                epsilon_c > 0.0 && epsilon_c < limit,
+                "ibvs.epsilon_c",
+                format!(
+                    "must be in (0, min{{k_v, √k_p}}) = (0, {limit:.4}) for V_c > 0, got {epsilon_c}"
+                ),
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -116,6 +143,8 @@ pub struct Ibvs {
     pub k_v: f64,
     /// ε_1 of Q in (eq:IBVS_Lyapunov).
     pub epsilon_1: f64,
+    /// ε_c of (eq:Vc), if the scene sets it.
+    pub epsilon_c: Option<f64>,
     /// `s_i^*`, recorded at the DMP's goal pose (as in the paper's experiments).
     pub s_star: FeatureVector,
     /// `Z^*`: the constant desired depth of each point, metres.
@@ -129,6 +158,7 @@ impl Ibvs {
             k_p: spec.k_p,
             k_v: spec.k_v,
             epsilon_1: spec.epsilon_1,
+            epsilon_c: spec.epsilon_c,
             s_star,
             z_star,
         }
@@ -137,6 +167,16 @@ impl Ibvs {
     /// `e_i = s_i − s_i^*`.
     pub fn error(&self, s: &FeatureVector) -> FeatureVector {
         s - self.s_star
+    }
+
+    /// The corrected Lyapunov function (eq:Vc) at these gains, with ε_c = k_p/k_v unless the
+    /// scene set it.
+    pub fn corrected(&self) -> CorrectedLyapunov {
+        CorrectedLyapunov {
+            k_p: self.k_p,
+            k_v: self.k_v,
+            epsilon_c: self.epsilon_c.unwrap_or(self.k_p / self.k_v),
+        }
     }
 
     /// `L̂_i = L_i(s_i, Z^*)`.
@@ -192,7 +232,7 @@ pub struct IbvsGainCheck {
     pub l_bar: f64,
     /// λ_v with the scene's ε₁.
     pub lambda_v: f64,
-    /// The ε₁ maximising λ_v over a logarithmic scan.
+    /// The ε₁ maximising λ_v over a logarithmic scan of (0, 2], where Q ≥ 0.
     pub best_epsilon_1: f64,
     /// λ_v at that ε₁.
     pub best_lambda_v: f64,
@@ -226,7 +266,7 @@ pub fn gain_check_with(
     let k_upper = nonzero.iter().copied().fold(0.0, f64::max);
     let l_bar = m.symmetric_eigenvalues().amax();
     let lambda = |epsilon_1: f64| lambda_v(ibvs, epsilon_1, k_lower, k_upper, l_bar);
-    let (best_epsilon_1, best_lambda_v) = (-60..=60)
+    let (best_epsilon_1, best_lambda_v) = (-60..=3)
         .map(|i| 10f64.powf(f64::from(i) / 10.0))
         .map(|e| (e, lambda(e)))
         .fold((f64::NAN, f64::NEG_INFINITY), |best, candidate| {

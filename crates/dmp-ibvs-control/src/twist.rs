@@ -57,6 +57,19 @@ pub fn goal_acceleration_from_camera(
     )
 }
 
+/// `ξ̇_c` from `ξ̇_{c*}`, the inverse of [`goal_acceleration_from_camera`]:
+/// `v̇_c = Rᵀv̇_{c*} − ω_c × v_c` and `ω̇_c = Rᵀω̇_{c*}`.
+pub fn camera_acceleration_from_goal(
+    goal_from_camera: &UnitQuaternion<f64>,
+    xi_c: &Vector6<f64>,
+    xi_goal_dot: &Vector6<f64>,
+) -> Vector6<f64> {
+    let (v, w) = split(xi_c);
+    let in_camera = rotate_twist(&goal_from_camera.inverse(), xi_goal_dot);
+    let (v_dot, w_dot) = split(&in_camera);
+    join(&(v_dot - w.cross(&v)), &w_dot)
+}
+
 /// The twist integrator: `ξ_{c*} + ξ̇_{c*} Δt`, the acceleration held over the control period.
 pub fn integrate(xi_goal: &Vector6<f64>, xi_goal_dot: &Vector6<f64>, dt: f64) -> Vector6<f64> {
     xi_goal + xi_goal_dot * dt
@@ -66,6 +79,20 @@ pub fn integrate(xi_goal: &Vector6<f64>, xi_goal_dot: &Vector6<f64>, dt: f64) ->
 mod tests {
     use super::*;
     use nalgebra::Isometry3;
+
+    /// The camera-frame acceleration converted to the goal frame and back is itself.
+    #[test]
+    fn the_camera_acceleration_round_trips_through_the_goal_frame() {
+        let rotation = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1);
+        let xi_c = Vector6::new(0.2, -0.1, 0.05, 0.3, -0.2, 0.4);
+        let xi_c_dot = Vector6::new(-0.5, 0.25, 0.1, 0.7, 0.05, -0.3);
+        let goal = goal_acceleration_from_camera(&rotation, &xi_c, &xi_c_dot);
+        let back = camera_acceleration_from_goal(&rotation, &xi_c, &goal);
+        assert!(
+            (back - xi_c_dot).norm() < 1e-12,
+            "{back} against {xi_c_dot}"
+        );
+    }
 
     /// Move a rigid body with a known camera-frame twist history and compare the numerically
     /// differentiated goal-frame twist with the converted acceleration.

@@ -184,12 +184,34 @@ impl Monitor {
                 d.c_3
             ),
         });
+        let time_kappa = Condition {
+            key: ConditionKey::TimeCondKappa,
+            verdict: kappa.map_or(Verdict::NotApplicable, |(high, low)| {
+                verdict(tau_a > switched::dwell_time_needed(high / low, beta, epsilon))
+            }),
+            value: kappa.map(|(high, low)| switched::dwell_time_needed(high / low, beta, epsilon)),
+            detail: kappa.map_or_else(
+                || "γ̲_v, γ̄_v unknown: no IBVS sample".to_owned(),
+                |(high, low)| {
+                    format!(
+                        "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {:.3} s with the paper's μ = κ̄/κ̲ = {:.4e} (κ̄ = {high:.4e}, κ̲ = {low:.4e}, estimated)",
+                        switched::dwell_time_needed(high / low, beta, epsilon),
+                        high / low
+                    )
+                },
+            ),
+        };
+        let kappa_holds = kappa.is_some_and(|(high, low)| {
+            tau_a > switched::dwell_time_needed(high / low, beta, epsilon)
+        });
         // Theorem 3 promises the bound only under its premises.
-        let premises = lambda_v > 0.0 && decay_holds && time_holds && dwell_holds;
+        let premises = lambda_v > 0.0 && decay_holds && kappa_holds && dwell_holds;
         let bound = kappa
             .filter(|_| premises)
             .and_then(|(high, low)| switched::switched_bound(high, low, self.n_0, k.eta, epsilon));
-        out.push(match bound {
+        let condition_2 = self.condition_2(ConditionKey::Condition2, kappa, bound);
+        let premises = premises && condition_2.verdict == Verdict::Holds;
+        out.push(match bound.filter(|_| premises) {
             Some(bound) => Condition {
                 key: ConditionKey::SwitchedBound,
                 verdict: verdict(self.x_norm <= bound),
@@ -199,7 +221,7 @@ impl Monitor {
             None => not_applicable(ConditionKey::SwitchedBound,
                 &if !premises {
                     format!(
-                        "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) and (eq:Dwell_time_condition) to hold"
+                        "premise false: needs λ_v > 0 (λ_v = {lambda_v:.4}), the decay rates, (eq:time_cond) with μ = κ̄/κ̲, (eq:Dwell_time_condition) and (eq:Condition2) to hold"
                     )
                 } else if kappa.is_none() {
                     "γ̲_v, γ̄_v unknown: no IBVS sample".to_owned()
@@ -208,6 +230,29 @@ impl Monitor {
                 },
             ),
         });
+        out.push(time_kappa);
+        out.push(condition_2);
+        out.push(if lambda_v <= 0.0 {
+            not_applicable(
+                ConditionKey::Theorem1UltimateBound,
+                &format!("premise false: λ_v = {lambda_v:.4} ≤ 0, so β₁ ≤ 0 and √(γ̄_v η/(γ̲_v β₁)) is not a bound"),
+            )
+        } else {
+            self.ultimate(
+                ConditionKey::Theorem1UltimateBound,
+                k.gamma_v_upper
+                    .zip(k.gamma_v_lower)
+                    .map(|(high, low)| (high / low * k.eta / k.beta_1).sqrt()),
+            )
+        });
+        out.push(not_applicable(
+            ConditionKey::VpDotUb2Region,
+            &format!(
+                "not computed: ϑ and ι (bounds on ‖(L̂⁺)ᵀL̂⁺L̇_i‖ and ‖(L̂⁺)ᵀL̂̇⁺‖ per unit ė_i) are not estimated; and with λ_v = {lambda_v:.4} ≤ 0 the radius λ_v/(2√2 max{{ε₁(ϑ + 2ι)/2, ι + ϑ}}) would be negative, the region empty"
+            ),
+        ));
+        out.extend(self.corrected_conditions());
+        debug_assert!(out.iter().map(|c| c.key).eq(ConditionKey::all()));
         if !self.switched {
             for c in out.iter_mut().filter(|c| c.key.is_on_switching()) {
                 *c = not_applicable(
@@ -220,7 +265,7 @@ impl Monitor {
     }
 }
 
-fn not_applicable(key: ConditionKey, why: &str) -> Condition {
+pub(super) fn not_applicable(key: ConditionKey, why: &str) -> Condition {
     Condition {
         key,
         verdict: Verdict::NotApplicable,

@@ -10,8 +10,8 @@
 //! In the twist coordinates `w = L̂⁺e_i` (the image error seen through the law's own
 //! pseudo-inverse, L̂ at the true features and Z*) and `ξ = ξ_c` (the camera twist, camera
 //! frame), the closed loop is a perturbed mass-spring-damper:
-//! `ẇ = Aξ + Ḃe_i` and `ξ̇ = −k_p w − k_v Aξ + δ`, with `A = L̂⁺L_i` (I when Z = Z*),
-//! `Ḃ = d(L̂⁺)/dt` and δ everything by which the applied acceleration departs from the law at
+//! `ẇ = Aξ + Ḃe_i + L̂⁺ν` and `ξ̇ = −k_p w − k_v Aξ + δ`, with `A = L̂⁺L_i` (I when Z = Z*),
+//! `Ḃ = d(L̂⁺)/dt`, ν = ė_i − L_iξ what the plant does beyond the twist, and δ everything by which the applied acceleration departs from the law at
 //! the true features (the paper's k_v L̂⁺χ of Assumption 1, plus the features' hold between
 //! camera frames and their measurement error). The energy-like function
 //!
@@ -21,6 +21,8 @@
 //! otherwise, which vanishes at ε_c = k_p/k_v (the default).
 
 use super::{max, min};
+use crate::features::{FeatureVector, POINTS};
+use crate::ibvs::{self, Ibvs};
 use nalgebra::{Matrix2, Matrix6, Vector6};
 
 /// The corrected Lyapunov function (eq:Vc) of the IBVS subsystem with gains k_p, k_v.
@@ -45,6 +47,9 @@ pub struct Instant {
     pub a: Matrix6<f64>,
     /// Ḃe_i = (d L̂⁺/dt) e_i along ṡ = L_iξ.
     pub b_dot_e: Vector6<f64>,
+    /// L̂⁺ν, ν = ė_i − L_iξ: the image motion the twist does not explain (the arm not
+    /// realising the twist the controller holds; 0 for an ideal plant).
+    pub plant: Vector6<f64>,
     /// δ = ξ̇_c + k_p w + k_v Aξ: the applied acceleration's departure from the law at the true
     /// features.
     pub delta: Vector6<f64>,
@@ -69,39 +74,55 @@ impl CorrectedLyapunov {
         (e.min(), e.max())
     }
 
-    /// (eq:Vc_dot), V̇_c exactly, term by term: with D = A − I,
-    /// `−ε_c k_p‖w‖² − (k_v − ε_c)ξᵀAξ + wᵀ((k_p − ε_c k_v)D − ε_c k_v I)ξ
-    ///  + (k_p w + ε_c ξ)ᵀḂe_i + (ξ + ε_c w)ᵀδ`.
+    /// (eq:Vc_dot), V̇_c exactly, term by term: with D = A − I, the sum of
+    /// `−ε_c k_p‖w‖²`, `−(k_v − ε_c)ξᵀAξ`, `wᵀ((k_p − ε_c k_v)D − ε_c k_v I)ξ`,
+    /// `(k_p w + ε_c ξ)ᵀ(Ḃe_i + L̂⁺ν)` and `(ξ + ε_c w)ᵀδ`.
     pub fn derivative(&self, i: &Instant) -> f64 {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let d = i.a - Matrix6::identity();
         let coupling = d * (k_p - e * k_v) - Matrix6::identity() * (e * k_v);
         -e * k_p * i.w.norm_squared() - (k_v - e) * i.xi.dot(&(i.a * i.xi))
             + i.w.dot(&(coupling * i.xi))
-            + (i.w * k_p + i.xi * e).dot(&i.b_dot_e)
+            + (i.w * k_p + i.xi * e).dot(&(i.b_dot_e + i.plant))
             + (i.xi + i.w * e).dot(&i.delta)
     }
 
-    /// (eq:Vc_dot_ub), the bound on V̇_c from this instant's norms:
-    /// `−ε_c k_p‖w‖² − (k_v − ε_c)a‖ξ‖² + (|k_p − ε_c k_v| d + ε_c k_v)‖w‖‖ξ‖
-    ///  + (k_p‖w‖ + ε_c‖ξ‖)‖Ḃe_i‖ + (‖ξ‖ + ε_c‖w‖)‖δ‖`, with a the smallest eigenvalue of
-    /// sym A (the largest if ε_c > k_v) and d = ‖A − I‖₂.
+    /// (eq:Vc_dot_ub), the bound on V̇_c from this instant's norms: the sum of
+    /// `−ε_c k_p‖w‖²`, `−(k_v − ε_c)a‖ξ‖²`, `(|k_p − ε_c k_v| d + ε_c k_v)‖w‖‖ξ‖`,
+    /// `(k_p‖w‖ + ε_c‖ξ‖)(‖Ḃe_i‖ + ‖L̂⁺ν‖)` and `(‖ξ‖ + ε_c‖w‖)‖δ‖`, with a the smallest
+    /// eigenvalue of sym A (the largest if ε_c > k_v) and d = ‖A − I‖₂.
     pub fn derivative_bound(&self, i: &Instant) -> f64 {
+        self.bound_terms(i).iter().sum()
+    }
+
+    /// The largest of (eq:Vc_dot_ub)'s terms in absolute value: the scale of the bound, of
+    /// which a tolerance on a measured V̇_c is a fraction.
+    pub fn largest_term(&self, i: &Instant) -> f64 {
+        self.bound_terms(i).iter().fold(0.0, |m, t| m.max(t.abs()))
+    }
+
+    /// (eq:Vc_dot_ub)'s six terms: spring, damping, coupling, feature motion, plant, law
+    /// residual.
+    fn bound_terms(&self, i: &Instant) -> [f64; 6] {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let (a_low, a_high, d) = mismatch(&i.a);
         let a = if k_v >= e { a_low } else { a_high };
         let (w, xi) = (i.w.norm(), i.xi.norm());
-        -e * k_p * w * w - (k_v - e) * a * xi * xi
-            + ((k_p - e * k_v).abs() * d + e * k_v) * w * xi
-            + (k_p * w + e * xi) * i.b_dot_e.norm()
-            + (xi + e * w) * i.delta.norm()
+        [
+            -e * k_p * w * w,
+            -(k_v - e) * a * xi * xi,
+            ((k_p - e * k_v).abs() * d + e * k_v) * w * xi,
+            (k_p * w + e * xi) * i.b_dot_e.norm(),
+            (k_p * w + e * xi) * i.plant.norm(),
+            (xi + e * w) * i.delta.norm(),
+        ]
     }
 
     /// (eq:Vc_gain_cond): λ_c, the smaller eigenvalue of
     /// `M_c = [[ε_c k_p, −c/2], [−c/2, (k_v − ε_c)a̲ − ε_c ι r_e]]`,
     /// `c = |k_p − ε_c k_v| d̄ + ε_c k_v + k_p ι r_e`, over a region where
     /// `λ_min(sym A) ≥ a̲`, `‖A − I‖ ≤ d̄`, `‖Ḃe_i‖ ≤ ι‖ξ‖‖e_i‖` and `‖e_i‖ ≤ r_e`.
-    /// Then `V̇_c ≤ −λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖` there.
+    /// Then `V̇_c ≤ −λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖ + (k_p‖w‖ + ε_c‖ξ‖)‖L̂⁺ν‖` there.
     pub fn lambda_c(&self, a_lower: f64, d_bar: f64, iota_r: f64) -> f64 {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let c = (k_p - e * k_v).abs() * d_bar + e * k_v + k_p * iota_r;
@@ -115,18 +136,61 @@ impl CorrectedLyapunov {
         .min()
     }
 
-    /// (eq:Vc_dot_ub2): β_c = λ_c/k_max and η_c = (1 + ε_c²)δ̄²/(2λ_c), so that
-    /// `V̇_c ≤ −β_c V_c + η_c` (by Cauchy–Schwarz `‖ξ‖ + ε_c‖w‖ ≤ √(1 + ε_c²)‖z‖`, Young's
-    /// inequality, and `‖z‖² ≥ 2V_c/k_max`). `None` unless λ_c > 0.
-    pub fn decay(&self, lambda_c: f64, delta_bar: f64) -> Option<(f64, f64)> {
+    /// (eq:Vc_dot_ub2): β_c = λ_c/k_max and η_c = g²/(2λ_c) with
+    /// g = √(1 + ε_c²)δ̄ + √(k_p² + ε_c²)ν̄ (‖δ‖ ≤ δ̄, ‖L̂⁺ν‖ ≤ ν̄), so that
+    /// `V̇_c ≤ −β_c V_c + η_c` (by Cauchy–Schwarz `‖ξ‖ + ε_c‖w‖ ≤ √(1 + ε_c²)‖z‖` and
+    /// `k_p‖w‖ + ε_c‖ξ‖ ≤ √(k_p² + ε_c²)‖z‖`, Young's inequality `g‖z‖ ≤ λ_c‖z‖²/2 + g²/(2λ_c)`,
+    /// and `‖z‖² ≥ 2V_c/k_max`). `None` unless λ_c > 0.
+    pub fn decay(&self, lambda_c: f64, delta_bar: f64, nu_bar: f64) -> Option<(f64, f64)> {
         (lambda_c > 0.0).then(|| {
             let (_, k_max) = self.k_eigenvalues();
-            (
-                lambda_c / k_max,
-                (1.0 + self.epsilon_c.powi(2)) * delta_bar.powi(2) / (2.0 * lambda_c),
-            )
+            let e2 = self.epsilon_c.powi(2);
+            let g = (1.0 + e2).sqrt() * delta_bar + (self.k_p.powi(2) + e2).sqrt() * nu_bar;
+            (lambda_c / k_max, g * g / (2.0 * lambda_c))
         })
     }
+}
+
+/// The instant of (eq:Vc_dot) at the true features `s` (depths `depths`), camera twist `xi`
+/// and the applied camera acceleration `xi_dot` (camera frame), for the law `ibvs`; Ḃe_i by a
+/// central difference of L̂⁺ along ṡ = L_iξ; ν from the features' measured rate `e_i_rate`
+/// (none: an ideal plant, ν = 0). Also ‖e_i‖.
+pub fn instant(
+    ibvs: &Ibvs,
+    s: &FeatureVector,
+    depths: &[f64; POINTS],
+    xi: &Vector6<f64>,
+    xi_dot: &Vector6<f64>,
+    e_i_rate: Option<&FeatureVector>,
+) -> (Instant, f64) {
+    let b = |s: &FeatureVector| ibvs::pseudo_inverse(&ibvs.interaction_estimate(s));
+    let l_pinv = b(s);
+    let l = ibvs::interaction_matrix(s, depths);
+    let e = s - ibvs.s_star;
+    let w = l_pinv * e;
+    let a = l_pinv * l;
+    let s_dot = l * xi;
+    let b_dot_e = match s_dot.norm() {
+        0.0 => Vector6::zeros(),
+        speed => {
+            // A step of 1e-7 in the image, normalised coordinates (≈ 1e-4 px).
+            let h = 1e-7 / speed;
+            (b(&(s + s_dot * h)) - b(&(s - s_dot * h))) * e / (2.0 * h)
+        }
+    };
+    let delta = xi_dot + w * ibvs.k_p + a * xi * ibvs.k_v;
+    let plant = e_i_rate.map_or_else(Vector6::zeros, |rate| l_pinv * (rate - s_dot));
+    (
+        Instant {
+            w,
+            xi: *xi,
+            a,
+            b_dot_e,
+            plant,
+            delta,
+        },
+        e.norm(),
+    )
 }
 
 /// The smallest and largest eigenvalue of sym A, and ‖A − I‖₂.
@@ -155,6 +219,8 @@ pub struct CorrectedConstants {
     pub r_e: f64,
     /// δ̄ = sup ‖δ‖ (the corrected Assumption 1).
     pub delta_bar: f64,
+    /// ν̄ = sup ‖L̂⁺ν‖ (the plant realises the twist up to ν̄).
+    pub nu_bar: f64,
     /// m̲_c = inf (‖w‖² + ‖ξ‖²)/‖x‖².
     pub m_lower: f64,
     /// m̄_c = sup (‖w‖² + ‖ξ‖²)/‖x‖².
@@ -182,6 +248,44 @@ pub struct CorrectedSample {
     pub x_norm: f64,
 }
 
+/// The numbers of one IBVS sample that the constants are extremes of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measures {
+    /// λ_min(sym A).
+    pub a_lower: f64,
+    /// ‖A − I‖₂.
+    pub d: f64,
+    /// ‖Ḃe_i‖/(‖ξ‖‖e_i‖), when ξ, e_i ≠ 0.
+    pub iota: Option<f64>,
+    /// ‖e_i‖.
+    pub e_i_norm: f64,
+    /// ‖δ‖.
+    pub delta: f64,
+    /// ‖L̂⁺ν‖.
+    pub nu: f64,
+    /// (‖w‖² + ‖ξ‖²)/‖x‖², when x ≠ 0.
+    pub m_ratio: Option<f64>,
+}
+
+impl Measures {
+    /// Of one sample.
+    pub fn of(s: &CorrectedSample) -> Self {
+        let i = &s.instant;
+        let (a_lower, _, d) = mismatch(&i.a);
+        let xi_e = i.xi.norm() * s.e_i_norm;
+        Self {
+            a_lower,
+            d,
+            iota: (xi_e > 0.0).then(|| i.b_dot_e.norm() / xi_e),
+            e_i_norm: s.e_i_norm,
+            delta: i.delta.norm(),
+            nu: i.plant.norm(),
+            m_ratio: (s.x_norm > 0.0)
+                .then(|| (i.w.norm_squared() + i.xi.norm_squared()) / s.x_norm.powi(2)),
+        }
+    }
+}
+
 impl CorrectedConstants {
     /// Nothing observed yet.
     pub fn new(lyapunov: CorrectedLyapunov) -> Self {
@@ -193,6 +297,7 @@ impl CorrectedConstants {
             iota: 0.0,
             r_e: 0.0,
             delta_bar: 0.0,
+            nu_bar: 0.0,
             m_lower: f64::INFINITY,
             m_upper: 0.0,
             lambda_c: f64::NAN,
@@ -203,21 +308,18 @@ impl CorrectedConstants {
         }
     }
 
-    /// Take one IBVS sample.
-    pub fn observe(&mut self, s: &CorrectedSample) {
-        let i = &s.instant;
-        let (a_low, _, d) = mismatch(&i.a);
+    /// Take one IBVS sample's measures.
+    pub fn observe(&mut self, m: &Measures) {
         self.samples += 1;
-        self.a_lower = min(self.a_lower, a_low);
-        self.d_bar = max(self.d_bar, d);
-        let xi_e = i.xi.norm() * s.e_i_norm;
-        if xi_e > 0.0 {
-            self.iota = max(self.iota, i.b_dot_e.norm() / xi_e);
+        self.a_lower = min(self.a_lower, m.a_lower);
+        self.d_bar = max(self.d_bar, m.d);
+        if let Some(iota) = m.iota {
+            self.iota = max(self.iota, iota);
         }
-        self.r_e = max(self.r_e, s.e_i_norm);
-        self.delta_bar = max(self.delta_bar, i.delta.norm());
-        if s.x_norm > 0.0 {
-            let ratio = (i.w.norm_squared() + i.xi.norm_squared()) / s.x_norm.powi(2);
+        self.r_e = max(self.r_e, m.e_i_norm);
+        self.delta_bar = max(self.delta_bar, m.delta);
+        self.nu_bar = max(self.nu_bar, m.nu);
+        if let Some(ratio) = m.m_ratio {
             self.m_lower = min(self.m_lower, ratio);
             self.m_upper = max(self.m_upper, ratio);
         }
@@ -228,7 +330,7 @@ impl CorrectedConstants {
     fn derive(&mut self) {
         let l = &self.lyapunov;
         self.lambda_c = l.lambda_c(self.a_lower, self.d_bar, self.iota * self.r_e);
-        let decay = l.decay(self.lambda_c, self.delta_bar);
+        let decay = l.decay(self.lambda_c, self.delta_bar, self.nu_bar);
         self.beta_c = decay.map(|(beta, _)| beta);
         self.eta_c = decay.map(|(_, eta)| eta);
         let (k_min, k_max) = l.k_eigenvalues();

@@ -13,7 +13,11 @@ fn lyapunov(rng: &mut Rng) -> CorrectedLyapunov {
     let k_p = 0.5 + 19.5 * rng.uniform();
     let k_v = 0.5 + 29.5 * rng.uniform();
     let epsilon_c = (0.001 + 0.998 * rng.uniform()) * k_v.min(k_p.sqrt());
-    let l = CorrectedLyapunov { k_p, k_v, epsilon_c };
+    let l = CorrectedLyapunov {
+        k_p,
+        k_v,
+        epsilon_c,
+    };
     assert!(l.is_valid(), "{l:?}");
     l
 }
@@ -30,11 +34,12 @@ fn instant(rng: &mut Rng, mismatch: f64) -> Instant {
         xi: sized(-3.0),
         a: Matrix6::identity() + d,
         b_dot_e: sized(-4.0),
+        plant: sized(-5.0),
         delta: sized(-4.0),
     }
 }
 
-/// (eq:Vc_dot) is the time derivative of (eq:Vc) along ẇ = Aξ + Ḃe_i,
+/// (eq:Vc_dot) is the time derivative of (eq:Vc) along ẇ = Aξ + Ḃe_i + L̂⁺ν,
 /// ξ̇ = −k_p w − k_v Aξ + δ: against a central difference of V_c along that flow.
 #[test]
 fn the_derivative_is_the_chain_rule_of_the_function() {
@@ -42,7 +47,7 @@ fn the_derivative_is_the_chain_rule_of_the_function() {
     for _ in 0..20_000 {
         let l = lyapunov(&mut rng);
         let i = instant(&mut rng, 1.0);
-        let w_dot = i.a * i.xi + i.b_dot_e;
+        let w_dot = i.a * i.xi + i.b_dot_e + i.plant;
         let xi_dot = -i.w * l.k_p - i.a * i.xi * l.k_v + i.delta;
         let h = 1e-6;
         let at = |s: f64| l.value(&(i.w + w_dot * s), &(i.xi + xi_dot * s));
@@ -68,14 +73,18 @@ fn the_derivative_is_under_its_bound_at_every_instant() {
         let i = instant(&mut rng, mismatch);
         let (exact, bound) = (l.derivative(&i), l.derivative_bound(&i));
         let scale = l.k_p * i.w.norm_squared() + l.k_v * i.xi.norm_squared() + 1e-30;
-        assert!(exact <= bound + 1e-9 * scale, "{exact} > {bound} ({l:?}, {i:?})");
+        assert!(
+            exact <= bound + 1e-9 * scale,
+            "{exact} > {bound} ({l:?}, {i:?})"
+        );
         tightest = tightest.min((bound - exact) / scale);
     }
     assert!(tightest < 0.1, "the bound is never within 10 %: {tightest}");
 }
 
 /// Inside a region (a̲, d̄, ι r_e taken no smaller than the instant's own), (eq:Vc_dot_ub) ≤
-/// `−λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖` (eq:Vc_gain_cond); and when λ_c > 0 and ‖δ‖ ≤ δ̄, that is ≤
+/// `−λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖ + (k_p‖w‖ + ε_c‖ξ‖)‖L̂⁺ν‖` (eq:Vc_gain_cond); and when
+/// λ_c > 0, ‖δ‖ ≤ δ̄ and ‖L̂⁺ν‖ ≤ ν̄, that is ≤
 /// `−β_c V_c + η_c` (eq:Vc_dot_ub2). Also ½k_min‖z‖² ≤ V_c ≤ ½k_max‖z‖² (eq:Vc_bounds).
 #[test]
 fn the_regional_bounds_follow_from_the_instants_bound() {
@@ -92,7 +101,9 @@ fn the_regional_bounds_follow_from_the_instants_bound() {
         let (w, xi) = (i.w.norm(), i.xi.norm());
         let z2 = w * w + xi * xi;
         let lambda_c = l.lambda_c(a_lower, d_bar, iota_r);
-        let regional = -lambda_c * z2 + (xi + l.epsilon_c * w) * i.delta.norm();
+        let regional = -lambda_c * z2
+            + (xi + l.epsilon_c * w) * i.delta.norm()
+            + (l.k_p * w + l.epsilon_c * xi) * i.plant.norm();
         let scale = l.k_p * w * w + l.k_v * xi * xi + l.k_v * l.k_p * z2;
         let bound = l.derivative_bound(&i);
         assert!(bound <= regional + 1e-9 * scale, "{bound} > {regional}");
@@ -100,7 +111,8 @@ fn the_regional_bounds_follow_from_the_instants_bound() {
         let (k_min, k_max) = l.k_eigenvalues();
         assert!(0.5 * k_min * z2 <= v * (1.0 + 1e-12) && v <= 0.5 * k_max * z2 * (1.0 + 1e-12));
         let delta_bar = i.delta.norm() * (1.0 + rng.uniform());
-        if let Some((beta_c, eta_c)) = l.decay(lambda_c, delta_bar) {
+        let nu_bar = i.plant.norm() * (1.0 + rng.uniform());
+        if let Some((beta_c, eta_c)) = l.decay(lambda_c, delta_bar, nu_bar) {
             positive += 1;
             assert!(
                 regional <= -beta_c * v + eta_c + 1e-9 * scale,
@@ -143,8 +155,11 @@ fn a_trajectory_of_the_closed_loop_stays_under_the_envelope() {
         let d1 = Matrix6::from_fn(|_, _| 0.05 * rng.normal());
         let delta_dir = vector(&mut rng, 1.0).normalize();
         let delta_size = 1e-3 * rng.uniform();
+        let plant_dir = vector(&mut rng, 1.0).normalize();
+        let plant_size = 1e-4 * rng.uniform();
         let omega = 1.0 + 5.0 * rng.uniform();
-        // The region: A(t) = I + D0 cos ωt + D1 sin ωt, δ(t) = δ̄ sin(ωt) u, Ḃe_i = 0.
+        // The region: A(t) = I + D0 cos ωt + D1 sin ωt, δ(t) = δ̄ sin(ωt) u,
+        // L̂⁺ν(t) = ν̄ cos(ωt) u', Ḃe_i = 0.
         let a_of = |t: f64| Matrix6::identity() + d0 * (omega * t).cos() + d1 * (omega * t).sin();
         let delta_of = |t: f64| delta_dir * delta_size * (omega * t).sin();
         let (mut a_lower, mut d_bar) = (f64::INFINITY, 0.0f64);
@@ -154,10 +169,13 @@ fn a_trajectory_of_the_closed_loop_stays_under_the_envelope() {
             d_bar = d_bar.max(d + 0.01);
         }
         let lambda_c = l.lambda_c(a_lower, d_bar, 0.0);
-        let (beta_c, eta_c) = l.decay(lambda_c, delta_size).expect("λ_c > 0 here");
+        let (beta_c, eta_c) = l
+            .decay(lambda_c, delta_size, plant_size)
+            .expect("λ_c > 0 here");
         let f = |t: f64, w: &Vector6<f64>, xi: &Vector6<f64>| {
             let a = a_of(t);
-            (a * xi, -w * l.k_p - a * xi * l.k_v + delta_of(t))
+            let plant = plant_dir * plant_size * (omega * t).cos();
+            (a * xi + plant, -w * l.k_p - a * xi * l.k_v + delta_of(t))
         };
         let (mut w, mut xi) = (vector(&mut rng, 0.1), vector(&mut rng, 0.1));
         let v0 = l.value(&w, &xi);
