@@ -159,7 +159,8 @@ fn the_report_writes_a_row_a_figure_and_a_recording_per_run() {
     assert!(markdown.contains("| run | dmp_gain_cond | assumption_4 | vd_soln |"));
     let header = csv.lines().next().unwrap_or_default();
     assert!(
-        header.ends_with(",theory_decay_rates,theory_switched_bound"),
+        header.contains(",theory_decay_rates,theory_switched_bound,theory_time_cond_kappa,")
+            && header.ends_with(",theory_corrected_condition_2,theory_corrected_switched_bound"),
         "{header}"
     );
 }
