@@ -343,11 +343,12 @@ impl Run {
         outcome: Result<(), RunError>,
     ) -> Result<Ended, RunError> {
         let scene = self.sim.scene();
-        let summary = self.summary.finish(
+        let mut summary = self.summary.finish(
             &scene.name,
             scene.limits.converged_pose_error,
             self.monitor.conditions(),
         );
+        summary.corrected_tail_envelope = self.monitor.corrected_tail_envelope();
         let mut finished = Ok(());
         for tap in taps.iter_mut() {
             let logged = tap.finish(&summary);

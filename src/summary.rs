@@ -328,6 +328,10 @@ pub struct Summary {
     pub faulted_frames: u64,
     /// Each condition of the paper's theorems on this run (see [`crate::theory`]).
     pub theory: Vec<Condition>,
+    /// The corrected Theorem 1's envelope over the run's certified tail, per IBVS sample
+    /// there: (step, sim time, bound). Only known at the end; drawn then, not serialised.
+    #[serde(skip)]
+    pub corrected_tail_envelope: Vec<(i64, f64, f64)>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -474,6 +478,7 @@ impl SummaryBuilder {
             rejected_frames: self.rejected_frames,
             faulted_frames: self.faulted_frames,
             theory: conditions,
+            corrected_tail_envelope: Vec::new(),
         }
     }
 }

@@ -615,6 +615,16 @@ impl Tap for Telemetry {
     }
 
     fn finish(&mut self, summary: &Summary) -> Result<(), TelemetryError> {
+        for (step, t, bound) in &summary.corrected_tail_envelope {
+            self.columns
+                .scalars("signals/theory/V_c_tail_bound", *t, *step, [*bound]);
+            self.columns.scalars(
+                "signals/theory/log10_V_c_tail_bound",
+                *t,
+                *step,
+                [log10(*bound)],
+            );
+        }
         let logged = self.log_text("events/summary", &summary.to_string(), "INFO");
         let flushed = self.flush();
         logged.and(flushed)

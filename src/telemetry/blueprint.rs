@@ -98,6 +98,7 @@ pub fn default_blueprint() -> Blueprint {
                 "signals/theory/log10_V_v_bound",
                 "signals/theory/log10_V_c",
                 "signals/theory/log10_V_c_bound",
+                "signals/theory/log10_V_c_tail_bound",
                 "signals/log10_V_switch",
             ],
         ),
@@ -150,6 +151,7 @@ pub fn default_blueprint() -> Blueprint {
             &[
                 "signals/theory/V_c",
                 "signals/theory/V_c_bound",
+                "signals/theory/V_c_tail_bound",
                 "signals/theory/lambda_c",
             ],
         ),

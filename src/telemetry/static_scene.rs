@@ -166,7 +166,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
 fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
     let bound: [u8; 3] = [170, 170, 170];
     let corrected: [u8; 3] = [90, 210, 200];
-    let lines: [(&str, &str, [u8; 3]); 20] = [
+    let lines: [(&str, &str, [u8; 3]); 22] = [
         ("signals/theory/V_d", "V_d(x)", [80, 160, 255]),
         ("signals/theory/V_v", "V_v(x) of the true ρ", [255, 140, 60]),
         (
@@ -234,6 +234,16 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
             "signals/theory/lambda_c",
             "λ_c (eq:Vc_gain_cond)",
             corrected,
+        ),
+        (
+            "signals/theory/V_c_tail_bound",
+            "V_c envelope on the certified tail (at the end)",
+            bound,
+        ),
+        (
+            "signals/theory/log10_V_c_tail_bound",
+            "log10 V_c envelope on the certified tail (at the end)",
+            bound,
         ),
     ];
     for (path, name, color) in lines {

@@ -227,6 +227,12 @@ impl Monitor {
         (beta, self.supervisor.epsilon_fraction * beta)
     }
 
+    /// The corrected Theorem 1's envelope over the run's certified tail (`corrected_tail`), per
+    /// IBVS sample there: (step, sim time, bound); empty without a tail.
+    pub fn corrected_tail_envelope(&self) -> Vec<(i64, f64, f64)> {
+        self.corrected.tail().map(|t| t.bounds).unwrap_or_default()
+    }
+
     /// Take one step's record.
     pub fn observe(&mut self, r: &StepRecord) -> Sample {
         let t = r.t;

@@ -8,7 +8,11 @@ use std::fmt::Write;
 
 /// A region's name, colour and constants (a̲, d̄, ι r_e).
 const REGIONS: [(&str, &str, [f64; 3]); 3] = [
-    ("at s* (a̲ = 1, d̄ = 0, ι r_e = 0)", "#c8e6f5", [1.0, 0.0, 0.0]),
+    (
+        "at s* (a̲ = 1, d̄ = 0, ι r_e = 0)",
+        "#c8e6f5",
+        [1.0, 0.0, 0.0],
+    ),
     (
         "Exp 1 from 18.2 s (a̲ = 0.53, d̄ = 0.76, ι r_e = 0.39)",
         "#4a90c8",
@@ -31,7 +35,9 @@ const MARGIN: f64 = 60.0;
 
 fn main() {
     let cell = SIZE / CELLS as f64;
-    let at = |i: usize| 10f64.powf(DECADES.0 + (DECADES.1 - DECADES.0) * (i as f64 + 0.5) / CELLS as f64);
+    let at = |i: usize| {
+        10f64.powf(DECADES.0 + (DECADES.1 - DECADES.0) * (i as f64 + 0.5) / CELLS as f64)
+    };
     let mut svg = String::new();
     let (width, height) = (SIZE + 2.0 * MARGIN + 420.0, SIZE + 2.0 * MARGIN);
     let _ = writeln!(

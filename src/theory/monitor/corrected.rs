@@ -96,6 +96,8 @@ pub(super) struct Tail {
     pub constants: CorrectedConstants,
     /// V_c against the tail constants' envelope, from each IBVS interval's start in the tail.
     pub envelope: Worst,
+    /// That envelope at each tail sample: (step, sim time, bound).
+    pub bounds: Vec<(i64, f64, f64)>,
 }
 
 /// The corrected theorem's state along a run.
@@ -150,6 +152,7 @@ impl CorrectedCheck {
         }
         let (first, constants) = first?;
         let mut envelope = Worst::default();
+        let mut bounds = Vec::with_capacity(self.history.len() - first);
         let mut start: Option<(u64, Start)> = None;
         for s in &self.history[first..] {
             let begins = start.is_none_or(|(step, _)| step + 1 != s.step);
@@ -160,12 +163,14 @@ impl CorrectedCheck {
             start = Some((s.step, interval));
             if let Some(bound) = constants.envelope(interval.v, s.t - interval.t) {
                 envelope.observe(s.v, bound, s.t);
+                bounds.push((s.step as i64, s.t, bound));
             }
         }
         Some(Tail {
             t: self.history[first].t,
             constants,
             envelope,
+            bounds,
         })
     }
 
