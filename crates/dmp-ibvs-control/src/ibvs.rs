@@ -305,6 +305,27 @@ mod tests {
     use super::*;
     use nalgebra::{Isometry3, Point3, Vector3};
 
+    /// ε₁ above 2 makes the paper's Q indefinite and ε_c at √k_p makes V_c semidefinite: both
+    /// are refused by their key; the defaults and values inside the ranges pass.
+    #[test]
+    fn epsilon_1_and_epsilon_c_are_refused_out_of_their_ranges() {
+        let with = |epsilon_1: f64, epsilon_c: Option<f64>| {
+            IbvsSpec {
+                epsilon_1,
+                epsilon_c,
+                ..IbvsSpec::default()
+            }
+            .check()
+            .map_err(|e| e.key)
+        };
+        assert_eq!(with(1.0, None), Ok(()));
+        assert_eq!(with(2.0, Some(2.2)), Ok(()));
+        assert_eq!(with(2.01, None), Err("ibvs.epsilon_1".to_owned()));
+        // √k_p = √5 = 2.236 < k_v = 10.
+        assert_eq!(with(1.0, Some(5f64.sqrt())), Err("ibvs.epsilon_c".to_owned()));
+        assert_eq!(with(1.0, Some(0.0)), Err("ibvs.epsilon_c".to_owned()));
+    }
+
     fn corners() -> [Point3<f64>; 4] {
         [
             Point3::new(-0.05, 0.05, 0.0),
