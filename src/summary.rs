@@ -328,10 +328,10 @@ pub struct Summary {
     pub faulted_frames: u64,
     /// Each condition of the paper's theorems on this run (see [`crate::theory`]).
     pub theory: Vec<Condition>,
-    /// The corrected Theorem 1's envelope over the run's certified tail, per IBVS sample
-    /// there: (step, sim time, bound). Only known at the end; drawn then, not serialised.
+    /// The corrected Theorem 1's envelope over the run's tail, per IBVS sample there. Only
+    /// known at the end; drawn then, not serialised.
     #[serde(skip)]
-    pub corrected_tail_envelope: Vec<(i64, f64, f64)>,
+    pub corrected_tail_envelope: Vec<crate::theory::TailBound>,
 }
 
 #[derive(Debug, Clone, Copy)]

@@ -615,14 +615,15 @@ impl Tap for Telemetry {
     }
 
     fn finish(&mut self, summary: &Summary) -> Result<(), TelemetryError> {
-        for (step, t, bound) in &summary.corrected_tail_envelope {
+        for b in &summary.corrected_tail_envelope {
+            let step = b.step as i64;
             self.columns
-                .scalars("signals/theory/V_c_tail_bound", *t, *step, [*bound]);
+                .scalars("signals/theory/V_c_tail_bound", b.t, step, [b.bound]);
             self.columns.scalars(
                 "signals/theory/log10_V_c_tail_bound",
-                *t,
-                *step,
-                [log10(*bound)],
+                b.t,
+                step,
+                [log10(b.bound)],
             );
         }
         let logged = self.log_text("events/summary", &summary.to_string(), "INFO");

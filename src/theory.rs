@@ -15,6 +15,17 @@ pub use monitor::{CorrectedValues, Monitor, Sample};
 
 use std::fmt;
 
+/// The corrected Theorem 1's envelope at one IBVS sample of a run's tail (`corrected_tail`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TailBound {
+    /// The sample's control step.
+    pub step: u64,
+    /// Its simulated time, seconds.
+    pub t: f64,
+    /// The envelope (eq:Vc_error_bound) there.
+    pub bound: f64,
+}
+
 /// What a run says about one condition of the paper.
 #[derive(
     Debug,
@@ -38,6 +49,17 @@ pub enum Verdict {
     /// Its premise was false or nothing it applies to happened: it promises nothing here.
     #[strum(serialize = "n/a")]
     NotApplicable,
+}
+
+impl Verdict {
+    /// Holds or fails.
+    pub fn of(holds: bool) -> Self {
+        if holds {
+            Verdict::Holds
+        } else {
+            Verdict::Fails
+        }
+    }
 }
 
 /// The conditions of the paper a run is checked against, in the order the tables list them.

@@ -237,12 +237,12 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
         ),
         (
             "signals/theory/V_c_tail_bound",
-            "V_c envelope on the certified tail (at the end)",
+            "V_c envelope on the run's tail (at the end)",
             bound,
         ),
         (
             "signals/theory/log10_V_c_tail_bound",
-            "log10 V_c envelope on the certified tail (at the end)",
+            "log10 V_c envelope on the run's tail (at the end)",
             bound,
         ),
     ];

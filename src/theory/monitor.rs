@@ -1,6 +1,6 @@
 //! The tap: one step's record in, the theory's values and any new violation out.
 
-use super::ConditionKey;
+use super::{ConditionKey, TailBound};
 use crate::closed_loop::StepRecord;
 use dmp_ibvs_control::controller::{Controller, SwitchedController};
 use dmp_ibvs_control::dmp::Weights;
@@ -15,6 +15,7 @@ use nalgebra::{SMatrix, Vector6};
 mod conditions;
 mod corrected;
 mod corrected_conditions;
+mod tail;
 
 pub use corrected::CorrectedValues;
 use corrected::{CorrectedCheck, Found};
@@ -227,9 +228,9 @@ impl Monitor {
         (beta, self.supervisor.epsilon_fraction * beta)
     }
 
-    /// The corrected Theorem 1's envelope over the run's certified tail (`corrected_tail`), per
-    /// IBVS sample there: (step, sim time, bound); empty without a tail.
-    pub fn corrected_tail_envelope(&self) -> Vec<(i64, f64, f64)> {
+    /// The corrected Theorem 1's envelope over the run's tail (`corrected_tail`), per IBVS
+    /// sample there; empty without a tail.
+    pub fn corrected_tail_envelope(&self) -> Vec<TailBound> {
         self.corrected.tail().map(|t| t.bounds).unwrap_or_default()
     }
 

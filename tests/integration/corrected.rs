@@ -1,6 +1,6 @@
 //! The corrected Theorem 1 (`docs/theorem1.md`) on Experiments 1–3 with projected features:
-//! the measured V̇_c never exceeds (eq:Vc_dot_ub) at an IBVS sample, and the theorem certifies
-//! each run's tail.
+//! the measured V̇_c never exceeds (eq:Vc_dot_ub) at an IBVS sample, and each run's tail is
+//! consistent with the theorem.
 
 use crate::common;
 
@@ -149,7 +149,7 @@ fn the_measured_derivative_of_v_c_stays_under_its_bound_in_experiments_1_to_3() 
             excess <= measured / 3.0,
             "{name}: worst (V̇_c − bound)/scale {excess}, measured {measured}"
         );
-        // The corrected theorem certifies the run from some time in its IBVS interval on.
+        // The run is consistent with the corrected theorem from some time in its IBVS interval on.
         let tail = condition(&summary, ConditionKey::CorrectedTail);
         println!("{name}: {}", tail.detail);
         assert_eq!(tail.verdict, Verdict::Holds, "{name}: {tail:?}");

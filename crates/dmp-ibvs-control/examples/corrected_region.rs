@@ -1,6 +1,6 @@
 //! Where the corrected gain condition (eq:Vc_gain_cond) holds over k_p, k_v (ε_c = k_p/k_v), for
-//! three regions: s* itself, Experiment 1's certified tail and its whole IBVS interval (their
-//! a̲, d̄, ι r_e as `dmp-ibvs run` measured them, `docs/theorem1.md`). Writes an SVG to stdout:
+//! three regions: s* itself, Experiment 1's tail and its whole IBVS interval (projected features;
+//! their a̲, d̄, ι r_e as `dmp-ibvs run` measured them, `docs/theorem1.md`). Writes an SVG to stdout:
 //! `cargo run --release -p dmp-ibvs-control --example corrected_region > docs/theorem1_region.svg`.
 
 use dmp_ibvs_control::theory::corrected::CorrectedLyapunov;
@@ -14,14 +14,14 @@ const REGIONS: [(&str, &str, [f64; 3]); 3] = [
         [1.0, 0.0, 0.0],
     ),
     (
-        "Exp 1 from 18.2 s (a̲ = 0.53, d̄ = 0.76, ι r_e = 0.39)",
+        "Exp 1's tail from 18.8 s (a̲ = 0.7126, d̄ = 0.5120, ι r_e = 0.6070)",
         "#4a90c8",
-        [0.5323, 0.7570, 0.38925],
+        [0.7126, 0.5120, 0.60698],
     ),
     (
-        "Exp 1's whole IBVS part (a̲ = 0.23, d̄ = 1.16, ι r_e = 3.64)",
+        "Exp 1's whole IBVS part (a̲ = 0.2260, d̄ = 1.1615, ι r_e = 9.957)",
         "#123a66",
-        [0.2260, 1.1615, 3.6411],
+        [0.2260, 1.1615, 9.9570],
     ),
 ];
 
@@ -39,7 +39,7 @@ fn main() {
         10f64.powf(DECADES.0 + (DECADES.1 - DECADES.0) * (i as f64 + 0.5) / CELLS as f64)
     };
     let mut svg = String::new();
-    let (width, height) = (SIZE + 2.0 * MARGIN + 420.0, SIZE + 2.0 * MARGIN);
+    let (width, height) = (SIZE + 2.0 * MARGIN + 470.0, SIZE + 2.0 * MARGIN);
     let _ = writeln!(
         svg,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" font-family="sans-serif" font-size="13"><rect width="100%" height="100%" fill="white"/>"#

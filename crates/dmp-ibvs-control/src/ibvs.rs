@@ -74,17 +74,25 @@ impl IbvsSpec {
                 self.epsilon_1
             ),
         )?;
-        if let Some(epsilon_c) = self.epsilon_c {
-            let limit = self.k_v.min(self.k_p.sqrt());
-            check(
+        let limit = self.k_v.min(self.k_p.sqrt());
+        match self.epsilon_c {
+            Some(epsilon_c) => check(
                 epsilon_c > 0.0 && epsilon_c < limit,
                 "ibvs.epsilon_c",
                 format!(
                     "must be in (0, min{{k_v, √k_p}}) = (0, {limit:.4}) for V_c > 0, got {epsilon_c}"
                 ),
-            )?;
+            ),
+            // k_p/k_v < min{k_v, √k_p} ⇔ k_p < k_v².
+            None => check(
+                self.k_p < self.k_v * self.k_v,
+                "ibvs.epsilon_c",
+                format!(
+                    "unset, it defaults to k_p/k_v = {:.4}, outside (0, min{{k_v, √k_p}}) = (0, {limit:.4}) since k_p ≥ k_v²: set it",
+                    self.k_p / self.k_v
+                ),
+            ),
         }
-        Ok(())
     }
 }
 
@@ -305,8 +313,9 @@ mod tests {
     use super::*;
     use nalgebra::{Isometry3, Point3, Vector3};
 
-    /// ε₁ above 2 makes the paper's Q indefinite and ε_c at √k_p makes V_c semidefinite: both
-    /// are refused by their key; the defaults and values inside the ranges pass.
+    /// ε₁ above 2 makes the paper's Q indefinite and ε_c at √k_p makes V_c semidefinite, as does
+    /// the default ε_c = k_p/k_v when k_p ≥ k_v²: each is refused by its key; the defaults and
+    /// values inside the ranges pass.
     #[test]
     fn epsilon_1_and_epsilon_c_are_refused_out_of_their_ranges() {
         let with = |epsilon_1: f64, epsilon_c: Option<f64>| {
@@ -322,8 +331,19 @@ mod tests {
         assert_eq!(with(2.0, Some(2.2)), Ok(()));
         assert_eq!(with(2.01, None), Err("ibvs.epsilon_1".to_owned()));
         // √k_p = √5 = 2.236 < k_v = 10.
-        assert_eq!(with(1.0, Some(5f64.sqrt())), Err("ibvs.epsilon_c".to_owned()));
+        assert_eq!(
+            with(1.0, Some(5f64.sqrt())),
+            Err("ibvs.epsilon_c".to_owned())
+        );
         assert_eq!(with(1.0, Some(0.0)), Err("ibvs.epsilon_c".to_owned()));
+        let stiff = IbvsSpec {
+            k_p: 200.0,
+            ..IbvsSpec::default()
+        };
+        assert_eq!(
+            stiff.check().map_err(|e| e.key),
+            Err("ibvs.epsilon_c".to_owned())
+        );
     }
 
     fn corners() -> [Point3<f64>; 4] {

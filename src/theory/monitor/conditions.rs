@@ -11,13 +11,7 @@ impl Monitor {
         let k = &self.ibvs_theory.constants;
         let (beta, epsilon) = self.decay_rates();
         let lambda_v = k.lambda_v;
-        let verdict = |holds: bool| {
-            if holds {
-                Verdict::Holds
-            } else {
-                Verdict::Fails
-            }
-        };
+        let verdict = Verdict::of;
         let worst = |w: &Worst, what: &str| {
             format!(
                 "max {what} = {:.3e} at t = {:.3} s over {} samples",

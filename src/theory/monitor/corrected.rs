@@ -2,9 +2,10 @@
 //! front, its derivative measured over one control step against (eq:Vc_dot_ub) at each IBVS
 //! sample, the envelope (eq:Vc_error_bound) over each IBVS interval, and μ between V_c and V_d.
 
+use super::tail::Sampled;
 use super::{Start, Worst};
 use crate::closed_loop::StepRecord;
-use dmp_ibvs_control::features::FeatureVector;
+use dmp_ibvs_control::features::{FeatureVector, POINTS};
 use dmp_ibvs_control::ibvs::Ibvs;
 use dmp_ibvs_control::supervisor::Mode;
 use dmp_ibvs_control::theory::corrected::{self, CorrectedConstants, CorrectedSample, Measures};
@@ -36,11 +37,13 @@ pub struct CorrectedValues {
 /// The largest excess of a measured derivative over its bound.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Excess {
-    /// (V̇_c − bound)/scale, the worst so far (−∞ before a sample).
+    /// (V̇_c − bound)/scale, the worst so far (none before a sample).
     pub worst: Option<f64>,
-    /// When, and the two numbers.
+    /// When the worst was, seconds.
     pub t: f64,
+    /// V̇_c measured there.
     pub measured: f64,
+    /// Its bound there.
     pub bound: f64,
     /// Samples compared.
     pub samples: u64,
@@ -51,10 +54,10 @@ impl Excess {
     fn observe(&mut self, measured: f64, bound: f64, scale: f64, t: f64) -> bool {
         let excess = (measured - bound) / scale.max(measured.abs()).max(f64::MIN_POSITIVE);
         self.samples += 1;
-        if self.worst.is_none_or(|w| !(excess <= w)) {
+        if self.worst.is_none_or(|w| excess > w || excess.is_nan()) {
             (self.worst, self.t, self.measured, self.bound) = (Some(excess), t, measured, bound);
         }
-        !(excess <= DERIVATIVE_TOLERANCE)
+        excess > DERIVATIVE_TOLERANCE || excess.is_nan()
     }
 
     /// Whether every sample stayed within the bound's tolerance.
@@ -71,53 +74,37 @@ struct Pending {
     t: f64,
     v: f64,
     s: FeatureVector,
-    depths: [f64; 4],
+    depths: [f64; POINTS],
     xi: Vector6<f64>,
     xi_dot: Vector6<f64>,
     x_norm: f64,
-}
-
-/// A completed IBVS sample, kept for the tail.
-#[derive(Debug, Clone, Copy)]
-struct Sampled {
-    step: u64,
-    t: f64,
-    v: f64,
-    measures: Measures,
-}
-
-/// The corrected Theorem 1 on the run's tail: from the earliest IBVS sample whose successors'
-/// constants give λ_c > 0, the region the rest of the run stays in.
-#[derive(Debug, Clone)]
-pub(super) struct Tail {
-    /// The tail's first sample, seconds.
-    pub t: f64,
-    /// The constants over the tail.
-    pub constants: CorrectedConstants,
-    /// V_c against the tail constants' envelope, from each IBVS interval's start in the tail.
-    pub envelope: Worst,
-    /// That envelope at each tail sample: (step, sim time, bound).
-    pub bounds: Vec<(i64, f64, f64)>,
 }
 
 /// The corrected theorem's state along a run.
 #[derive(Debug, Clone)]
 pub(super) struct CorrectedCheck {
     ibvs: Ibvs,
+    /// The constants over every IBVS sample so far.
     pub constants: CorrectedConstants,
     /// λ_c at s* (A = I, no feature motion): what the gains alone give.
     pub at_goal: f64,
     pending: Option<Pending>,
     start: Option<Start>,
+    /// V̇_c measured against (eq:Vc_dot_ub).
     pub derivative: Excess,
+    /// V_c against (eq:Vc_error_bound) with the constants so far.
     pub envelope: Worst,
+    /// μ between V_c and V_d where the features are usable.
     pub mu: MeasuredMu,
-    history: Vec<Sampled>,
+    /// Every completed IBVS sample, for the tail.
+    pub history: Vec<Sampled>,
 }
 
 /// A violation the step found: which check, and its text.
 pub(super) enum Found {
+    /// (eq:Vc_dot_ub).
     Derivative(String),
+    /// (eq:Vc_error_bound).
     Envelope(String),
 }
 
@@ -138,52 +125,14 @@ impl CorrectedCheck {
         }
     }
 
-    /// The corrected theorem on the run's tail, if any tail has λ_c > 0. λ_c only falls as
-    /// samples join (its constants are extremes), so the tail is found walking back from the end.
-    pub fn tail(&self) -> Option<Tail> {
-        let mut constants = CorrectedConstants::new(self.constants.lyapunov);
-        let mut first = None;
-        for (i, sampled) in self.history.iter().enumerate().rev() {
-            constants.observe(&sampled.measures);
-            if !(constants.lambda_c > 0.0) {
-                break;
-            }
-            first = Some((i, constants.clone()));
-        }
-        let (first, constants) = first?;
-        let mut envelope = Worst::default();
-        let mut bounds = Vec::with_capacity(self.history.len() - first);
-        let mut start: Option<(u64, Start)> = None;
-        for s in &self.history[first..] {
-            let begins = start.is_none_or(|(step, _)| step + 1 != s.step);
-            let interval = match start {
-                Some((_, interval)) if !begins => interval,
-                _ => Start { t: s.t, v: s.v },
-            };
-            start = Some((s.step, interval));
-            if let Some(bound) = constants.envelope(interval.v, s.t - interval.t) {
-                envelope.observe(s.v, bound, s.t);
-                bounds.push((s.step as i64, s.t, bound));
-            }
-        }
-        Some(Tail {
-            t: self.history[first].t,
-            constants,
-            envelope,
-            bounds,
-        })
-    }
-
     /// Take a step whose true features are in front of the camera; `v_d` of the same state.
     pub fn observe(&mut self, r: &StepRecord, v_d: f64, found: &mut Vec<Found>) -> CorrectedValues {
         let c = &r.control;
         let rotation = &r.goal_from_camera.rotation;
         let xi = twist::camera_twist(rotation, &Vector6::from_column_slice(&c.x.as_slice()[6..]));
         let xi_dot = twist::camera_acceleration_from_goal(rotation, &xi, &c.accel);
-        let (instant, _) =
-            corrected::instant(&self.ibvs, &r.truth.s, &r.truth.depths, &xi, &xi_dot, None);
         let lyapunov = self.constants.lyapunov;
-        let v_c = lyapunov.value(&instant.w, &instant.xi);
+        let v_c = lyapunov.value(&corrected::twist_error(&self.ibvs, &r.truth.s), &xi);
         let mut out = CorrectedValues {
             v_c: Some(v_c),
             ..CorrectedValues::default()
@@ -239,7 +188,7 @@ impl CorrectedCheck {
     ) {
         let dt = r.t - p.t;
         let e_i_rate = (r.truth.s - p.s) / dt;
-        let (instant, e_i_norm) = corrected::instant(
+        let state = corrected::loop_state(
             &self.ibvs,
             &p.s,
             &p.depths,
@@ -248,8 +197,8 @@ impl CorrectedCheck {
             Some(&e_i_rate),
         );
         let measures = Measures::of(&CorrectedSample {
-            instant,
-            e_i_norm,
+            state,
+            e_i_norm: (p.s - self.ibvs.s_star).norm(),
             x_norm: p.x_norm,
         });
         self.constants.observe(&measures);
@@ -261,8 +210,8 @@ impl CorrectedCheck {
         });
         let lyapunov = self.constants.lyapunov;
         let (bound, scale) = (
-            lyapunov.derivative_bound(&instant),
-            lyapunov.largest_term(&instant),
+            lyapunov.derivative_bound(&state),
+            lyapunov.largest_term(&state),
         );
         let measured = (v_c - p.v) / dt;
         out.v_c_dot = Some(measured);

@@ -9,14 +9,6 @@ use crate::theory::{Condition, ConditionKey, Verdict};
 use dmp_ibvs_control::supervisor::Mode;
 use dmp_ibvs_control::theory::switched;
 
-fn verdict(holds: bool) -> Verdict {
-    if holds {
-        Verdict::Holds
-    } else {
-        Verdict::Fails
-    }
-}
-
 impl Monitor {
     /// (eq:Condition2) with κ = (κ̄, κ̲) and the switched bound, δ₁ and δ₂ as the run defines
     /// them: δ₁ the largest ‖x‖ under IBVS (Condition I holds for it), δ₂ the smallest ‖x‖ the
@@ -43,7 +35,7 @@ impl Monitor {
         );
         let verdict = match (first, bound) {
             (false, _) => Verdict::Fails,
-            (true, Some(b)) => verdict(delta_1 > b),
+            (true, Some(b)) => Verdict::of(delta_1 > b),
             (true, None) => Verdict::NotApplicable,
         };
         Condition {
@@ -64,7 +56,7 @@ impl Monitor {
             ),
             (Some(bound), Some(Mode::Ibvs)) => Condition {
                 key,
-                verdict: verdict(self.x_norm <= bound),
+                verdict: Verdict::of(self.x_norm <= bound),
                 value: Some(bound),
                 detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
             },
@@ -82,12 +74,12 @@ impl Monitor {
         let sampled = k.samples > 0;
         let lambda_c = if sampled { k.lambda_c } else { check.at_goal };
         let gain_holds = l.is_valid() && lambda_c > 0.0;
-        let mut out = vec![Condition {
-            key: ConditionKey::CorrectedGainCond,
-            verdict: verdict(gain_holds),
-            value: Some(lambda_c),
-            detail: if sampled {
-                format!(
+        let mut out = vec![if sampled {
+            Condition {
+                key: ConditionKey::CorrectedGainCond,
+                verdict: Verdict::of(gain_holds),
+                value: Some(lambda_c),
+                detail: format!(
                     "λ_c = {lambda_c:.4} with a̲ = {:.4}, d̄ = {:.4}, r_e = {:.4e}, ι r_e = {:.4e}, δ̄ = {:.4e}, ν̄ = {:.4e} over {} IBVS samples (k_p = {}, k_v = {}, ε_c = {:.4}; at s* alone {:.4})",
                     k.a_lower,
                     k.d_bar,
@@ -100,20 +92,23 @@ impl Monitor {
                     l.k_v,
                     l.epsilon_c,
                     check.at_goal
-                )
-            } else {
-                format!(
-                    "λ_c = {lambda_c:.4} at s* (no IBVS sample), ε_c = {:.4}",
+                ),
+            }
+        } else {
+            not_applicable(
+                ConditionKey::CorrectedGainCond,
+                &format!(
+                    "no IBVS sample; at s* alone λ_c = {lambda_c:.4} (ε_c = {:.4})",
                     l.epsilon_c
-                )
-            },
+                ),
+            )
         }];
         let e = &check.derivative;
         out.push(match e.worst {
             None => not_applicable(ConditionKey::CorrectedDerivative, "no IBVS sample"),
             Some(worst) => Condition {
                 key: ConditionKey::CorrectedDerivative,
-                verdict: verdict(e.held()),
+                verdict: Verdict::of(e.held()),
                 value: Some(worst),
                 detail: format!(
                     "max (V̇_c − bound)/scale = {worst:.3e} (tolerance {DERIVATIVE_TOLERANCE}) at t = {:.3} s: V̇_c = {:.4e} against {:.4e}, over {} samples",
@@ -134,7 +129,7 @@ impl Monitor {
         } else {
             Condition {
                 key: ConditionKey::CorrectedErrorBound,
-                verdict: verdict(check.envelope.held()),
+                verdict: Verdict::of(check.envelope.held()),
                 value: Some(check.envelope.ratio),
                 detail: format!(
                     "max V_c/envelope = {:.3e} at t = {:.3} s over {} samples; β_c = {:.4e}/s, η_c = {:.4e}",
@@ -155,7 +150,7 @@ impl Monitor {
         out.push(match check.mu.mu {
             Some(mu) => Condition {
                 key: ConditionKey::CorrectedMultipleLyapunov,
-                verdict: verdict(mu <= self.supervisor.mu),
+                verdict: Verdict::of(mu <= self.supervisor.mu),
                 value: Some(mu),
                 detail: format!(
                     "μ measured between V_c and V_d = {mu:.4} over {} samples with usable features; Algorithm 1's μ = {}",
@@ -177,7 +172,7 @@ impl Monitor {
         let time = |key, mu: Option<f64>, reading: &str| match mu {
             Some(mu) => Condition {
                 key,
-                verdict: verdict(tau_a > needed(mu)),
+                verdict: Verdict::of(tau_a > needed(mu)),
                 value: Some(needed(mu)),
                 detail: format!(
                     "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {:.3} s with {reading} μ = {mu:.4e}",
@@ -204,7 +199,7 @@ impl Monitor {
             && beta_c.is_some_and(|rate| beta <= rate);
         out.push(Condition {
             key: ConditionKey::CorrectedDecayRates,
-            verdict: verdict(decay_holds),
+            verdict: Verdict::of(decay_holds),
             value: Some(beta),
             detail: format!(
                 "ε = {epsilon:.4}, β̲ = {beta}, β_c = {}, c̲₃ = {:.3e}/s",
@@ -226,7 +221,7 @@ impl Monitor {
         out.push(match bound.filter(|_| premises) {
             Some(bound) => Condition {
                 key: ConditionKey::CorrectedSwitchedBound,
-                verdict: verdict(self.x_norm <= bound),
+                verdict: Verdict::of(self.x_norm <= bound),
                 value: Some(bound),
                 detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
             },
@@ -254,10 +249,10 @@ impl Monitor {
         let ultimate = c.ultimate_bound();
         Condition {
             key,
-            verdict: verdict(tail.envelope.held()),
+            verdict: Verdict::of(tail.envelope.held()),
             value: Some(tail.t),
             detail: format!(
-                "from t = {:.3} s ({} IBVS samples): λ_c = {:.4} with a̲ = {:.4}, d̄ = {:.4}, r_e = {:.4e}, ι r_e = {:.4e}, δ̄ = {:.4e}, ν̄ = {:.4e}; β_c = {:.4e}/s, η_c = {:.4e}; max V_c/envelope = {:.3e} at t = {:.3} s; ultimate bound on ‖x‖ {} (final ‖x‖ = {:.4e})",
+                "consistent from t = {:.3} s ({} IBVS samples, the region they stay in): λ_c = {:.4} with a̲ = {:.4}, d̄ = {:.4}, r_e = {:.4e}, ι r_e = {:.4e}, δ̄ = {:.4e}, ν̄ = {:.4e}; β_c = {:.4e}/s, η_c = {:.4e}; max V_c/envelope after each interval's start = {:.3e} at t = {:.3} s; ultimate bound on ‖x‖ {} (final ‖x‖ = {:.4e})",
                 tail.t,
                 c.samples,
                 c.lambda_c,

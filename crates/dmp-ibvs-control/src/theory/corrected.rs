@@ -36,9 +36,9 @@ pub struct CorrectedLyapunov {
     pub epsilon_c: f64,
 }
 
-/// What (eq:Vc_dot) needs at one instant, every quantity of the true state.
+/// What (eq:Vc_dot) needs at one instant: the closed loop's quantities, of the true state.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Instant {
+pub struct LoopState {
     /// w = L̂⁺(s, Z*) e_i, with s the true features.
     pub w: Vector6<f64>,
     /// ξ_c, the camera twist in the camera frame.
@@ -77,7 +77,7 @@ impl CorrectedLyapunov {
     /// (eq:Vc_dot), V̇_c exactly, term by term: with D = A − I, the sum of
     /// `−ε_c k_p‖w‖²`, `−(k_v − ε_c)ξᵀAξ`, `wᵀ((k_p − ε_c k_v)D − ε_c k_v I)ξ`,
     /// `(k_p w + ε_c ξ)ᵀ(Ḃe_i + L̂⁺ν)` and `(ξ + ε_c w)ᵀδ`.
-    pub fn derivative(&self, i: &Instant) -> f64 {
+    pub fn derivative(&self, i: &LoopState) -> f64 {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let d = i.a - Matrix6::identity();
         let coupling = d * (k_p - e * k_v) - Matrix6::identity() * (e * k_v);
@@ -91,19 +91,19 @@ impl CorrectedLyapunov {
     /// `−ε_c k_p‖w‖²`, `−(k_v − ε_c)a‖ξ‖²`, `(|k_p − ε_c k_v| d + ε_c k_v)‖w‖‖ξ‖`,
     /// `(k_p‖w‖ + ε_c‖ξ‖)(‖Ḃe_i‖ + ‖L̂⁺ν‖)` and `(‖ξ‖ + ε_c‖w‖)‖δ‖`, with a the smallest
     /// eigenvalue of sym A (the largest if ε_c > k_v) and d = ‖A − I‖₂.
-    pub fn derivative_bound(&self, i: &Instant) -> f64 {
+    pub fn derivative_bound(&self, i: &LoopState) -> f64 {
         self.bound_terms(i).iter().sum()
     }
 
     /// The largest of (eq:Vc_dot_ub)'s terms in absolute value: the scale of the bound, of
     /// which a tolerance on a measured V̇_c is a fraction.
-    pub fn largest_term(&self, i: &Instant) -> f64 {
+    pub fn largest_term(&self, i: &LoopState) -> f64 {
         self.bound_terms(i).iter().fold(0.0, |m, t| m.max(t.abs()))
     }
 
     /// (eq:Vc_dot_ub)'s six terms: spring, damping, coupling, feature motion, plant, law
     /// residual.
-    fn bound_terms(&self, i: &Instant) -> [f64; 6] {
+    fn bound_terms(&self, i: &LoopState) -> [f64; 6] {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let (a_low, a_high, d) = mismatch(&i.a);
         let a = if k_v >= e { a_low } else { a_high };
@@ -122,7 +122,8 @@ impl CorrectedLyapunov {
     /// `M_c = [[ε_c k_p, −c/2], [−c/2, (k_v − ε_c)a̲ − ε_c ι r_e]]`,
     /// `c = |k_p − ε_c k_v| d̄ + ε_c k_v + k_p ι r_e`, over a region where
     /// `λ_min(sym A) ≥ a̲`, `‖A − I‖ ≤ d̄`, `‖Ḃe_i‖ ≤ ι‖ξ‖‖e_i‖` and `‖e_i‖ ≤ r_e`.
-    /// Then `V̇_c ≤ −λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖ + (k_p‖w‖ + ε_c‖ξ‖)‖L̂⁺ν‖` there.
+    /// Then `V̇_c ≤ −λ_c‖z‖² + (‖ξ‖ + ε_c‖w‖)‖δ‖ + (k_p‖w‖ + ε_c‖ξ‖)‖L̂⁺ν‖` there, for ε_c in its
+    /// range ([`Self::is_valid`]; the damping term needs ε_c < k_v).
     pub fn lambda_c(&self, a_lower: f64, d_bar: f64, iota_r: f64) -> f64 {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let c = (k_p - e * k_v).abs() * d_bar + e * k_v + k_p * iota_r;
@@ -151,25 +152,33 @@ impl CorrectedLyapunov {
     }
 }
 
-/// The instant of (eq:Vc_dot) at the true features `s` (depths `depths`), camera twist `xi`
-/// and the applied camera acceleration `xi_dot` (camera frame), for the law `ibvs`; Ḃe_i by a
-/// central difference of L̂⁺ along ṡ = L_iξ; ν from the features' measured rate `e_i_rate`
-/// (none: an ideal plant, ν = 0). Also ‖e_i‖.
-pub fn instant(
+/// w = L̂⁺(s, Z*)(s − s*), the image error as the law's pseudo-inverse sees it: V_c's position
+/// coordinate.
+pub fn twist_error(ibvs: &Ibvs, s: &FeatureVector) -> Vector6<f64> {
+    ibvs::pseudo_inverse(&ibvs.interaction_estimate(s)) * (s - ibvs.s_star)
+}
+
+/// The loop's state for (eq:Vc_dot) at the true features `s` (depths `depths`), camera twist
+/// `xi` and the applied camera acceleration `xi_dot` (camera frame), for the law `ibvs`. With
+/// the features' measured rate `e_i_rate`, ν = ė_i − L_iξ and Ḃe_i along that ṡ, so that
+/// ẇ = Aξ + Ḃe_i + L̂⁺ν holds exactly; without it, an ideal plant (ν = 0, ṡ = L_iξ). Ḃe_i is a
+/// central difference of L̂⁺.
+pub fn loop_state(
     ibvs: &Ibvs,
     s: &FeatureVector,
     depths: &[f64; POINTS],
     xi: &Vector6<f64>,
     xi_dot: &Vector6<f64>,
     e_i_rate: Option<&FeatureVector>,
-) -> (Instant, f64) {
+) -> LoopState {
     let b = |s: &FeatureVector| ibvs::pseudo_inverse(&ibvs.interaction_estimate(s));
     let l_pinv = b(s);
     let l = ibvs::interaction_matrix(s, depths);
     let e = s - ibvs.s_star;
     let w = l_pinv * e;
     let a = l_pinv * l;
-    let s_dot = l * xi;
+    let model_rate = l * xi;
+    let s_dot = e_i_rate.copied().unwrap_or(model_rate);
     let b_dot_e = match s_dot.norm() {
         0.0 => Vector6::zeros(),
         speed => {
@@ -178,19 +187,14 @@ pub fn instant(
             (b(&(s + s_dot * h)) - b(&(s - s_dot * h))) * e / (2.0 * h)
         }
     };
-    let delta = xi_dot + w * ibvs.k_p + a * xi * ibvs.k_v;
-    let plant = e_i_rate.map_or_else(Vector6::zeros, |rate| l_pinv * (rate - s_dot));
-    (
-        Instant {
-            w,
-            xi: *xi,
-            a,
-            b_dot_e,
-            plant,
-            delta,
-        },
-        e.norm(),
-    )
+    LoopState {
+        w,
+        xi: *xi,
+        a,
+        b_dot_e,
+        plant: l_pinv * (s_dot - model_rate),
+        delta: xi_dot + w * ibvs.k_p + a * xi * ibvs.k_v,
+    }
 }
 
 /// The smallest and largest eigenvalue of sym A, and ‖A − I‖₂.
@@ -240,8 +244,8 @@ pub struct CorrectedConstants {
 /// What one IBVS sample gives the corrected theorem.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CorrectedSample {
-    /// The instant, of the true state.
-    pub instant: Instant,
+    /// The loop's state, of the true features.
+    pub state: LoopState,
     /// ‖e_i‖ of the true features.
     pub e_i_norm: f64,
     /// ‖x‖ of the common state.
@@ -270,7 +274,7 @@ pub struct Measures {
 impl Measures {
     /// Of one sample.
     pub fn of(s: &CorrectedSample) -> Self {
-        let i = &s.instant;
+        let i = &s.state;
         let (a_lower, _, d) = mismatch(&i.a);
         let xi_e = i.xi.norm() * s.e_i_norm;
         Self {
@@ -329,7 +333,12 @@ impl CorrectedConstants {
     /// λ_c, β_c, η_c and γ_c from the extremes so far.
     fn derive(&mut self) {
         let l = &self.lyapunov;
-        self.lambda_c = l.lambda_c(self.a_lower, self.d_bar, self.iota * self.r_e);
+        // Out of ε_c's range V_c is not positive definite: no λ_c (NaN fails every check).
+        self.lambda_c = if l.is_valid() {
+            l.lambda_c(self.a_lower, self.d_bar, self.iota * self.r_e)
+        } else {
+            f64::NAN
+        };
         let decay = l.decay(self.lambda_c, self.delta_bar, self.nu_bar);
         self.beta_c = decay.map(|(beta, _)| beta);
         self.eta_c = decay.map(|(_, eta)| eta);

@@ -23,13 +23,13 @@ fn lyapunov(rng: &mut Rng) -> CorrectedLyapunov {
 }
 
 /// A = I + D with ‖D‖ up to about `mismatch`, and the other quantities of random sizes.
-fn instant(rng: &mut Rng, mismatch: f64) -> Instant {
+fn random_state(rng: &mut Rng, mismatch: f64) -> LoopState {
     let d = Matrix6::from_fn(|_, _| mismatch / 6.0 * rng.normal());
     let mut sized = |decades: f64| {
         let scale = 10f64.powf(decades + 3.0 * rng.uniform());
         vector(rng, scale)
     };
-    Instant {
+    LoopState {
         w: sized(-3.0),
         xi: sized(-3.0),
         a: Matrix6::identity() + d,
@@ -46,7 +46,7 @@ fn the_derivative_is_the_chain_rule_of_the_function() {
     let mut rng = Rng::new(11);
     for _ in 0..20_000 {
         let l = lyapunov(&mut rng);
-        let i = instant(&mut rng, 1.0);
+        let i = random_state(&mut rng, 1.0);
         let w_dot = i.a * i.xi + i.b_dot_e + i.plant;
         let xi_dot = -i.w * l.k_p - i.a * i.xi * l.k_v + i.delta;
         let h = 1e-6;
@@ -70,7 +70,7 @@ fn the_derivative_is_under_its_bound_at_every_instant() {
     for _ in 0..100_000 {
         let l = lyapunov(&mut rng);
         let mismatch = 2.0 * rng.uniform();
-        let i = instant(&mut rng, mismatch);
+        let i = random_state(&mut rng, mismatch);
         let (exact, bound) = (l.derivative(&i), l.derivative_bound(&i));
         let scale = l.k_p * i.w.norm_squared() + l.k_v * i.xi.norm_squared() + 1e-30;
         assert!(
@@ -93,7 +93,7 @@ fn the_regional_bounds_follow_from_the_instants_bound() {
     for _ in 0..100_000 {
         let l = lyapunov(&mut rng);
         let mismatch = 0.8 * rng.uniform();
-        let i = instant(&mut rng, mismatch);
+        let i = random_state(&mut rng, mismatch);
         let sym = (i.a + i.a.transpose()) * 0.5;
         let a_lower = sym.symmetric_eigenvalues().min() - 0.1 * rng.uniform();
         let d_bar = (i.a - Matrix6::identity()).singular_values().max() * (1.0 + rng.uniform());
@@ -139,8 +139,8 @@ fn the_corrected_gain_condition_can_hold() {
     assert_eq!(l.lambda_c(0.5, 0.0, 0.0), l.lambda_c(0.5, 0.9, 0.0));
 }
 
-/// The perturbed closed loop itself, integrated finely (RK4 with A, Ḃe_i and δ varying along
-/// the path inside the region): V_c stays under the envelope (eq:Vc_error_bound) built from
+/// The perturbed closed loop itself, integrated finely (RK4 with A, δ and L̂⁺ν varying along
+/// the path inside the region, Ḃe_i = 0): V_c stays under the envelope (eq:Vc_error_bound) built from
 /// the region's constants.
 #[test]
 fn a_trajectory_of_the_closed_loop_stays_under_the_envelope() {
