@@ -164,20 +164,9 @@ impl Monitor {
             None => not_applicable(ConditionKey::TimeCond, "μ not measured"),
         });
         let beta_1_rate = k.gamma_v_upper.map(|gamma| k.beta_1 / gamma);
-        let decay_holds = epsilon > 0.0
-            && epsilon < beta
-            && beta <= d.c_3
-            && beta_1_rate.is_some_and(|rate| beta <= rate);
-        out.push(Condition {
-            key: ConditionKey::DecayRates,
-            verdict: verdict(decay_holds),
-            value: Some(beta),
-            detail: format!(
-                "ε = {epsilon:.4}, β̲ = {beta}, β₁/γ̄_v = {}, c̲₃ = {:.3e}/s",
-                beta_1_rate.map_or_else(|| "—".to_owned(), |r| format!("{r:.3e}/s")),
-                d.c_3
-            ),
-        });
+        let decay = self.decay_rates_condition(ConditionKey::DecayRates, beta_1_rate, "β₁/γ̄_v");
+        let decay_holds = decay.verdict == Verdict::Holds;
+        out.push(decay);
         let time_kappa = Condition {
             key: ConditionKey::TimeCondKappa,
             verdict: kappa.map_or(Verdict::NotApplicable, |(high, low)| {

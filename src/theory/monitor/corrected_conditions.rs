@@ -46,6 +46,29 @@ impl Monitor {
         }
     }
 
+    /// Theorem 3's decay rates, 0 < ε < β̲ ≤ min{`rate`, c̲₃}, with IBVS's decay rate `rate`
+    /// (β₁/γ̄_v or β_c, written `name`).
+    pub(super) fn decay_rates_condition(
+        &self,
+        key: ConditionKey,
+        rate: Option<f64>,
+        name: &str,
+    ) -> Condition {
+        let (beta, epsilon) = self.decay_rates();
+        let c_3 = self.dmp.c_3;
+        let holds =
+            epsilon > 0.0 && epsilon < beta && beta <= c_3 && rate.is_some_and(|rate| beta <= rate);
+        Condition {
+            key,
+            verdict: Verdict::of(holds),
+            value: Some(beta),
+            detail: format!(
+                "ε = {epsilon:.4}, β̲ = {beta}, {name} = {}, c̲₃ = {c_3:.3e}/s",
+                rate.map_or_else(|| "—".to_owned(), |r| format!("{r:.3e}/s")),
+            ),
+        }
+    }
+
     /// An ultimate bound on ‖x‖ of IBVS alone against the final ‖x‖, when the run ended in IBVS.
     pub(super) fn ultimate(&self, key: ConditionKey, bound: Option<f64>) -> Condition {
         match (bound, self.last_mode) {
@@ -192,21 +215,9 @@ impl Monitor {
             kappa_mu,
             "the paper's κ̄/κ̲:",
         ));
-        let beta_c = k.beta_c;
-        let decay_holds = epsilon > 0.0
-            && epsilon < beta
-            && beta <= d.c_3
-            && beta_c.is_some_and(|rate| beta <= rate);
-        out.push(Condition {
-            key: ConditionKey::CorrectedDecayRates,
-            verdict: Verdict::of(decay_holds),
-            value: Some(beta),
-            detail: format!(
-                "ε = {epsilon:.4}, β̲ = {beta}, β_c = {}, c̲₃ = {:.3e}/s",
-                beta_c.map_or_else(|| "—".to_owned(), |r| format!("{r:.3e}/s")),
-                d.c_3
-            ),
-        });
+        let decay = self.decay_rates_condition(ConditionKey::CorrectedDecayRates, k.beta_c, "β_c");
+        let decay_holds = decay.verdict == Verdict::Holds;
+        out.push(decay);
         let dwell_holds = self.dwell.worst.excess <= f64::from(self.n_0);
         let premises = gain_holds
             && decay_holds
