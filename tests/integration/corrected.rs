@@ -161,3 +161,38 @@ fn the_measured_derivative_of_v_c_stays_under_its_bound_in_experiments_1_to_3() 
         );
     }
 }
+
+/// `scenes/exp1_nearly_certified.toml`, the closest setting to a certified run found: a blind
+/// start, one switch, convergence, and every premise of the corrected switched theorem holding
+/// on the run but (eq:Condition2). That one fails: (κ̲/κ̄)^((N₀+2)/2)δ₁ stays under δ₂, so the
+/// switched bound promises nothing (`docs/theorem1.md`, "A certified run").
+#[test]
+fn the_nearly_certified_scene_meets_every_corrected_premise_but_condition_2() {
+    let summary = common::run(common::load("exp1_nearly_certified"));
+    common::assert_blind_start_and_one_switch(&summary);
+    assert!(summary.converged, "{}", summary.outcome);
+    for key in [
+        ConditionKey::CorrectedGainCond,
+        ConditionKey::CorrectedDerivative,
+        ConditionKey::CorrectedErrorBound,
+        ConditionKey::CorrectedUltimateBound,
+        ConditionKey::CorrectedTail,
+        ConditionKey::CorrectedMultipleLyapunov,
+        ConditionKey::CorrectedTimeCond,
+        ConditionKey::CorrectedTimeCondKappa,
+        ConditionKey::CorrectedDecayRates,
+        ConditionKey::DwellTimeCondition,
+        ConditionKey::Assumption3,
+    ] {
+        let c = condition(&summary, key);
+        assert_eq!(c.verdict, Verdict::Holds, "{key}: {}", c.detail);
+    }
+    let condition_2 = condition(&summary, ConditionKey::CorrectedCondition2);
+    println!("{}", condition_2.detail);
+    assert_eq!(condition_2.verdict, Verdict::Fails, "{condition_2:?}");
+    // Measured 0.013: (κ̲/κ̄)²δ₁ = 3.2e-5 against δ₂ = 2.4e-3.
+    let ratio = condition_2.value.expect("the ratio");
+    assert!(ratio < 0.05, "(κ̲/κ̄)^((N₀+2)/2)δ₁/δ₂ = {ratio}");
+    let bound = condition(&summary, ConditionKey::CorrectedSwitchedBound);
+    assert_eq!(bound.verdict, Verdict::NotApplicable, "{bound:?}");
+}
