@@ -231,7 +231,7 @@ impl Monitor {
     /// The corrected Theorem 1's envelope over the run's tail (`corrected_tail`), per IBVS
     /// sample there; empty without a tail.
     pub fn corrected_tail_envelope(&self) -> Vec<TailBound> {
-        self.corrected.tail().map(|t| t.bounds).unwrap_or_default()
+        self.corrected.tail_bounds()
     }
 
     /// Take one step's record.

@@ -167,26 +167,18 @@ impl Monitor {
         let decay = self.decay_rates_condition(ConditionKey::DecayRates, beta_1_rate, "β₁/γ̄_v");
         let decay_holds = decay.verdict == Verdict::Holds;
         out.push(decay);
-        let time_kappa = Condition {
-            key: ConditionKey::TimeCondKappa,
-            verdict: kappa.map_or(Verdict::NotApplicable, |(high, low)| {
-                verdict(tau_a > switched::dwell_time_needed(high / low, beta, epsilon))
+        let time_kappa = self.time_condition(
+            ConditionKey::TimeCondKappa,
+            kappa.map(|(high, low)| {
+                (
+                    high / low,
+                    format!(" (κ̄ = {high:.4e}, κ̲ = {low:.4e}, estimated)"),
+                )
             }),
-            value: kappa.map(|(high, low)| switched::dwell_time_needed(high / low, beta, epsilon)),
-            detail: kappa.map_or_else(
-                || "γ̲_v, γ̄_v unknown: no IBVS sample".to_owned(),
-                |(high, low)| {
-                    format!(
-                        "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {:.3} s with the paper's μ = κ̄/κ̲ = {:.4e} (κ̄ = {high:.4e}, κ̲ = {low:.4e}, estimated)",
-                        switched::dwell_time_needed(high / low, beta, epsilon),
-                        high / low
-                    )
-                },
-            ),
-        };
-        let kappa_holds = kappa.is_some_and(|(high, low)| {
-            tau_a > switched::dwell_time_needed(high / low, beta, epsilon)
-        });
+            "the paper's μ = κ̄/κ̲",
+            "γ̲_v, γ̄_v unknown: no IBVS sample",
+        );
+        let kappa_holds = time_kappa.verdict == Verdict::Holds;
         // Theorem 3 promises the bound only under its premises.
         let premises = lambda_v > 0.0 && decay_holds && kappa_holds && dwell_holds;
         let bound = kappa
@@ -195,12 +187,7 @@ impl Monitor {
         let condition_2 = self.condition_2(ConditionKey::Condition2, kappa, bound);
         let premises = premises && condition_2.verdict == Verdict::Holds;
         out.push(match bound.filter(|_| premises) {
-            Some(bound) => Condition {
-                key: ConditionKey::SwitchedBound,
-                verdict: verdict(self.x_norm <= bound),
-                value: Some(bound),
-                detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
-            },
+            Some(bound) => self.final_within(ConditionKey::SwitchedBound, bound),
             None => not_applicable(ConditionKey::SwitchedBound,
                 &if !premises {
                     format!(

@@ -209,10 +209,9 @@ impl CorrectedCheck {
             measures,
         });
         let lyapunov = self.constants.lyapunov;
-        let (bound, scale) = (
-            lyapunov.derivative_bound(&state),
-            lyapunov.largest_term(&state),
-        );
+        let terms = lyapunov.bound_terms(&state);
+        let bound: f64 = terms.iter().sum();
+        let scale = terms.iter().fold(0.0, |m: f64, t| m.max(t.abs()));
         let measured = (v_c - p.v) / dt;
         out.v_c_dot = Some(measured);
         out.v_c_dot_bound = Some(bound);

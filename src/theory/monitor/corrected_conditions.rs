@@ -77,12 +77,42 @@ impl Monitor {
                 key,
                 "the run ended under the DMP: the bound is of IBVS running on as t → ∞",
             ),
-            (Some(bound), Some(Mode::Ibvs)) => Condition {
-                key,
-                verdict: Verdict::of(self.x_norm <= bound),
-                value: Some(bound),
-                detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
-            },
+            (Some(bound), Some(Mode::Ibvs)) => self.final_within(key, bound),
+        }
+    }
+
+    /// The run's final ‖x‖ against a bound on it.
+    pub(super) fn final_within(&self, key: ConditionKey, bound: f64) -> Condition {
+        Condition {
+            key,
+            verdict: Verdict::of(self.x_norm <= bound),
+            value: Some(bound),
+            detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
+        }
+    }
+
+    /// (eq:time_cond): τ_a against ln μ/(β̲ − ε), with μ (and a note on it) as `reading` names
+    /// it; n/a with `unknown` without a μ.
+    pub(super) fn time_condition(
+        &self,
+        key: ConditionKey,
+        mu: Option<(f64, String)>,
+        reading: &str,
+        unknown: &str,
+    ) -> Condition {
+        let Some((mu, note)) = mu else {
+            return not_applicable(key, unknown);
+        };
+        let (beta, epsilon) = self.decay_rates();
+        let tau_a = self.dwell.tau_a();
+        let needed = switched::dwell_time_needed(mu, beta, epsilon);
+        Condition {
+            key,
+            verdict: Verdict::of(tau_a > needed),
+            value: Some(needed),
+            detail: format!(
+                "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {needed:.3} s with {reading} = {mu:.4e}{note}"
+            ),
         }
     }
 
@@ -92,8 +122,7 @@ impl Monitor {
         let k = &check.constants;
         let l = k.lyapunov;
         let d = &self.dmp;
-        let (beta, epsilon) = self.decay_rates();
-        let tau_a = self.dwell.tau_a();
+        let (_, epsilon) = self.decay_rates();
         let sampled = k.samples > 0;
         let lambda_c = if sampled { k.lambda_c } else { check.at_goal };
         let gain_holds = l.is_valid() && lambda_c > 0.0;
@@ -191,38 +220,27 @@ impl Monitor {
                 k.gamma_lower.min(d.gamma_d_lower),
             )
         });
-        let needed = |mu: f64| switched::dwell_time_needed(mu, beta, epsilon);
-        let time = |key, mu: Option<f64>, reading: &str| match mu {
-            Some(mu) => Condition {
-                key,
-                verdict: Verdict::of(tau_a > needed(mu)),
-                value: Some(needed(mu)),
-                detail: format!(
-                    "τ_a = {tau_a:.3} s against ln μ/(β̲ − ε) = {:.3} s with {reading} μ = {mu:.4e}",
-                    needed(mu)
-                ),
-            },
-            None => not_applicable(key, "μ unknown: no sample"),
-        };
-        out.push(time(
+        let time_measured = self.time_condition(
             ConditionKey::CorrectedTimeCond,
-            check.mu.mu,
-            "the measured",
-        ));
+            check.mu.mu.map(|mu| (mu, String::new())),
+            "the measured μ",
+            "μ unknown: no sample",
+        );
+        out.push(time_measured);
         let kappa_mu = kappa.map(|(high, low)| high / low);
-        out.push(time(
+        let time_kappa = self.time_condition(
             ConditionKey::CorrectedTimeCondKappa,
-            kappa_mu,
-            "the paper's κ̄/κ̲:",
-        ));
+            kappa_mu.map(|mu| (mu, String::new())),
+            "the paper's κ̄/κ̲: μ",
+            "μ unknown: no sample",
+        );
+        let kappa_holds = time_kappa.verdict == Verdict::Holds;
+        out.push(time_kappa);
         let decay = self.decay_rates_condition(ConditionKey::CorrectedDecayRates, k.beta_c, "β_c");
         let decay_holds = decay.verdict == Verdict::Holds;
         out.push(decay);
         let dwell_holds = self.dwell.worst.excess <= f64::from(self.n_0);
-        let premises = gain_holds
-            && decay_holds
-            && dwell_holds
-            && kappa_mu.is_some_and(|mu| tau_a > needed(mu));
+        let premises = gain_holds && decay_holds && dwell_holds && kappa_holds;
         let bound = kappa.filter(|_| premises).and_then(|(high, low)| {
             switched::switched_bound(high, low, self.n_0, k.eta_c?, epsilon)
         });
@@ -230,12 +248,7 @@ impl Monitor {
         let premises = premises && condition_2.verdict == Verdict::Holds;
         out.push(condition_2);
         out.push(match bound.filter(|_| premises) {
-            Some(bound) => Condition {
-                key: ConditionKey::CorrectedSwitchedBound,
-                verdict: Verdict::of(self.x_norm <= bound),
-                value: Some(bound),
-                detail: format!("final ‖x‖ = {:.4e} against {bound:.4e}", self.x_norm),
-            },
+            Some(bound) => self.final_within(ConditionKey::CorrectedSwitchedBound, bound),
             None => not_applicable(
                 ConditionKey::CorrectedSwitchedBound,
                 "premise false: needs λ_c > 0, the decay rates with β_c, (eq:time_cond) with μ = κ̄/κ̲, (eq:Dwell_time_condition) and (eq:Condition2) to hold",

@@ -34,15 +34,46 @@ pub(super) struct Tail {
     /// V_c against the tail constants' envelope after each IBVS interval's start in the tail
     /// (at the start the two are equal).
     pub envelope: Worst,
-    /// That envelope at each tail sample.
-    pub bounds: Vec<TailBound>,
 }
 
 impl CorrectedCheck {
-    /// The tail, if any tail has λ_c > 0. λ_c only falls as samples join (its constants are
-    /// extremes, and λ_min of M_c falls as a̲ falls and d̄, ι r_e grow, for ε_c in its range),
-    /// so the tail is found walking back from the end.
+    /// The tail, if any tail has λ_c > 0.
     pub fn tail(&self) -> Option<Tail> {
+        let (first, constants) = self.tail_start()?;
+        let mut envelope = Worst::default();
+        self.walk_tail(first, &constants, |s, bound, begins| {
+            if !begins {
+                envelope.observe(s.v, bound, s.t);
+            }
+        });
+        Some(Tail {
+            t: self.history[first].t,
+            constants,
+            envelope,
+        })
+    }
+
+    /// The tail's envelope at each of its samples (empty without a tail): what is drawn at the
+    /// end of a run.
+    pub fn tail_bounds(&self) -> Vec<TailBound> {
+        let Some((first, constants)) = self.tail_start() else {
+            return Vec::new();
+        };
+        let mut bounds = Vec::with_capacity(self.history.len() - first);
+        self.walk_tail(first, &constants, |s, bound, _| {
+            bounds.push(TailBound {
+                step: s.step,
+                t: s.t,
+                bound,
+            });
+        });
+        bounds
+    }
+
+    /// The tail's first sample and its constants. λ_c only falls as samples join (its
+    /// constants are extremes, and λ_min of M_c falls as a̲ falls and d̄, ι r_e grow, for ε_c
+    /// in its range), so the tail is found walking back from the end.
+    fn tail_start(&self) -> Option<(usize, CorrectedConstants)> {
         let mut constants = CorrectedConstants::new(self.constants.lyapunov);
         let mut first = None;
         for (i, sampled) in self.history.iter().enumerate().rev() {
@@ -52,9 +83,17 @@ impl CorrectedCheck {
             }
             first = Some((i, constants.clone()));
         }
-        let (first, constants) = first?;
-        let mut envelope = Worst::default();
-        let mut bounds = Vec::with_capacity(self.history.len() - first);
+        first
+    }
+
+    /// Hand each tail sample from `first` on to `visit` with its envelope from its IBVS
+    /// interval's start, and whether it is that start.
+    fn walk_tail(
+        &self,
+        first: usize,
+        constants: &CorrectedConstants,
+        mut visit: impl FnMut(&Sampled, f64, bool),
+    ) {
         let mut start: Option<(u64, Start)> = None;
         for s in &self.history[first..] {
             let interval = match start {
@@ -63,21 +102,8 @@ impl CorrectedCheck {
             };
             start = Some((s.step, interval));
             if let Some(bound) = constants.envelope(interval.v, s.t - interval.t) {
-                if s.t > interval.t {
-                    envelope.observe(s.v, bound, s.t);
-                }
-                bounds.push(TailBound {
-                    step: s.step,
-                    t: s.t,
-                    bound,
-                });
+                visit(s, bound, s.t == interval.t);
             }
         }
-        Some(Tail {
-            t: self.history[first].t,
-            constants,
-            envelope,
-            bounds,
-        })
     }
 }

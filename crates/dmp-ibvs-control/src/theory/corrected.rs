@@ -95,15 +95,10 @@ impl CorrectedLyapunov {
         self.bound_terms(i).iter().sum()
     }
 
-    /// The largest of (eq:Vc_dot_ub)'s terms in absolute value: the scale of the bound, of
-    /// which a tolerance on a measured V̇_c is a fraction.
-    pub fn largest_term(&self, i: &LoopState) -> f64 {
-        self.bound_terms(i).iter().fold(0.0, |m, t| m.max(t.abs()))
-    }
-
-    /// (eq:Vc_dot_ub)'s six terms: spring, damping, coupling, feature motion, plant, law
-    /// residual.
-    fn bound_terms(&self, i: &LoopState) -> [f64; 6] {
+    /// (eq:Vc_dot_ub)'s six terms (spring, damping, coupling, feature motion, plant, law
+    /// residual), whose sum is [`Self::derivative_bound`] and whose largest magnitude is the
+    /// scale a tolerance on a measured V̇_c is a fraction of.
+    pub fn bound_terms(&self, i: &LoopState) -> [f64; 6] {
         let (k_p, k_v, e) = (self.k_p, self.k_v, self.epsilon_c);
         let (a_low, a_high, d) = mismatch(&i.a);
         let a = if k_v >= e { a_low } else { a_high };
