@@ -184,7 +184,7 @@ impl Monitor {
         let bound = kappa
             .filter(|_| premises)
             .and_then(|(high, low)| switched::switched_bound(high, low, self.n_0, k.eta, epsilon));
-        let condition_2 = self.condition_2(ConditionKey::Condition2, kappa, bound);
+        let condition_2 = self.condition_2(ConditionKey::Condition2, kappa, bound, None);
         let premises = premises && condition_2.verdict == Verdict::Holds;
         out.push(match bound.filter(|_| premises) {
             Some(bound) => self.final_within(ConditionKey::SwitchedBound, bound),

@@ -98,6 +98,8 @@ pub(super) struct CorrectedCheck {
     pub mu: MeasuredMu,
     /// Every completed IBVS sample, for the tail.
     pub history: Vec<Sampled>,
+    /// The largest V_c at the start of an IBVS interval (0 before one).
+    pub start_v_max: f64,
 }
 
 /// A violation the step found: which check, and its text.
@@ -122,6 +124,7 @@ impl CorrectedCheck {
             envelope: Worst::default(),
             mu: MeasuredMu::default(),
             history: Vec::new(),
+            start_v_max: 0.0,
         }
     }
 
@@ -161,7 +164,10 @@ impl CorrectedCheck {
             xi_dot,
             x_norm: c.x.norm(),
         });
-        let start = *self.start.get_or_insert(Start { t: r.t, v: v_c });
+        let start = *self.start.get_or_insert_with(|| {
+            self.start_v_max = self.start_v_max.max(v_c);
+            Start { t: r.t, v: v_c }
+        });
         out.v_c_bound = self.constants.envelope(start.v, r.t - start.t);
         if let Some(bound) = out.v_c_bound
             && self.envelope.observe(v_c, bound, r.t)

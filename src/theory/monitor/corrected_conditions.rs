@@ -18,30 +18,40 @@ impl Monitor {
         key: ConditionKey,
         kappa: Option<(f64, f64)>,
         bound: Option<f64>,
+        reach: Option<f64>,
     ) -> Condition {
         let (delta_1, delta_2) = (self.delta_1, self.delta_2);
         let Some((high, low)) = kappa.filter(|_| delta_1 > 0.0 && delta_2.is_finite()) else {
             return not_applicable(key, "needs an IBVS and a DMP sample (δ₁, δ₂) and κ̄, κ̲");
         };
-        let shrunk = (low / high).powf((f64::from(self.n_0) + 2.0) / 2.0) * delta_1;
-        let first = shrunk > delta_2;
+        let parts = switched::Condition2::of(high, low, self.n_0, delta_1, delta_2, bound);
+        let reach = reach.map_or_else(String::new, |r| {
+            let at = switched::Condition2::of(high, low, self.n_0, r, delta_2, bound);
+            let part = |holds: bool| if holds { "holds" } else { "fails" };
+            format!(
+                "; with δ₁ as large as ‖x‖ under IBVS can reach, √(max{{V_c(t_k), η_c/β_c}}/γ̲_c) = {r:.4e}: the first part {}, the second {} (docs/theorem1.md, \"No run can certify Condition III\")",
+                part(at.first),
+                at.second.map_or("unknown", part)
+            )
+        });
         let detail = format!(
-            "δ₁ = sup ‖x‖ under IBVS = {delta_1:.4e}, δ₂ = inf ‖x‖ the DMP kept = {delta_2:.4e} (Conditions I and II hold with these); (κ̲/κ̄)^((N₀+2)/2) δ₁ = {shrunk:.4e} {} δ₂; δ₁ against the switched bound: {}",
-            if first { ">" } else { "≤" },
+            "δ₁ = sup ‖x‖ under IBVS = {delta_1:.4e}, δ₂ = inf ‖x‖ the DMP kept = {delta_2:.4e} (Conditions I and II hold with these); (κ̲/κ̄)^((N₀+2)/2) δ₁ = {:.4e} {} δ₂; δ₁ against the switched bound: {}{reach}",
+            parts.shrunk,
+            if parts.first { ">" } else { "≤" },
             bound.map_or_else(
                 || "— (its premises are false)".to_owned(),
                 |b| format!("{b:.4e}")
             ),
         );
-        let verdict = match (first, bound) {
+        let verdict = match (parts.first, parts.second) {
             (false, _) => Verdict::Fails,
-            (true, Some(b)) => Verdict::of(delta_1 > b),
+            (true, Some(second)) => Verdict::of(second),
             (true, None) => Verdict::NotApplicable,
         };
         Condition {
             key,
             verdict,
-            value: Some(shrunk / delta_2),
+            value: Some(parts.shrunk / delta_2),
             detail,
         }
     }
@@ -63,7 +73,7 @@ impl Monitor {
             verdict: Verdict::of(holds),
             value: Some(beta),
             detail: format!(
-                "ε = {epsilon:.4}, β̲ = {beta}, {name} = {}, c̲₃ = {c_3:.3e}/s",
+                "ε = {epsilon:.3e}, β̲ = {beta}, {name} = {}, c̲₃ = {c_3:.3e}/s",
                 rate.map_or_else(|| "—".to_owned(), |r| format!("{r:.3e}/s")),
             ),
         }
@@ -244,7 +254,9 @@ impl Monitor {
         let bound = kappa.filter(|_| premises).and_then(|(high, low)| {
             switched::switched_bound(high, low, self.n_0, k.eta_c?, epsilon)
         });
-        let condition_2 = self.condition_2(ConditionKey::CorrectedCondition2, kappa, bound);
+        let reach = k.reach(check.start_v_max);
+        let condition_2 =
+            self.condition_2(ConditionKey::CorrectedCondition2, kappa, bound, reach);
         let premises = premises && condition_2.verdict == Verdict::Holds;
         out.push(condition_2);
         out.push(match bound.filter(|_| premises) {

@@ -356,6 +356,14 @@ impl CorrectedConstants {
         let (beta, eta) = (self.beta_c?, self.eta_c?);
         (self.gamma_lower > 0.0).then(|| (eta / (beta * self.gamma_lower)).sqrt())
     }
+
+    /// How far ‖x‖ can reach in an IBVS interval that starts at V_c = `v_start`, by the
+    /// envelope (eq:Vc_error_bound) and V_c ≥ γ̲_c‖x‖²: `√(max{V_c(t₀), η_c/β_c}/γ̲_c)`
+    /// (`docs/theorem1.md`, "No run can certify Condition III"), when λ_c > 0 and γ̲_c > 0.
+    pub fn reach(&self, v_start: f64) -> Option<f64> {
+        let (beta, eta) = (self.beta_c?, self.eta_c?);
+        (self.gamma_lower > 0.0).then(|| (v_start.max(eta / beta) / self.gamma_lower).sqrt())
+    }
 }
 
 #[cfg(test)]

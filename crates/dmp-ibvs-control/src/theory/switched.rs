@@ -129,6 +129,42 @@ pub fn switched_bound(
     Some((kappa_upper.powf(n + 1.0) * eta / (kappa_lower.powf(n + 2.0) * epsilon)).sqrt())
 }
 
+/// (eq:Condition2)'s two parts on a run: `(κ̲/κ̄)^{(N₀+2)/2} δ₁ > δ₂`, and δ₁ above the
+/// switched bound (eq:Switched-bound).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Condition2 {
+    /// `(κ̲/κ̄)^{(N₀+2)/2} δ₁`, which must exceed δ₂.
+    pub shrunk: f64,
+    /// Whether it does.
+    pub first: bool,
+    /// Whether δ₁ exceeds the switched bound; none when the bound is unknown.
+    pub second: Option<bool>,
+}
+
+impl Condition2 {
+    /// Of κ̄, κ̲, N₀, the radii δ₁ and δ₂, and the switched bound `bound` when known.
+    pub fn of(
+        kappa_upper: f64,
+        kappa_lower: f64,
+        n_0: u32,
+        delta_1: f64,
+        delta_2: f64,
+        bound: Option<f64>,
+    ) -> Self {
+        let shrunk = (kappa_lower / kappa_upper).powf((f64::from(n_0) + 2.0) / 2.0) * delta_1;
+        Self {
+            shrunk,
+            first: shrunk > delta_2,
+            second: bound.map(|b| delta_1 > b),
+        }
+    }
+
+    /// Both parts hold.
+    pub fn holds(&self) -> bool {
+        self.first && self.second == Some(true)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -199,3 +199,48 @@ fn a_trajectory_of_the_closed_loop_stays_under_the_envelope() {
         }
     }
 }
+
+/// No run can certify (eq:Condition2) (`docs/theorem1.md`, "No run can certify Condition III"):
+/// when δ₁ is within IBVS's reach from switch states x_s ≤ μ^{(N₀+1)/2}δ₂ (V_c(t₀) ≤ γ̄_c x_s²)
+/// and 0 < ε < β̲ ≤ β_c, one of its two parts fails, on random constants; each part is the one
+/// that fails somewhere.
+#[test]
+fn condition_2_fails_within_the_reach_of_ibvs() {
+    use crate::theory::switched::{Condition2, switched_bound};
+    let mut rng = Rng::new(21);
+    let mut log = |low: f64, high: f64| 10f64.powf(low + (high - low) * rng.uniform());
+    let mut failed = [0u32; 2];
+    for k in 0..100_000 {
+        let mut c = CorrectedConstants::new(CorrectedLyapunov {
+            k_p: 5.0,
+            k_v: 10.0,
+            epsilon_c: 0.5,
+        });
+        c.gamma_lower = log(-3.0, 1.0);
+        c.gamma_upper = c.gamma_lower * log(0.0, 3.0);
+        let gamma_d_lower = log(-3.0, 1.0);
+        let gamma_d_upper = gamma_d_lower * log(0.0, 3.0);
+        let kappa_upper = c.gamma_upper.max(gamma_d_upper);
+        let kappa_lower = c.gamma_lower.min(gamma_d_lower);
+        let mu = kappa_upper / kappa_lower;
+        let n_0 = 1 + (k % 5) as u32;
+        let beta_c = log(-4.0, 1.0);
+        c.beta_c = Some(beta_c);
+        c.eta_c = Some(log(-14.0, 0.0));
+        let beta = beta_c * log(-3.0, 0.0);
+        let epsilon = beta * log(-3.0, 0.0) * (1.0 - 1e-9);
+        let delta_2 = log(-4.0, 0.0);
+        let x_s = delta_2 * mu.powf((f64::from(n_0) + 1.0) / 2.0) * log(-2.0, 0.0);
+        let v_start = c.gamma_upper * x_s.powi(2) * log(-2.0, 0.0);
+        let reach = c.reach(v_start).expect("λ_c > 0, γ̲_c > 0 here");
+        let delta_1 = reach * log(-1.0, 0.0);
+        let bound = switched_bound(kappa_upper, kappa_lower, n_0, c.eta_c.unwrap(), epsilon);
+        let parts = Condition2::of(kappa_upper, kappa_lower, n_0, delta_1, delta_2, bound);
+        assert!(
+            !parts.holds(),
+            "(eq:Condition2) holds within the reach: {parts:?}, δ₁ = {delta_1}, δ₂ = {delta_2}, bound = {bound:?}"
+        );
+        failed[usize::from(parts.first)] += 1;
+    }
+    assert!(failed.iter().all(|&n| n > 1000), "{failed:?}");
+}
