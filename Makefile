@@ -13,7 +13,7 @@ BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 # Extra flags for `make test`'s cargo, e.g. CARGO_TEST_FLAGS=--timings for a build-time report.
 CARGO_TEST_FLAGS ?=
 
-.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench assets report
+.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench bench-speed assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -92,6 +92,12 @@ bench: build
 	cargo bench --locked --bench accel_noise
 	cargo bench --locked --bench sweep
 	cargo bench --locked --bench controllers
+	$(MAKE) bench-speed
+
+## Issue 28's figures beside their goals and beside the commit before the work (BASE=rev):
+## Experiment 1 detected with --save on one core, watched live by `rerun --serve-grpc`, projected.
+bench-speed:
+	./benches/speed.sh
 
 ## Regenerate the shipped demonstrations from their scenes (Experiment 1, behind the walls).
 assets: build

@@ -63,7 +63,6 @@ pub struct Telemetry {
     scene: SceneLayout,
     present: Vec<bool>,
     columns: columns::Columns,
-    frames: u64,
 }
 
 /// What telemetry keeps of the static scene to log the steps: the names behind the indices of
@@ -76,18 +75,10 @@ struct SceneLayout {
     fixtures: Vec<Fixture>,
     /// Whether the marker moves (its pose is then logged every step).
     marker_moves: bool,
-    /// A camera frame's JPEG is logged every this many frames (`vision.image_log_hz`); none
-    /// when `None`.
-    image_every: Option<u64>,
 }
 
 impl SceneLayout {
     fn of(sim: &Simulation) -> Self {
-        let scene = sim.scene();
-        let image_log_hz = scene.vision.image_log_hz;
-        let every = (scene.rates.camera_hz / image_log_hz.max(1e-9))
-            .round()
-            .max(1.0) as u64;
         Self {
             link_paths: sim
                 .world()
@@ -99,22 +90,60 @@ impl SceneLayout {
                 .collect(),
             fixtures: sim.world().fixtures.clone(),
             marker_moves: sim.marker().moves(),
-            image_every: (image_log_hz > 0.0).then_some(every),
         }
     }
 }
 
-/// JPEG bytes of a rendered gray frame.
-fn encode_jpeg(frame: &crate::closed_loop::CameraFrame) -> Result<Vec<u8>, opencv::Error> {
-    use opencv::core::{Mat, Vector};
-    use opencv::prelude::*;
-    let flat = Mat::from_slice(&frame.image)?;
-    let image = flat.reshape(1, frame.height as i32)?;
-    let mut buffer: Vector<u8> = Vector::new();
-    let parameters: Vector<i32> =
-        Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 85]);
-    opencv::imgcodecs::imencode(".jpg", &image, &mut buffer, &parameters)?;
-    Ok(buffer.to_vec())
+/// A gray frame for the JPEG encoder, handed on a row at a time (the encoder's own gray
+/// image pushes it pixel by pixel).
+struct GrayRows<'a> {
+    image: &'a [u8],
+    width: u16,
+    height: u16,
+}
+
+impl jpeg_encoder::ImageBuffer for GrayRows<'_> {
+    fn get_jpeg_color_type(&self) -> jpeg_encoder::JpegColorType {
+        jpeg_encoder::JpegColorType::Luma
+    }
+
+    fn width(&self) -> u16 {
+        self.width
+    }
+
+    fn height(&self) -> u16 {
+        self.height
+    }
+
+    fn fill_buffers(&self, y: u16, buffers: &mut [Vec<u8>; 4]) {
+        let width = usize::from(self.width);
+        let start = usize::from(y) * width;
+        buffers[0].extend_from_slice(&self.image[start..start + width]);
+    }
+}
+
+/// JPEG bytes of a rendered gray frame (`image`, row-major, of `frame`'s size). A frame wider
+/// or taller than JPEG's 65 535 px cannot be encoded (the scene allows 8192).
+fn encode_jpeg(
+    image: &[u8],
+    frame: &crate::closed_loop::CameraFrame,
+) -> Result<Vec<u8>, jpeg_encoder::EncodingError> {
+    let side = |n: u32| u16::try_from(n).unwrap_or(0);
+    let (width, height) = (side(frame.width), side(frame.height));
+    let required = usize::from(width) * usize::from(height);
+    if image.len() < required || required == 0 {
+        return Err(jpeg_encoder::EncodingError::BadImageData {
+            length: image.len(),
+            required,
+        });
+    }
+    let mut buffer = Vec::new();
+    jpeg_encoder::Encoder::new(&mut buffer, 85).encode_image(GrayRows {
+        image,
+        width,
+        height,
+    })?;
+    Ok(buffer)
 }
 
 fn translation_rotation(iso: &Isometry3<f64>) -> ([f32; 3], rerun::Quaternion) {
@@ -232,7 +261,6 @@ impl Telemetry {
             scene: SceneLayout::default(),
             present: Vec::new(),
             columns: columns::Columns::default(),
-            frames: 0,
         }
     }
 
@@ -417,13 +445,8 @@ impl Telemetry {
         frame: &crate::closed_loop::CameraFrame,
     ) -> Result<(), TelemetryError> {
         let rec = &self.rec;
-        self.frames += 1;
-        if self
-            .scene
-            .image_every
-            .is_some_and(|every| (self.frames - 1).is_multiple_of(every))
-        {
-            let jpeg = encode_jpeg(frame).map_err(TelemetryError::Jpeg)?;
+        if let Some(image) = &frame.image {
+            let jpeg = encode_jpeg(image, frame).map_err(TelemetryError::Jpeg)?;
             rec.log(
                 "world/camera/image",
                 &rerun::EncodedImage::from_file_contents(jpeg)

@@ -78,11 +78,8 @@ pub enum WindowError {
         file: PathBuf,
         /// Why.
         #[source]
-        source: opencv::Error,
+        source: image::ImageError,
     },
-    /// The PNG encoder refused the screenshot's file name.
-    #[error("{0}: the PNG encoder refused the file name")]
-    ScreenshotName(PathBuf),
     /// The run failed; the recording holds what happened up to then.
     #[error("the run failed: {0}")]
     Run(String),
@@ -165,27 +162,22 @@ struct App {
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
 }
 
-/// Write an RGBA image as PNG (through OpenCV's encoder, which the project already links).
+/// Write an RGBA image as PNG.
 fn write_png(file: &Path, image: &egui::ColorImage) -> Result<(), WindowError> {
-    use opencv::core::Mat;
-    use opencv::prelude::*;
-    let error = |source: opencv::Error| WindowError::Screenshot {
+    let [width, height] = image.size.map(|n| n as u32);
+    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+    image::save_buffer_with_format(
+        file,
+        &rgba,
+        width,
+        height,
+        image::ExtendedColorType::Rgba8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|source| WindowError::Screenshot {
         file: file.to_path_buf(),
         source,
-    };
-    let height = image.size[1];
-    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-    let flat = Mat::from_slice(&rgba).map_err(error)?;
-    let rgba = flat.reshape(4, height as i32).map_err(error)?;
-    let mut bgr = Mat::default();
-    opencv::imgproc::cvt_color_def(&rgba, &mut bgr, opencv::imgproc::COLOR_RGBA2BGR)
-        .map_err(error)?;
-    let written = opencv::imgcodecs::imwrite_def(file.as_os_str(), &bgr).map_err(error)?;
-    if written {
-        Ok(())
-    } else {
-        Err(WindowError::ScreenshotName(file.to_path_buf()))
-    }
+    })
 }
 
 impl App {

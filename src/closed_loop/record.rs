@@ -12,8 +12,9 @@ use nalgebra::Isometry3;
 /// A rendered camera frame and what the detector made of it.
 #[derive(Debug, Clone)]
 pub struct CameraFrame {
-    /// Gray levels, row-major, `width × height`.
-    pub image: Vec<u8>,
+    /// Gray levels, row-major, `width × height`, of the frames telemetry shows
+    /// (`vision.image_log_hz`); none on the others.
+    pub image: Option<Vec<u8>>,
     /// Width, px.
     pub width: u32,
     /// Height, px.

@@ -21,6 +21,9 @@ pub(super) struct Vision {
     /// Where the detector looks next (`vision.search = "track"`); `None` searches every
     /// frame whole.
     pub(super) track: Option<Track>,
+    /// The frame buffer, rendered into at every camera frame: whole, or only the region the
+    /// detector searches (the pixels elsewhere are an older frame's, and nothing reads them).
+    pub(super) frame: opencv::core::Mat,
 }
 
 /// What the camera stage produced this step.
@@ -46,6 +49,9 @@ pub(super) struct Sensing {
     vision: Option<Vision>,
     faults: Faults,
     camera_hz: f64,
+    /// The camera frame's image goes to telemetry every this many frames
+    /// (`vision.image_log_hz`); never when `None`.
+    image_every: Option<u64>,
     hold_frames: usize,
     /// The features held from the latest camera frame.
     measurement: Measurement,
@@ -69,6 +75,7 @@ impl Sensing {
             vision,
             faults: Faults::new(&scene.faults),
             camera_hz: scene.rates.camera_hz,
+            image_every: image_every(scene),
             hold_frames: scene.vision.hold_frames,
             measurement,
             frames_taken: 0,
@@ -113,6 +120,9 @@ impl Sensing {
         if !due {
             return Ok(sensed);
         }
+        let keep_image = self
+            .image_every
+            .is_some_and(|every| self.frames_taken.is_multiple_of(every));
         self.frames_taken += 1;
         self.timings.frames += 1;
         let projected = features::measure(world, &self.pinhole, &marker, world_from_camera);
@@ -124,6 +134,7 @@ impl Sensing {
                     world_from_camera,
                     &marker.world_from_marker,
                     &projected,
+                    keep_image,
                     &mut self.faults,
                     &mut self.timings,
                 )?;
@@ -193,6 +204,13 @@ impl Sensing {
     }
 }
 
+/// Every how many camera frames the image goes to telemetry: `vision.image_log_hz` of
+/// `rates.camera_hz`, none at 0 Hz.
+fn image_every(scene: &crate::scene::Scene) -> Option<u64> {
+    let hz = scene.vision.image_log_hz;
+    (hz > 0.0).then(|| (scene.rates.camera_hz / hz).round().max(1.0) as u64)
+}
+
 /// What the detector made of a rendered frame.
 struct Seen {
     measurement: Measurement,
@@ -203,7 +221,9 @@ struct Seen {
 
 impl Vision {
     /// The `detected` source: render the frame, run the detector, inject faults, and hand on
-    /// the corners only when the trust gates pass them.
+    /// the corners only when the trust gates pass them. With a track and no degradation, only
+    /// the region the detector searches is rendered, and the rest of the frame when the
+    /// detector or the gates need it, or when the image is kept (`keep_image`) for telemetry.
     #[allow(clippy::too_many_arguments)]
     fn detect(
         &mut self,
@@ -212,20 +232,52 @@ impl Vision {
         world_from_camera: &Isometry3<f64>,
         world_from_marker: &Isometry3<f64>,
         projected: &Measurement,
+        keep_image: bool,
         faults: &mut Faults,
         timings: &mut VisionTimings,
     ) -> Result<Seen, VisionError> {
         let started = std::time::Instant::now();
         let eye = Point3::from(world_from_camera.translation.vector);
         let (table, objects) = world.surfaces(&eye);
-        let image = self
-            .renderer
-            .render(world_from_camera, world_from_marker, &table, &objects)?;
-        let rendered = std::time::Instant::now();
-        let detection = match &self.track {
-            Some(track) => self.detector.detect_tracked(&image, track)?,
-            None => self.detector.detect(&image)?,
+        let region = match &self.track {
+            Some(track) if !keep_image && self.renderer.renders_regions() => {
+                track.region(pinhole.width, pinhole.height)
+            }
+            _ => None,
         };
+        let mut rendering = std::time::Duration::ZERO;
+        let mut render = |renderer: &mut Renderer, frame: &mut opencv::core::Mat, region| {
+            let begun = std::time::Instant::now();
+            let rendered = renderer.render_into(
+                frame,
+                region,
+                world_from_camera,
+                world_from_marker,
+                &table,
+                &objects,
+            );
+            rendering += begun.elapsed();
+            rendered
+        };
+        render(&mut self.renderer, &mut self.frame, region)?;
+        let detection = match (&self.track, region) {
+            (Some(track), Some(region)) => match self.detector.detect_region(&self.frame, region)? {
+                Some(found) => {
+                    let footprint = found.corners.map(|c| self.gates.footprint(&c));
+                    if footprint.is_some_and(|f| (f & region) != f) {
+                        render(&mut self.renderer, &mut self.frame, None)?;
+                    }
+                    found
+                }
+                None => {
+                    render(&mut self.renderer, &mut self.frame, None)?;
+                    self.detector.detect_lost(&self.frame, track, true)?
+                }
+            },
+            (Some(track), None) => self.detector.detect_tracked(&self.frame, track)?,
+            (None, _) => self.detector.detect(&self.frame)?,
+        };
+        let image = &self.frame;
         let mut corners = detection.corners;
         let fault = faults.corrupt(&mut corners);
         let mut rejection = None;
@@ -248,11 +300,11 @@ impl Vision {
         let measurement = self
             .detector
             .measurement(corners.as_ref(), projected, absent)?;
-        timings.render += rendered - started;
-        timings.detect += rendered.elapsed();
+        timings.render += rendering;
+        timings.detect += started.elapsed().saturating_sub(rendering);
         use opencv::prelude::MatTraitConstManual as _;
         let camera_frame = CameraFrame {
-            image: image.data_bytes()?.to_vec(),
+            image: keep_image.then(|| image.data_bytes().map(<[u8]>::to_vec)).transpose()?,
             width: pinhole.width,
             height: pinhole.height,
             detection,

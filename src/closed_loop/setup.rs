@@ -223,6 +223,7 @@ fn vision(scene: &Scene, pinhole: &Pinhole) -> Result<Option<Vision>, VisionErro
     };
     let renderer = Renderer::new(pinhole, &marker, detector.dictionary(), degradation)?;
     Ok(Some(Vision {
+        frame: renderer.blank_frame()?,
         renderer,
         detector,
         gates,

@@ -119,7 +119,7 @@ pub enum TelemetryError {
     NoBlueprintActivation,
     /// A camera frame could not be encoded as JPEG.
     #[error("encoding a camera frame as JPEG")]
-    Jpeg(#[source] opencv::Error),
+    Jpeg(#[source] jpeg_encoder::EncodingError),
     /// A `--serve-web` port cannot be bound.
     #[error("--serve-web: cannot listen on {address} ({flag})")]
     Listen {

@@ -146,19 +146,35 @@ impl Detector {
     pub fn detect_tracked(&self, frame: &Mat, track: &Track) -> Result<Detection, VisionError> {
         let size = frame.size()?;
         let region = track.region(size.width.unsigned_abs(), size.height.unsigned_abs());
-        let mut detection = None;
-        if let Some(region) = region {
-            let found = self.detect_in(frame, Some(region), &self.parameters)?;
-            detection = found.corners.is_some().then_some(found);
+        if let Some(region) = region
+            && let Some(found) = self.detect_region(frame, region)?
+        {
+            return Ok(found);
         }
-        let detection = match detection {
-            Some(found) => found,
-            None if region.is_none() && track.is_following() => {
-                self.detect_in(frame, None, &self.parameters)?
-            }
-            None => self.find(frame, track.find_scale())?,
-        };
-        Ok(detection)
+        self.detect_lost(frame, track, region.is_some())
+    }
+
+    /// The first half of [`Detector::detect_tracked`]: the detector in `region` alone, the
+    /// detection when it found the marker there.
+    pub fn detect_region(&self, frame: &Mat, region: Rect) -> Result<Option<Detection>, VisionError> {
+        let found = self.detect_in(frame, Some(region), &self.parameters)?;
+        Ok(found.corners.is_some().then_some(found))
+    }
+
+    /// The second half of [`Detector::detect_tracked`], when the region (`searched`: there was
+    /// one) did not hold the marker: the whole frame at full resolution for a marker followed
+    /// too close for a region, a search of the whole frame otherwise.
+    pub fn detect_lost(
+        &self,
+        frame: &Mat,
+        track: &Track,
+        searched: bool,
+    ) -> Result<Detection, VisionError> {
+        if !searched && track.is_following() {
+            self.detect_in(frame, None, &self.parameters)
+        } else {
+            self.find(frame, track.find_scale())
+        }
     }
 
     /// Search the whole frame for the marker: on the frame scaled down by `scale` (area

@@ -8,7 +8,7 @@ pub mod track;
 pub mod trust;
 
 pub use detect::{Detection, Detector};
-pub use render::Renderer;
+pub use render::{REGION_GUARD_PX, Renderer};
 pub use track::Track;
 
 /// OpenCV failed (a bug or a broken installation, never bad user data).

@@ -11,7 +11,7 @@ use crate::camera::{Marker, Pinhole};
 use crate::world::Surface;
 use dmp_ibvs_control::rng::Rng;
 use nalgebra::{Isometry3, Point2, Point3};
-use opencv::core::{self, Mat, Point, Point2f, Scalar, Size, Vector};
+use opencv::core::{self, Mat, Point, Point2f, Rect, Scalar, Size, Vector};
 use opencv::prelude::*;
 use opencv::{aruco, calib3d, imgproc};
 
@@ -41,6 +41,9 @@ const LEVELS: u32 = 5;
 const FLOOR: u8 = 40;
 /// Polygon vertices are passed to OpenCV with this many fractional bits.
 const SHIFT: i32 = 4;
+/// A region is drawn with this many pixels more on each side: OpenCV's anti-aliased edges
+/// differ from the whole frame's where they are clipped, in the outermost pixel.
+pub const REGION_GUARD_PX: i32 = 4;
 
 /// Renders frames for one marker and camera.
 pub struct Renderer {
@@ -116,9 +119,23 @@ impl Renderer {
             .pixel_from_normalized(&Pinhole::normalized(point_in_camera))
     }
 
+    /// Whether [`Renderer::render_into`] renders a region as the whole frame has it there:
+    /// only without degradations (noise is drawn pixel by pixel over the whole frame, blur and
+    /// distortion move pixels across the region's edge).
+    pub fn renders_regions(&self) -> bool {
+        let d = &self.degradation;
+        let gain = d.brightness;
+        d.noise_sigma <= 0.0
+            && d.blur_sigma <= 0.0
+            && d.distortion.is_none()
+            && (gain <= 0.0 || (gain - 1.0).abs() <= f64::EPSILON)
+    }
+
+    /// Fill a polygon into `view`, the part of the frame from `origin` on.
     fn fill(
         &self,
-        frame: &mut Mat,
+        view: &mut impl core::ToInputOutputArray,
+        origin: Point,
         polygon_in_camera: &[Point3<f64>],
         shade: u8,
     ) -> Result<(), VisionError> {
@@ -134,17 +151,32 @@ impl Renderer {
                 let (x, y) = ((px.x * scale).round(), (px.y * scale).round());
                 // Far outside the image only costs precision: clamp to OpenCV's coordinate range.
                 let limit = f64::from(1 << 28);
-                Point::new(x.clamp(-limit, limit) as i32, y.clamp(-limit, limit) as i32)
+                // Whole pixels in fixed point: the same sub-pixel position in the view.
+                Point::new(
+                    x.clamp(-limit, limit) as i32 - (origin.x << SHIFT),
+                    y.clamp(-limit, limit) as i32 - (origin.y << SHIFT),
+                )
             })
             .collect();
         imgproc::fill_convex_poly(
-            frame,
+            view,
             &points,
             Scalar::all(f64::from(shade)),
             imgproc::LINE_AA,
             SHIFT,
         )?;
         Ok(())
+    }
+
+    /// A frame of the camera's size for [`Renderer::render_into`], all floor.
+    pub fn blank_frame(&self) -> Result<Mat, VisionError> {
+        let p = &self.pinhole;
+        let size = Size::new(p.width as i32, p.height as i32);
+        Ok(Mat::new_size_with_default(
+            size,
+            core::CV_8UC1,
+            Scalar::all(f64::from(FLOOR)),
+        )?)
     }
 
     /// Render the frame seen from `world_from_camera`: `table` first, the marker (at
@@ -156,10 +188,45 @@ impl Renderer {
         table: &Surface,
         objects: &[Surface],
     ) -> Result<Mat, VisionError> {
+        let mut frame = self.blank_frame()?;
+        self.render_into(
+            &mut frame,
+            None,
+            world_from_camera,
+            world_from_marker,
+            table,
+            objects,
+        )?;
+        Ok(frame)
+    }
+
+    /// Render into `frame` (from [`Renderer::blank_frame`], reused) only `region` of the frame
+    /// seen from `world_from_camera`, or all of it for `None`: the pixels there are those
+    /// [`Renderer::render`] gives when [`Renderer::renders_regions`]. `frame` keeps what it
+    /// had beyond [`REGION_GUARD_PX`] around the region. A region when the renderer does not
+    /// render regions renders all.
+    pub fn render_into(
+        &mut self,
+        frame: &mut Mat,
+        region: Option<Rect>,
+        world_from_camera: &Isometry3<f64>,
+        world_from_marker: &Isometry3<f64>,
+        table: &Surface,
+        objects: &[Surface],
+    ) -> Result<(), VisionError> {
         let p = &self.pinhole;
         let size = Size::new(p.width as i32, p.height as i32);
-        let mut frame =
-            Mat::new_size_with_default(size, core::CV_8UC1, Scalar::all(f64::from(FLOOR)))?;
+        let whole = Rect::new(0, 0, size.width, size.height);
+        let guard = REGION_GUARD_PX;
+        let region = region.filter(|_| self.renders_regions()).map_or(whole, |r| {
+            Rect::new(
+                r.x - guard,
+                r.y - guard,
+                r.width + 2 * guard,
+                r.height + 2 * guard,
+            ) & whole
+        });
+        let origin = region.tl();
         let camera_from_world = world_from_camera.inverse();
         let to_camera = |s: &Surface| {
             s.corners
@@ -167,7 +234,11 @@ impl Renderer {
                 .map(|c| camera_from_world * c)
                 .collect::<Vec<_>>()
         };
-        self.fill(&mut frame, &to_camera(table), table.shade)?;
+        {
+            let mut view = Mat::roi_mut(frame, region)?;
+            view.set_to_def(&Scalar::all(f64::from(FLOOR)))?;
+            self.fill(&mut view, origin, &to_camera(table), table.shade)?;
+        }
         let camera_from_marker = camera_from_world * world_from_marker;
         let quiet_in_camera = self.quiet_corners_in_marker.map(|c| camera_from_marker * c);
         if quiet_in_camera.iter().all(|c| c.z > 0.01) {
@@ -213,10 +284,10 @@ impl Renderer {
                 x1 = x1.max(c.x);
                 y1 = y1.max(c.y);
             }
-            let left = (x0.floor() as i32 - 1).clamp(0, size.width);
-            let top = (y0.floor() as i32 - 1).clamp(0, size.height);
-            let right = (x1.ceil() as i32 + 2).clamp(0, size.width);
-            let bottom = (y1.ceil() as i32 + 2).clamp(0, size.height);
+            let left = (x0.floor() as i32 - 1).clamp(region.x, region.x + region.width);
+            let top = (y0.floor() as i32 - 1).clamp(region.y, region.y + region.height);
+            let right = (x1.ceil() as i32 + 2).clamp(region.x, region.x + region.width);
+            let bottom = (y1.ceil() as i32 + 2).clamp(region.y, region.y + region.height);
             if right > left && bottom > top {
                 let shifted: Vector<Point2f> = image_corners
                     .iter()
@@ -227,19 +298,19 @@ impl Renderer {
                     &shifted,
                     core::DECOMP_LU,
                 )?;
-                let roi = core::Rect::new(left, top, right - left, bottom - top);
-                let mut region = Mat::roi(&frame, roi)?.try_clone()?;
+                let roi = Rect::new(left, top, right - left, bottom - top);
+                let mut target = Mat::roi_mut(frame, roi)?;
+                let mut warped = target.try_clone()?;
                 imgproc::warp_perspective(
                     texture,
-                    &mut region,
+                    &mut warped,
                     &homography,
                     roi.size(),
                     imgproc::INTER_LINEAR,
                     core::BORDER_TRANSPARENT,
                     Scalar::default(),
                 )?;
-                let mut target = Mat::roi_mut(&mut frame, roi)?;
-                region.copy_to(&mut target)?;
+                warped.copy_to(&mut target)?;
             }
         }
         let mut faces: Vec<(f64, Vec<Point3<f64>>, u8)> = objects
@@ -252,10 +323,17 @@ impl Renderer {
             })
             .collect();
         faces.sort_by(|a, b| b.0.total_cmp(&a.0));
-        for (_, polygon, shade) in &faces {
-            self.fill(&mut frame, polygon, *shade)?;
+        {
+            let mut view = Mat::roi_mut(frame, region)?;
+            for (_, polygon, shade) in &faces {
+                self.fill(&mut view, origin, polygon, *shade)?;
+            }
         }
-        self.degrade(frame)
+        if !self.renders_regions() {
+            let degraded = self.degrade(frame.try_clone()?)?;
+            degraded.copy_to(frame)?;
+        }
+        Ok(())
     }
 
     fn degrade(&mut self, frame: Mat) -> Result<Mat, VisionError> {

@@ -128,6 +128,8 @@ pub struct TrustGates {
     square: Vector<Point3f>,
     template: pose::Template,
     refinement_window: i32,
+    /// Cells across the marker's black square, its border included.
+    cells: i32,
 }
 
 impl TrustGates {
@@ -156,7 +158,29 @@ impl TrustGates {
                 .map(|(x, y)| Point3f::new(x, y, 0.0))
                 .collect(),
             refinement_window: refinement_window.unwrap_or(0),
+            cells: marker.cells(),
         })
+    }
+
+    /// The pixels of a frame [`TrustGates::check`] may read for the detection `recorded`: the
+    /// corners' box with, around it, the quiet zone's samples half a cell out (taken as a whole
+    /// cell, for the perspective) and the refinement windows restarted 1 px away.
+    pub fn footprint(&self, recorded: &[Point2<f64>; POINTS]) -> opencv::core::Rect {
+        let (mut low, mut high) = (recorded[0], recorded[0]);
+        let mut longest: f64 = 0.0;
+        for (i, p) in recorded.iter().enumerate() {
+            (low, high) = (low.inf(p), high.sup(p));
+            longest = longest.max((recorded[(i + 1) % POINTS] - p).norm());
+        }
+        let cell = longest / f64::from(self.cells.max(1));
+        let margin = (cell + 2.0).max(f64::from(self.refinement_window) + 3.0);
+        let (left, top) = ((low.x - margin).floor(), (low.y - margin).floor());
+        opencv::core::Rect::new(
+            left as i32,
+            top as i32,
+            ((high.x + margin).ceil() - left) as i32,
+            ((high.y + margin).ceil() - top) as i32,
+        )
     }
 
     /// Check a detection: `recorded` are the corners as the detector returned them in `frame`,

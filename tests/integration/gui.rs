@@ -13,37 +13,32 @@ fn dmp_ibvs() -> Command {
 
 /// Width, height, and how many distinct sampled bytes the PNG's pixels hold (few: blank).
 fn png_facts(file: &Path) -> (u32, u32, usize) {
-    let image = opencv::imgcodecs::imread_def(file.as_os_str()).expect("readable PNG");
-    use opencv::prelude::*;
-    let bytes = image.data_bytes().expect("pixels");
-    let distinct: std::collections::BTreeSet<u8> = bytes.iter().step_by(97).copied().collect();
-    (image.cols() as u32, image.rows() as u32, distinct.len())
+    let image = image::open(file).expect("readable PNG").to_rgb8();
+    let distinct: std::collections::BTreeSet<u8> = image.as_raw().iter().step_by(97).copied().collect();
+    (image.width(), image.height(), distinct.len())
 }
 
 /// Left edge of the viewer's part of the 1600 px window, px: the panel is 330 points wide by
 /// default, and a point is one pixel under Xvfb (with room for the panel's resize margin).
-const VIEWER_LEFT: i32 = 600;
+const VIEWER_LEFT: u32 = 600;
 
 /// The fraction of the viewer's part of the window (right of [`VIEWER_LEFT`]) in colour: a pixel
 /// whose channels differ by more than 60. The viewer's own chrome is grey; the plot lines, the
 /// camera image's marker outline and the 3D scene (floor, table, arm) are colour.
 fn viewer_colour_fraction(file: &Path) -> f64 {
-    use opencv::prelude::*;
-    let image = opencv::imgcodecs::imread_def(file.as_os_str()).expect("readable PNG");
+    let image = image::open(file).expect("readable PNG").to_rgb8();
     let (mut colour, mut total) = (0usize, 0usize);
-    for row in 0..image.rows() {
-        for col in VIEWER_LEFT..image.cols() {
-            let pixel = image
-                .at_2d::<opencv::core::Vec3b>(row, col)
-                .expect("a BGR pixel");
-            let (low, high) = (pixel.0.iter().min(), pixel.0.iter().max());
-            if let (Some(low), Some(high)) = (low, high)
-                && high - low > 60
-            {
-                colour += 1;
-            }
-            total += 1;
+    for (col, _, pixel) in image.enumerate_pixels() {
+        if col < VIEWER_LEFT {
+            continue;
         }
+        let (low, high) = (pixel.0.iter().min(), pixel.0.iter().max());
+        if let (Some(low), Some(high)) = (low, high)
+            && high - low > 60
+        {
+            colour += 1;
+        }
+        total += 1;
     }
     colour as f64 / total.max(1) as f64
 }

@@ -648,3 +648,96 @@ fn the_half_resolution_search_finds_markers_down_to_32_pixels() {
         }
     }
 }
+
+/// A region rendered alone is the whole frame there, as the detector sees it: the corners
+/// found in the region are those found in the same region of the whole frame (at every pose of
+/// the set, with a sheet over part of the table, in regions around the marker and cutting
+/// through it); the pixels agree but for a few gray levels on anti-aliased edges that OpenCV
+/// clips at the region's side (not the marker's, which is warped, not drawn), and beyond the
+/// region's guard band the frame keeps what it had.
+#[test]
+fn a_region_renders_as_the_whole_frame_does_there() {
+    use opencv::core::{Point, Rect, Scalar};
+    use opencv::prelude::*;
+    let pinhole = pinhole();
+    let drawn = marker(7);
+    let detector = subpix_detector(&pinhole);
+    let mut renderer = Renderer::new(
+        &pinhole,
+        &drawn,
+        detector.dictionary(),
+        Degradation::default(),
+    )
+    .expect("renderer");
+    // A sheet over the table beside the marker (past its quiet zone), so an object is drawn too.
+    let sheet = Surface {
+        corners: vec![
+            Point3::new(0.09, -0.2, 0.02),
+            Point3::new(0.3, -0.2, 0.02),
+            Point3::new(0.3, 0.2, 0.02),
+            Point3::new(0.09, 0.2, 0.02),
+        ],
+        shade: 230,
+    };
+    let (w, h) = (pinhole.width as i32, pinhole.height as i32);
+    let g = dmp_ibvs::vision::REGION_GUARD_PX;
+    let (mut compared, mut differing, mut largest, mut corners_apart) = (0usize, 0usize, 0u8, 0.0f64);
+    let mut found = 0;
+    for (name, pose) in poses() {
+        let objects = [sheet.clone()];
+        let whole = renderer
+            .render(&pose, &drawn.world_from_marker, &table(), &objects)
+            .expect("render");
+        let Some(corners) = detector.detect(&whole).expect("detect").corners else {
+            continue;
+        };
+        let (x0, y0) = corners.iter().fold((f64::MAX, f64::MAX), |(x, y), p| (x.min(p.x), y.min(p.y)));
+        let (x1, y1) = corners.iter().fold((f64::MIN, f64::MIN), |(x, y), p| (x.max(p.x), y.max(p.y)));
+        let around = Rect::new(x0 as i32 - 24, y0 as i32 - 24, (x1 - x0) as i32 + 48, (y1 - y0) as i32 + 48);
+        let regions = [
+            around,
+            Rect::new(around.x + around.width / 2, around.y, around.width, around.height / 2),
+            Rect::new(0, 0, 97, 61),
+            Rect::new(w - 130, h - 77, 130, 77),
+        ];
+        for (k, region) in regions.into_iter().enumerate() {
+            let region = region & Rect::new(0, 0, w, h);
+            let mut frame = renderer.blank_frame().expect("frame");
+            frame.set_to_def(&Scalar::all(123.0)).expect("garbage");
+            renderer
+                .render_into(&mut frame, Some(region), &pose, &drawn.world_from_marker, &table(), &objects)
+                .expect("render a region");
+            let guarded = Rect::new(region.x - g, region.y - g, region.width + 2 * g, region.height + 2 * g);
+            for y in 0..h {
+                for x in 0..w {
+                    let got = *frame.at_2d::<u8>(y, x).expect("pixel");
+                    if region.contains(Point::new(x, y)) {
+                        let want = *whole.at_2d::<u8>(y, x).expect("pixel");
+                        compared += 1;
+                        differing += usize::from(got != want);
+                        largest = largest.max(got.abs_diff(want));
+                    } else if !guarded.contains(Point::new(x, y)) {
+                        assert_eq!(got, 123, "{name}: pixel ({x}, {y}) outside {guarded:?}");
+                    }
+                }
+            }
+            if k == 0 {
+                let alone = detector.detect_region(&frame, region).expect("detect");
+                let within = detector.detect_region(&whole, region).expect("detect");
+                let (Some(alone), Some(within)) = (alone, within) else {
+                    panic!("{name}: the marker in {region:?} of the region alone or of the whole frame not found");
+                };
+                let (Some(a), Some(b)) = (alone.corners, within.corners) else { unreachable!() };
+                corners_apart = corners_apart.max(farthest_apart(&a, &b));
+                found += 1;
+            }
+        }
+    }
+    println!(
+        "{compared} pixels compared, {differing} differ, by at most {largest}; corners of {found} poses at most {corners_apart:.2e} px apart"
+    );
+    assert!(found >= 10, "{found} poses with the marker found");
+    assert!(corners_apart <= 1e-3, "corners {corners_apart} px apart");
+    assert!(largest <= 8, "a pixel {largest} gray levels off");
+    assert!(differing * 200 <= compared, "{differing} of {compared} pixels differ");
+}

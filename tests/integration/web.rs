@@ -32,12 +32,11 @@ fn screenshot(url: &str, file: &Path) {
     );
 }
 
-/// The pixels of a PNG, as BGR bytes.
+/// The pixels of a PNG, as RGB bytes.
 fn pixels(file: &Path) -> (i32, i32, Vec<u8>) {
-    use opencv::prelude::*;
-    let image = opencv::imgcodecs::imread_def(file.as_os_str()).expect("readable PNG");
-    let bytes = image.data_bytes().expect("pixels").to_vec();
-    (image.cols(), image.rows(), bytes)
+    let image = image::open(file).expect("readable PNG").to_rgb8();
+    let (width, height) = image.dimensions();
+    (width as i32, height as i32, image.into_raw())
 }
 
 /// How many of the pixels differ (by more than 24 in some channel) between two images.

@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Issue 28's speed figures, each beside its goal and beside the commit before the work
+# (`BASE`, default 087d0fa), run alternately in this one script: `make bench-speed`.
+#
+# - Experiment 1, detected features, `--save`, the whole process pinned to core 0;
+# - the same run watched live by a real receiver (`rerun --serve-grpc`, pinned to core 1)
+#   against the same run file-only, and the `.rrd` each saves;
+# - projected features, no sink: the loop's own figure (`wall time`, printed by the run).
+#
+# The baseline binary is built once from a worktree of BASE into the shared target folder
+# ($CARGO_TARGET_DIR, default target/) and kept as baseline/dmp-ibvs-BASE.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BASE=${BASE:-087d0fa}
+ROUNDS=${ROUNDS:-3}
+TARGET=${CARGO_TARGET_DIR:-$PWD/target}
+NEW=$TARGET/release/dmp-ibvs
+OLD=$TARGET/baseline/dmp-ibvs-$BASE
+PORT=${PORT:-9977}
+
+if [ ! -x "$OLD" ]; then
+  tree=$(mktemp -d)
+  git worktree add --detach "$tree" "$BASE" >/dev/null
+  (cd "$tree" && CARGO_TARGET_DIR=$TARGET cargo build --release --locked --bin dmp-ibvs)
+  mkdir -p "$(dirname "$OLD")"
+  cp "$TARGET/release/dmp-ibvs" "$OLD"
+  git worktree remove --force "$tree"
+fi
+cargo build --release --locked --bin dmp-ibvs
+scratch=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch"' EXIT
+
+# Whole-process seconds of `$@`, pinned to core 0.
+seconds() {
+  /usr/bin/time -f %e -o "$scratch/t" taskset -c 0 "$@" >"$scratch/out" 2>&1 || true
+  cat "$scratch/t"
+}
+# The loop's own seconds, as the run prints them.
+loop_seconds() {
+  taskset -c 0 "$@" 2>&1 | sed -n 's/^wall time \([0-9.]*\) s.*/\1/p'
+}
+median() { sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
+
+taskset -c 1 rerun --serve-grpc --port "$PORT" >"$scratch/receiver.log" 2>&1 &
+sleep 3
+for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.loop"; done
+for round in $(seq "$ROUNDS"); do
+  for bin in OLD NEW; do
+    exe=${!bin}
+    seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd" >>"$scratch/$bin.save"
+    seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
+      --connect "rerun+http://127.0.0.1:$PORT/proxy" >>"$scratch/$bin.live"
+    sed 's/^features = .*//; s/^\[robot\]/features = "projected"\n\n[robot]/' scenes/exp1.toml \
+      >scenes/.bench_projected.toml
+    loop_seconds "$exe" run scenes/.bench_projected.toml >>"$scratch/$bin.loop"
+    rm -f scenes/.bench_projected.toml
+  done
+done
+
+simulated=40
+report() {
+  local bin=$1 label=$2
+  local save live loop
+  save=$(median <"$scratch/$bin.save")
+  live=$(median <"$scratch/$bin.live")
+  loop=$(median <"$scratch/$bin.loop")
+  awk -v l="$label" -v s="$save" -v v="$live" -v p="$loop" -v d=$simulated \
+    -v fs="$(stat -c %s "$scratch/$bin-file.rrd")" -v ls="$(stat -c %s "$scratch/$bin-live.rrd")" \
+    'BEGIN {
+      printf "%-8s detected --save: %5.2f s, %5.1fx real time (goal >= 100x)\n", l, s, d / s
+      printf "%-8s watched live:    %5.2f s, %4.2fx file-only (goal <= 1.10x); .rrd %.1f MB live, %.1f MB file-only (goal <= 1.10x)\n", l, v, v / s, ls / 1e6, fs / 1e6
+      printf "%-8s projected loop:  %5.3f s, %5.0fx real time (goal >= 1000x)\n", l, p, d / p
+    }'
+}
+echo "median of $ROUNDS rounds, alternately, on $(nproc) cores of $(uname -n), $(date -u +%F)"
+report OLD "$BASE"
+report NEW "$(git rev-parse --short HEAD)$(git diff --quiet || echo +)"
