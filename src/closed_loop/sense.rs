@@ -260,26 +260,30 @@ impl Vision {
             rendered
         };
         render(&mut self.renderer, &mut self.frame, region)?;
+        // The part of the frame rendered; `None` once it is whole.
+        let mut partial = region;
         let detection = match (&self.track, region) {
             (Some(track), Some(region)) => match self.detector.detect_region(&self.frame, region)? {
-                Some(found) => {
-                    let footprint = found.corners.map(|c| self.gates.footprint(&c));
-                    if footprint.is_some_and(|f| (f & region) != f) {
-                        render(&mut self.renderer, &mut self.frame, None)?;
-                    }
-                    found
-                }
+                Some(found) => found,
                 None => {
                     render(&mut self.renderer, &mut self.frame, None)?;
+                    partial = None;
                     self.detector.detect_lost(&self.frame, track, true)?
                 }
             },
             (Some(track), None) => self.detector.detect_tracked(&self.frame, track)?,
             (None, _) => self.detector.detect(&self.frame)?,
         };
-        let image = &self.frame;
         let mut corners = detection.corners;
         let fault = faults.corrupt(&mut corners);
+        // The gates read around the corners they are given (a spiked one included).
+        if let (Some(region), Some(recorded)) = (partial, &corners) {
+            let footprint = self.gates.footprint(recorded);
+            if (footprint & region) != footprint {
+                render(&mut self.renderer, &mut self.frame, None)?;
+            }
+        }
+        let image = &self.frame;
         let mut rejection = None;
         if let Some(recorded) = corners {
             let ideal = self.detector.ideal_pixels(&recorded)?;
