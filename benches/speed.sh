@@ -28,7 +28,7 @@ if [ ! -x "$OLD" ]; then
 fi
 cargo build --release --locked --bin dmp-ibvs
 scratch=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch"' EXIT
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch" scenes/.bench_projected.toml' EXIT
 
 # Whole-process seconds of `$@`, pinned to core 0.
 seconds() {
