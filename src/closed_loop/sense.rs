@@ -263,14 +263,16 @@ impl Vision {
         // The part of the frame rendered; `None` once it is whole.
         let mut partial = region;
         let detection = match (&self.track, region) {
-            (Some(track), Some(region)) => match self.detector.detect_region(&self.frame, region)? {
-                Some(found) => found,
-                None => {
-                    render(&mut self.renderer, &mut self.frame, None)?;
-                    partial = None;
-                    self.detector.detect_lost(&self.frame, track, true)?
+            (Some(track), Some(region)) => {
+                match self.detector.detect_region(&self.frame, region)? {
+                    Some(found) => found,
+                    None => {
+                        render(&mut self.renderer, &mut self.frame, None)?;
+                        partial = None;
+                        self.detector.detect_lost(&self.frame, track, true)?
+                    }
                 }
-            },
+            }
             (Some(track), None) => self.detector.detect_tracked(&self.frame, track)?,
             (None, _) => self.detector.detect(&self.frame)?,
         };
@@ -308,7 +310,9 @@ impl Vision {
         timings.detect += started.elapsed().saturating_sub(rendering);
         use opencv::prelude::MatTraitConstManual as _;
         let camera_frame = CameraFrame {
-            image: keep_image.then(|| image.data_bytes().map(<[u8]>::to_vec)).transpose()?,
+            image: keep_image
+                .then(|| image.data_bytes().map(<[u8]>::to_vec))
+                .transpose()?,
             width: pinhole.width,
             height: pinhole.height,
             detection,

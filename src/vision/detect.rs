@@ -156,7 +156,11 @@ impl Detector {
 
     /// The first half of [`Detector::detect_tracked`]: the detector in `region` alone, the
     /// detection when it found the marker there.
-    pub fn detect_region(&self, frame: &Mat, region: Rect) -> Result<Option<Detection>, VisionError> {
+    pub fn detect_region(
+        &self,
+        frame: &Mat,
+        region: Rect,
+    ) -> Result<Option<Detection>, VisionError> {
         let found = self.detect_in(frame, Some(region), &self.parameters)?;
         Ok(found.corners.is_some().then_some(found))
     }

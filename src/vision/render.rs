@@ -218,14 +218,16 @@ impl Renderer {
         let size = Size::new(p.width as i32, p.height as i32);
         let whole = Rect::new(0, 0, size.width, size.height);
         let guard = REGION_GUARD_PX;
-        let region = region.filter(|_| self.renders_regions()).map_or(whole, |r| {
-            Rect::new(
-                r.x - guard,
-                r.y - guard,
-                r.width + 2 * guard,
-                r.height + 2 * guard,
-            ) & whole
-        });
+        let region = region
+            .filter(|_| self.renders_regions())
+            .map_or(whole, |r| {
+                Rect::new(
+                    r.x - guard,
+                    r.y - guard,
+                    r.width + 2 * guard,
+                    r.height + 2 * guard,
+                ) & whole
+            });
         let origin = region.tl();
         let camera_from_world = world_from_camera.inverse();
         let to_camera = |s: &Surface| {

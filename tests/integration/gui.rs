@@ -14,7 +14,8 @@ fn dmp_ibvs() -> Command {
 /// Width, height, and how many distinct sampled bytes the PNG's pixels hold (few: blank).
 fn png_facts(file: &Path) -> (u32, u32, usize) {
     let image = image::open(file).expect("readable PNG").to_rgb8();
-    let distinct: std::collections::BTreeSet<u8> = image.as_raw().iter().step_by(97).copied().collect();
+    let distinct: std::collections::BTreeSet<u8> =
+        image.as_raw().iter().step_by(97).copied().collect();
     (image.width(), image.height(), distinct.len())
 }
 

@@ -681,7 +681,8 @@ fn a_region_renders_as_the_whole_frame_does_there() {
     };
     let (w, h) = (pinhole.width as i32, pinhole.height as i32);
     let g = dmp_ibvs::vision::REGION_GUARD_PX;
-    let (mut compared, mut differing, mut largest, mut corners_apart) = (0usize, 0usize, 0u8, 0.0f64);
+    let (mut compared, mut differing, mut largest, mut corners_apart) =
+        (0usize, 0usize, 0u8, 0.0f64);
     let mut found = 0;
     for (name, pose) in poses() {
         let objects = [sheet.clone()];
@@ -691,12 +692,26 @@ fn a_region_renders_as_the_whole_frame_does_there() {
         let Some(corners) = detector.detect(&whole).expect("detect").corners else {
             continue;
         };
-        let (x0, y0) = corners.iter().fold((f64::MAX, f64::MAX), |(x, y), p| (x.min(p.x), y.min(p.y)));
-        let (x1, y1) = corners.iter().fold((f64::MIN, f64::MIN), |(x, y), p| (x.max(p.x), y.max(p.y)));
-        let around = Rect::new(x0 as i32 - 24, y0 as i32 - 24, (x1 - x0) as i32 + 48, (y1 - y0) as i32 + 48);
+        let (x0, y0) = corners
+            .iter()
+            .fold((f64::MAX, f64::MAX), |(x, y), p| (x.min(p.x), y.min(p.y)));
+        let (x1, y1) = corners
+            .iter()
+            .fold((f64::MIN, f64::MIN), |(x, y), p| (x.max(p.x), y.max(p.y)));
+        let around = Rect::new(
+            x0 as i32 - 24,
+            y0 as i32 - 24,
+            (x1 - x0) as i32 + 48,
+            (y1 - y0) as i32 + 48,
+        );
         let regions = [
             around,
-            Rect::new(around.x + around.width / 2, around.y, around.width, around.height / 2),
+            Rect::new(
+                around.x + around.width / 2,
+                around.y,
+                around.width,
+                around.height / 2,
+            ),
             Rect::new(0, 0, 97, 61),
             Rect::new(w - 130, h - 77, 130, 77),
         ];
@@ -705,9 +720,21 @@ fn a_region_renders_as_the_whole_frame_does_there() {
             let mut frame = renderer.blank_frame().expect("frame");
             frame.set_to_def(&Scalar::all(123.0)).expect("garbage");
             renderer
-                .render_into(&mut frame, Some(region), &pose, &drawn.world_from_marker, &table(), &objects)
+                .render_into(
+                    &mut frame,
+                    Some(region),
+                    &pose,
+                    &drawn.world_from_marker,
+                    &table(),
+                    &objects,
+                )
                 .expect("render a region");
-            let guarded = Rect::new(region.x - g, region.y - g, region.width + 2 * g, region.height + 2 * g);
+            let guarded = Rect::new(
+                region.x - g,
+                region.y - g,
+                region.width + 2 * g,
+                region.height + 2 * g,
+            );
             for y in 0..h {
                 for x in 0..w {
                     let got = *frame.at_2d::<u8>(y, x).expect("pixel");
@@ -725,9 +752,13 @@ fn a_region_renders_as_the_whole_frame_does_there() {
                 let alone = detector.detect_region(&frame, region).expect("detect");
                 let within = detector.detect_region(&whole, region).expect("detect");
                 let (Some(alone), Some(within)) = (alone, within) else {
-                    panic!("{name}: the marker in {region:?} of the region alone or of the whole frame not found");
+                    panic!(
+                        "{name}: the marker in {region:?} of the region alone or of the whole frame not found"
+                    );
                 };
-                let (Some(a), Some(b)) = (alone.corners, within.corners) else { unreachable!() };
+                let (Some(a), Some(b)) = (alone.corners, within.corners) else {
+                    unreachable!()
+                };
                 corners_apart = corners_apart.max(farthest_apart(&a, &b));
                 found += 1;
             }
@@ -739,5 +770,8 @@ fn a_region_renders_as_the_whole_frame_does_there() {
     assert!(found >= 10, "{found} poses with the marker found");
     assert!(corners_apart <= 1e-3, "corners {corners_apart} px apart");
     assert!(largest <= 8, "a pixel {largest} gray levels off");
-    assert!(differing * 200 <= compared, "{differing} of {compared} pixels differ");
+    assert!(
+        differing * 200 <= compared,
+        "{differing} of {compared} pixels differ"
+    );
 }

@@ -255,8 +255,7 @@ impl Monitor {
             switched::switched_bound(high, low, self.n_0, k.eta_c?, epsilon)
         });
         let reach = k.reach(check.start_v_max);
-        let condition_2 =
-            self.condition_2(ConditionKey::CorrectedCondition2, kappa, bound, reach);
+        let condition_2 = self.condition_2(ConditionKey::CorrectedCondition2, kappa, bound, reach);
         let premises = premises && condition_2.verdict == Verdict::Holds;
         out.push(condition_2);
         out.push(match bound.filter(|_| premises) {
