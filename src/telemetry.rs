@@ -122,14 +122,15 @@ impl jpeg_encoder::ImageBuffer for GrayRows<'_> {
     }
 }
 
-/// JPEG bytes of a rendered gray frame (`image`, row-major, of `frame`'s size). A frame wider
-/// or taller than JPEG's 65 535 px cannot be encoded (the scene allows 8192).
+/// JPEG bytes of a rendered gray frame, `image` row-major of `width × height`. A frame wider or
+/// taller than JPEG's 65 535 px cannot be encoded (the scene allows 8192).
 fn encode_jpeg(
     image: &[u8],
-    frame: &crate::closed_loop::CameraFrame,
+    width: u32,
+    height: u32,
 ) -> Result<Vec<u8>, jpeg_encoder::EncodingError> {
     let side = |n: u32| u16::try_from(n).unwrap_or(0);
-    let (width, height) = (side(frame.width), side(frame.height));
+    let (width, height) = (side(width), side(height));
     let required = usize::from(width) * usize::from(height);
     if image.len() < required || required == 0 {
         return Err(jpeg_encoder::EncodingError::BadImageData {
@@ -446,7 +447,8 @@ impl Telemetry {
     ) -> Result<(), TelemetryError> {
         let rec = &self.rec;
         if let Some(image) = &frame.image {
-            let jpeg = encode_jpeg(image, frame).map_err(TelemetryError::Jpeg)?;
+            let jpeg =
+                encode_jpeg(image, frame.width, frame.height).map_err(TelemetryError::Jpeg)?;
             rec.log(
                 "world/camera/image",
                 &rerun::EncodedImage::from_file_contents(jpeg)

@@ -332,19 +332,18 @@ impl Renderer {
             }
         }
         if !self.renders_regions() {
-            let degraded = self.degrade(frame.try_clone()?)?;
-            degraded.copy_to(frame)?;
+            self.degrade(frame)?;
         }
         Ok(())
     }
 
-    fn degrade(&mut self, frame: Mat) -> Result<Mat, VisionError> {
+    /// The degradations, on the whole `frame` (distortion and blur replace its buffer).
+    fn degrade(&mut self, frame: &mut Mat) -> Result<(), VisionError> {
         let d = self.degradation.clone();
-        let mut frame = frame;
         if let Some((map_x, map_y)) = &self.distort_maps {
             let mut distorted = Mat::default();
             imgproc::remap(
-                &frame,
+                &*frame,
                 &mut distorted,
                 map_x,
                 map_y,
@@ -352,19 +351,19 @@ impl Renderer {
                 core::BORDER_CONSTANT,
                 Scalar::all(f64::from(FLOOR)),
             )?;
-            frame = distorted;
+            *frame = distorted;
         }
         if d.blur_sigma > 0.0 {
             let mut blurred = Mat::default();
             imgproc::gaussian_blur(
-                &frame,
+                &*frame,
                 &mut blurred,
                 Size::new(0, 0),
                 d.blur_sigma,
                 d.blur_sigma,
                 core::BORDER_REPLICATE,
             )?;
-            frame = blurred;
+            *frame = blurred;
         }
         let gain = if d.brightness > 0.0 {
             d.brightness
@@ -382,7 +381,7 @@ impl Renderer {
                 *byte = (f64::from(*byte) * gain + noise).round().clamp(0.0, 255.0) as u8;
             }
         }
-        Ok(frame)
+        Ok(())
     }
 }
 
