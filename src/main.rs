@@ -80,6 +80,10 @@ enum Command {
         /// The switched system, or a baseline: the DMP alone or IBVS alone.
         #[arg(long, default_value_t = Controller::Switched, value_parser = controller_arg)]
         controller: Controller,
+        /// Check the paper's theorems on the run, or not (default: the scene's
+        /// `theory.enabled`, itself on by default).
+        #[arg(long, value_enum)]
+        theory: Option<OnOff>,
     },
     /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
     Train {
@@ -173,6 +177,15 @@ enum Command {
     },
 }
 
+/// A feature turned on or off from the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
 fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Run {
@@ -184,6 +197,7 @@ fn main() -> Result<()> {
             duration,
             summary_json,
             controller,
+            theory,
         } => run(
             scene,
             Sinks {
@@ -195,6 +209,7 @@ fn main() -> Result<()> {
             duration,
             summary_json,
             controller,
+            theory.map(|t| t == OnOff::On),
         ),
         Command::Train {
             demonstration,
@@ -327,12 +342,16 @@ fn run(
     duration: Option<f64>,
     summary_json: Option<PathBuf>,
     controller: Controller,
+    theory: Option<bool>,
 ) -> Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let handler_flag = stop.clone();
     ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let scene = scene::load(&path)?;
+    let mut scene = scene::load(&path)?;
+    if let Some(enabled) = theory {
+        scene.theory.enabled = enabled;
+    }
     if let Some(d) = duration
         && !(d.is_finite() && d > 0.0)
     {

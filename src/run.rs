@@ -74,8 +74,8 @@ pub struct Message {
 pub struct Step<'a> {
     /// What every stage produced.
     pub record: &'a StepRecord,
-    /// What the theory said of it.
-    pub theory: &'a Sample,
+    /// What the theory said of it (none when the scene turns the theory off).
+    pub theory: Option<&'a Sample>,
     /// What the event log tells of it, in order.
     pub events: &'a [Event],
 }
@@ -140,7 +140,8 @@ pub struct Ended {
 /// A run of one scene with one controller.
 pub struct Run {
     sim: Simulation,
-    monitor: Monitor,
+    /// The theory tap, unless the scene turns it off (`theory.enabled = false`).
+    monitor: Option<Monitor>,
     summary: SummaryBuilder,
     stop: Option<Stop>,
     timings: TapTimings,
@@ -172,7 +173,11 @@ impl Run {
 
     fn of(sim: Simulation) -> Self {
         Self {
-            monitor: Monitor::new(sim.controller(), sim.control_dt()),
+            monitor: sim
+                .scene()
+                .theory
+                .enabled
+                .then(|| Monitor::new(sim.controller(), sim.control_dt())),
             sim,
             summary: SummaryBuilder::default(),
             stop: None,
@@ -195,7 +200,7 @@ impl Run {
 
     /// The theorems' constants, with each false premise.
     fn theory_messages(&self) -> Vec<Message> {
-        let premises = self.monitor.start_messages().into_iter();
+        let premises = self.monitor.iter().flat_map(Monitor::start_messages);
         premises
             .map(|(text, holds)| Message {
                 topic: Topic::Theory,
@@ -207,7 +212,10 @@ impl Run {
 
     /// Every condition of the paper as the run so far says.
     pub fn theory_conditions(&self) -> Vec<Condition> {
-        self.monitor.conditions()
+        self.monitor
+            .as_ref()
+            .map(Monitor::conditions)
+            .unwrap_or_default()
     }
 
     /// Why the run stopped before its duration, once it has.
@@ -233,7 +241,7 @@ impl Run {
         }
         let record = self.sim.step()?;
         let checking = Instant::now();
-        let theory = self.monitor.observe(&record);
+        let theory = self.monitor.as_mut().map(|m| m.observe(&record));
         self.timings.theory += checking.elapsed();
         let mut events = Vec::with_capacity(2);
         match Switch::of(&record) {
@@ -260,7 +268,7 @@ impl Run {
         let logging = Instant::now();
         let step = Step {
             record: &record,
-            theory: &theory,
+            theory: theory.as_ref(),
             events: &events,
         };
         for tap in taps.iter_mut() {
@@ -294,8 +302,9 @@ impl Run {
             }
         }
         if let Change::Gain(..) = change {
-            self.monitor
-                .retune(self.sim.controller(), self.sim.control_dt());
+            if let Some(monitor) = &mut self.monitor {
+                monitor.retune(self.sim.controller(), self.sim.control_dt());
+            }
             let messages = self.theory_messages();
             for tap in taps.iter_mut() {
                 tap.messages(&messages)?;
@@ -342,13 +351,14 @@ impl Run {
         taps: &mut [&mut dyn Tap],
         outcome: Result<(), RunError>,
     ) -> Result<Ended, RunError> {
+        let conditions = self.theory_conditions();
         let scene = self.sim.scene();
-        let mut summary = self.summary.finish(
-            &scene.name,
-            scene.limits.converged_pose_error,
-            self.monitor.conditions(),
-        );
-        summary.corrected_tail_envelope = self.monitor.corrected_tail_envelope();
+        let mut summary =
+            self.summary
+                .finish(&scene.name, scene.limits.converged_pose_error, conditions);
+        if let Some(monitor) = &self.monitor {
+            summary.corrected_tail_envelope = monitor.corrected_tail_envelope();
+        }
         let mut finished = Ok(());
         for tap in taps.iter_mut() {
             let logged = tap.finish(&summary);

@@ -265,12 +265,12 @@ impl Telemetry {
         }
     }
 
-    /// Log one control step and what the theory said of it: poses and signals go to column
+    /// Log one control step and what the theory said of it (if it was asked): poses and signals go to column
     /// buffers sent as [`Delivery`] says, camera frames and fixture changes are logged at once.
     fn log_step(
         &mut self,
         r: &StepRecord,
-        theory: &crate::theory::Sample,
+        theory: Option<&crate::theory::Sample>,
     ) -> Result<(), TelemetryError> {
         let (t, step) = (r.t, r.step as i64);
         self.last_step = Some((t, step));
@@ -343,7 +343,9 @@ impl Telemetry {
             step,
             [control.phase.z_p, control.phase.z_o],
         );
-        buffer_theory(c, theory, t, step);
+        if let Some(theory) = theory {
+            buffer_theory(c, theory, t, step);
+        }
         let full = c.end_row();
         let since = self.sent.elapsed();
         let live_due = self.delivery == Delivery::Live
@@ -621,7 +623,7 @@ impl Tap for Telemetry {
             return Ok(());
         }
         self.log_step(step.record, step.theory)?;
-        for text in &step.theory.violations {
+        for text in step.theory.iter().flat_map(|s| &s.violations) {
             self.log_text("events/theory", text, "WARN")?;
         }
         self.log_events(step.record, step.events)

@@ -63,6 +63,24 @@ pub struct Scene {
     /// Hand-over options beyond the paper (off by default).
     #[serde(default)]
     pub handover: HandoverSpec,
+    /// Whether the paper's theorems are checked on the run (`crate::theory`).
+    #[serde(default)]
+    pub theory: TheorySpec,
+}
+
+/// The theory tap: Theorems 1–3 checked on every control step, or not at all.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TheorySpec {
+    /// Check the theorems (default). Off, the run has no `signals/theory/*`, no theory events
+    /// and an empty theory table; the loop itself is unchanged (the tap never steers it).
+    pub enabled: bool,
+}
+
+impl Default for TheorySpec {
+    fn default() -> Self {
+        Self { enabled: true }
+    }
 }
 
 /// The feature source.

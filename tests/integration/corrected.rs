@@ -70,7 +70,8 @@ struct Collect(Vec<(StepRecord, CorrectedValues)>);
 
 impl Tap for Collect {
     fn step(&mut self, step: &Step<'_>) -> Result<(), TelemetryError> {
-        self.0.push((step.record.clone(), step.theory.corrected));
+        let theory = step.theory.expect("the theory is on by default");
+        self.0.push((step.record.clone(), theory.corrected));
         Ok(())
     }
 }

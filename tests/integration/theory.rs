@@ -390,3 +390,46 @@ fn mu_and_the_dwell_time_check_agree_with_a_replay_of_the_recording() {
         "the last logged μ {logged}"
     );
 }
+
+/// What a run hands its taps of the theory, step by step, and the camera's path.
+#[derive(Default)]
+struct TheoryOff {
+    samples: usize,
+    poses: Vec<nalgebra::Isometry3<f64>>,
+}
+
+impl dmp_ibvs::run::Tap for TheoryOff {
+    fn step(
+        &mut self,
+        step: &dmp_ibvs::run::Step<'_>,
+    ) -> Result<(), dmp_ibvs::telemetry::TelemetryError> {
+        self.samples += usize::from(step.theory.is_some());
+        self.poses.push(step.record.arm.world_from_camera);
+        Ok(())
+    }
+}
+
+/// `theory.enabled = false` (`run --theory off`): the taps get no theory sample and the summary
+/// no condition, and the loop is the same run bit for bit (the tap never steers it): the same
+/// camera path and the same switch instants as with the theory on.
+#[test]
+fn the_theory_off_checks_nothing_and_changes_nothing_in_the_loop() {
+    let mut scene = load("exp1_free_camera");
+    scene.features = FeatureSource::Projected;
+    let mut runs = [true, false].map(|enabled| {
+        let mut scene = scene.clone();
+        scene.theory.enabled = enabled;
+        let mut tap = TheoryOff::default();
+        let summary = common::run_tapped(scene, Controller::Switched, &mut [&mut tap]);
+        (summary, tap)
+    });
+    let [(on, on_tap), (off, off_tap)] = &mut runs;
+    assert_eq!(on_tap.samples, on_tap.poses.len());
+    assert!(!on.theory.is_empty());
+    assert_eq!(off_tap.samples, 0);
+    assert!(off.theory.is_empty(), "{:#?}", off.theory);
+    assert_eq!(on_tap.poses, off_tap.poses);
+    let instants = |s: &Summary| s.switches.iter().map(|w| w.t).collect::<Vec<_>>();
+    assert_eq!(instants(on), instants(off));
+    assert_eq!(on.switches.len(), 1);
+}

@@ -122,11 +122,21 @@ pub fn interaction_matrix(s: &FeatureVector, depths: &[f64; POINTS]) -> Interact
     l
 }
 
-/// `L̂_i^+ = (L̂_iᵀ L̂_i)^{-1} L̂_iᵀ`. For the full-column-rank `L̂_i` the paper assumes, through
-/// the QR decomposition `L̂_i = Q R` as `R^{-1} Qᵀ` (the same matrix, without squaring the
-/// condition number in `L̂_iᵀ L̂_i`, and a fraction of an SVD's cost); by SVD, still well
-/// defined, when `R` is singular.
+/// `L̂_i^+ = (L̂_iᵀ L̂_i)^{-1} L̂_iᵀ`. For the full-column-rank `L̂_i` the paper assumes, as it
+/// writes it, by a Cholesky factorisation `L̂_iᵀ L̂_i = G Gᵀ` when `L̂_i` is well conditioned
+/// (the smallest diagonal entry of `G` above [`NORMAL_TOLERANCE`] of the largest; that ratio
+/// estimates `L̂_i`'s inverse condition number, and squaring a condition number near 10³ in
+/// `L̂_iᵀ L̂_i` costs about 6 of the 16 digits; the factorisation is a fraction of a QR's cost);
+/// else through the QR decomposition `L̂_i = Q R` as `R^{-1} Qᵀ` (the same matrix, without
+/// squaring the condition number); by SVD, still well defined, when `R` is singular.
 pub fn pseudo_inverse(l: &InteractionMatrix) -> InteractionPseudoInverse {
+    let l_transpose = l.transpose();
+    if let Some(cholesky) = (l_transpose * l).cholesky() {
+        let diagonal = cholesky.l_dirty().diagonal();
+        if diagonal.min() > NORMAL_TOLERANCE * diagonal.max() {
+            return cholesky.solve(&l_transpose);
+        }
+    }
     let qr = l.qr();
     let r = qr.r();
     let diagonal = r.diagonal().abs();
@@ -141,6 +151,10 @@ pub fn pseudo_inverse(l: &InteractionMatrix) -> InteractionPseudoInverse {
 
 /// Below this ratio of its smallest to its largest diagonal entry, `R` counts as singular.
 const RANK_TOLERANCE: f64 = 1e-10;
+
+/// Below this ratio of the Cholesky factor's smallest to its largest diagonal entry (those of
+/// `R`, up to sign), [`pseudo_inverse`] takes the QR route instead of the normal equations.
+const NORMAL_TOLERANCE: f64 = 1e-3;
 
 /// The IBVS controller of Eq. (eq:IBVS_control) around the goal features `s_i^*`.
 #[derive(Debug, Clone)]
@@ -220,10 +234,9 @@ impl Ibvs {
         e_i: &FeatureVector,
         e_i_rate: &FeatureVector,
     ) -> f64 {
-        let m: FeatureMatrix = l_pinv.transpose() * l_pinv;
-        0.5 * e_i.dot(&(m * e_i))
-            + 0.5 * self.epsilon_1 * e_i.dot(&(m * e_i_rate))
-            + 0.5 * e_i_rate.dot(&(m * e_i_rate))
+        // ρᵀQρ with M = (L̂⁺)ᵀL̂⁺, as products of y = L̂⁺e_i and ẏ = L̂⁺ė_i (eᵀMė = y·ẏ).
+        let (y, y_rate) = (l_pinv * e_i, l_pinv * e_i_rate);
+        0.5 * y.norm_squared() + 0.5 * self.epsilon_1 * y.dot(&y_rate) + 0.5 * y_rate.norm_squared()
     }
 }
 
@@ -489,13 +502,20 @@ mod tests {
     }
 
     #[test]
-    fn the_pseudo_inverse_is_the_svd_one_with_full_rank_and_without() {
+    fn the_pseudo_inverse_is_the_svd_one_well_and_ill_conditioned_and_deficient() {
         let (s, z) = features(&tilted_camera());
         let full = interaction_matrix(&s, &z);
+        // The four points within 1e-4 of their mean (a marker seen from afar): full rank, a
+        // condition number the normal equations would square past what f64 holds.
+        let mean = |k: usize| (0..POINTS).map(|j| s[2 * j + k]).sum::<f64>() / POINTS as f64;
+        let huddled = FeatureVector::from_fn(|i, _| mean(i % 2) + 1e-4 * (s[i] - mean(i % 2)));
+        let ill = interaction_matrix(&huddled, &z);
+        let sigma = ill.singular_values();
+        assert!(sigma.max() / sigma.min() > 1e5, "{sigma}");
         // All four points at one place: rank 2.
         let one_point = FeatureVector::from_fn(|i, _| s[i % 2]);
         let deficient = interaction_matrix(&one_point, &z);
-        for l in [full, deficient] {
+        for l in [full, ill, deficient] {
             let svd = l.pseudo_inverse(1e-12).expect("svd");
             let ours = pseudo_inverse(&l);
             assert!((ours - svd).norm() < 1e-9 * svd.norm(), "{ours} vs {svd}");
