@@ -13,7 +13,7 @@ BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 # Extra flags for `make test`'s cargo, e.g. CARGO_TEST_FLAGS=--timings for a build-time report.
 CARGO_TEST_FLAGS ?=
 
-.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench bench-speed assets report
+.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench bench-speed bench-visp assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -95,9 +95,21 @@ bench: build
 	$(MAKE) bench-speed
 
 ## Issue 28's figures beside their goals and beside the commit before the work (BASE=rev):
-## Experiment 1 detected with --save on one core, watched live by `rerun --serve-grpc`, projected.
-bench-speed:
-	./benches/speed.sh
+## Experiment 1 detected with --save on one core, watched live by `rerun --serve-grpc`, projected,
+## and the free camera against ViSP's own 4-point IBVS.
+bench-speed: bench-visp
+	VISP_BIN=$(VISP_BIN) ./benches/speed.sh
+
+## ViSP 3.5's 4-point IBVS on its simulated camera (benches/visp/ibvs_4pts.cpp), built against
+## Debian's libvisp-dev (installed when missing): the reference of the free-camera figure.
+VISP_BIN := $(CARGO_TARGET_DIR)/visp/ibvs_4pts
+bench-visp:
+	@$(MAKE) --no-print-directory install-debs PACKAGES="libvisp-dev g++ pkg-config"
+	@$(MAKE) --no-print-directory $(VISP_BIN)
+
+$(VISP_BIN): benches/visp/ibvs_4pts.cpp
+	@mkdir -p $(dir $@)
+	g++ -O2 $$(pkg-config --cflags visp) $< -o $@ $$(pkg-config --libs visp)
 
 ## Regenerate the shipped demonstrations from their scenes (Experiment 1, behind the walls).
 assets: build

@@ -5,7 +5,10 @@
 # - Experiment 1, detected features, `--save`, the whole process pinned to core 0;
 # - the same run watched live by a real receiver (`rerun --serve-grpc`, pinned to core 1)
 #   against the same run file-only, and the `.rrd` each saves;
-# - projected features, no sink: the loop's own figure (`wall time`, printed by the run).
+# - projected features, no sink: the loop's own figure (`wall time`, printed by the run);
+# - the free-flying camera, projected, no sink, in control steps per second (the loop's own
+#   figure), with the theory tap and without (`--theory off`, which BASE does not have),
+#   against ViSP's own 4-point IBVS on its simulated camera (`VISP_BIN`, `make bench-visp`).
 #
 # The baseline binary is built once from a worktree of BASE into the shared target folder
 # ($CARGO_TARGET_DIR, default target/) and kept as baseline/dmp-ibvs-BASE.
@@ -17,6 +20,8 @@ TARGET=${CARGO_TARGET_DIR:-$PWD/target}
 NEW=$TARGET/release/dmp-ibvs
 OLD=$TARGET/baseline/dmp-ibvs-$BASE
 PORT=${PORT:-9977}
+VISP_BIN=${VISP_BIN:-$TARGET/visp/ibvs_4pts}
+[ -x "$VISP_BIN" ] || { echo "no $VISP_BIN: run make bench-visp" >&2; exit 1; }
 
 if [ ! -x "$OLD" ]; then
   tree=$(mktemp -d)
@@ -28,7 +33,7 @@ if [ ! -x "$OLD" ]; then
 fi
 cargo build --release --locked --bin dmp-ibvs
 scratch=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch" scenes/.bench_projected.toml' EXIT
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch" scenes/.bench_projected.toml scenes/.bench_free.toml' EXIT
 
 # Whole-process seconds of `$@`, pinned to core 0.
 seconds() {
@@ -40,11 +45,19 @@ loop_seconds() {
   taskset -c 0 "$@" 2>&1 | sed -n 's/^wall time \([0-9.]*\) s.*/\1/p'
 }
 median() { sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
+# Experiment 1's 4800 control steps per second of the loop.
+steps_per_s() { loop_seconds "$@" | awk '{printf "%.0f\n", 4800 / $1}'; }
 
 taskset -c 1 rerun --serve-grpc --port "$PORT" >"$scratch/receiver.log" 2>&1 &
 sleep 3
-for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.loop"; done
+for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"; done
+: >"$scratch/NEW.free_off"; : >"$scratch/visp"
+sed 's/^\[robot\]/features = "projected"\n\n[robot]/' scenes/exp1_free_camera.toml >scenes/.bench_free.toml
 for round in $(seq "$ROUNDS"); do
+  taskset -c 0 "$VISP_BIN" 4800 120 | awk '{print $6}' >>"$scratch/visp"
+  steps_per_s "$OLD" run scenes/.bench_free.toml >>"$scratch/OLD.free"
+  steps_per_s "$NEW" run scenes/.bench_free.toml >>"$scratch/NEW.free"
+  steps_per_s "$NEW" run scenes/.bench_free.toml --theory off >>"$scratch/NEW.free_off"
   for bin in OLD NEW; do
     exe=${!bin}
     seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd" >>"$scratch/$bin.save"
@@ -72,6 +85,16 @@ report() {
       printf "%-8s projected loop:  %5.3f s, %5.0fx real time (goal >= 1000x)\n", l, p, d / p
     }'
 }
+free() {
+  local label=$1 file=$2
+  awk -v l="$label" -v f="$(median <"$file")" -v v="$(median <"$scratch/visp")" 'BEGIN {
+    printf "%-8s free camera:      %7.0f steps/s, %5.2fx ViSP (goal >= 10x)\n", l, f, f / v }'
+}
 echo "median of $ROUNDS rounds, alternately, on $(nproc) cores of $(uname -n), $(date -u +%F)"
 report OLD "$BASE"
-report NEW "$(git rev-parse --short HEAD)$(git diff --quiet || echo +)"
+head=$(git rev-parse --short HEAD)$(git diff --quiet || echo +)
+report NEW "$head"
+echo "ViSP 3.5 4-point IBVS on vpSimulatorCamera: $(median <"$scratch/visp") steps/s"
+free "$BASE" "$scratch/OLD.free"
+free "$head" "$scratch/NEW.free"
+free "$head --theory off" "$scratch/NEW.free_off"
