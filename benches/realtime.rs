@@ -6,7 +6,7 @@
 
 use dmp_ibvs::run::Run;
 use dmp_ibvs::scene::FeatureSource;
-use dmp_ibvs::telemetry::{Delivery, Sinks, Telemetry, file_sink};
+use dmp_ibvs::telemetry::{Delivery, Sinks, Telemetry, coalesced_file_sink};
 use dmp_ibvs_control::controller::Controller;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -37,7 +37,9 @@ fn telemetry(file: &Path, delivery: Delivery) -> anyhow::Result<Telemetry> {
                 ..Sinks::default()
             },
         )?,
-        Delivery::Live => Telemetry::with_sinks("bench", vec![Box::new(file_sink(file)?)])?,
+        Delivery::Live => {
+            Telemetry::with_sinks("bench", vec![Box::new(coalesced_file_sink(file)?)])?
+        }
     })
 }
 

@@ -4,12 +4,16 @@
 //! their documentation and must stay in step with this file.
 
 mod blueprint;
+mod coalesce;
 mod columns;
 mod robot;
 mod sinks;
 mod static_scene;
 
-pub use sinks::{Sinks, TelemetryError, WebServe, WebViewer, file_sink, has_display};
+pub use coalesce::CoalescingSink;
+pub use sinks::{
+    Sinks, TelemetryError, WebServe, WebViewer, coalesced_file_sink, file_sink, has_display,
+};
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;

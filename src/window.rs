@@ -3,7 +3,7 @@
 //! panel. The simulation thread logs into the viewer through a `re_log_channel`, with no port and
 //! no second process; `--save` tees the same stream into a file.
 
-use dmp_ibvs::telemetry::{TelemetryError, WebServe, file_sink, has_display};
+use dmp_ibvs::telemetry::{TelemetryError, WebServe, coalesced_file_sink, has_display};
 use dmp_ibvs::workbench::interrupt::{Interrupt, watch_stop};
 use dmp_ibvs::workbench::panel::Panel;
 use dmp_ibvs::workbench::{
@@ -357,7 +357,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     let viewer_sender = sender.clone();
     let mut sinks: Vec<Arc<dyn LogSink>> = vec![Arc::new(ViewerSink(sender))];
     if let Some(file) = &options.save {
-        sinks.push(Arc::new(file_sink(file)?));
+        sinks.push(Arc::new(coalesced_file_sink(file)?));
     }
     // Served until the window's run is finished (dropped at the end of this function).
     let _web = match &options.web {

@@ -1,7 +1,7 @@
 //! Where the recording goes: an `.rrd` file, a viewer spawned here, a running viewer, a web
 //! viewer served from this process, any mix of them, or nowhere.
 
-use super::{Delivery, blueprint};
+use super::{CoalescingSink, Delivery, blueprint};
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
@@ -144,6 +144,12 @@ pub fn file_sink(path: &Path) -> Result<FileSink, TelemetryError> {
     })
 }
 
+/// A sink writing an `.rrd` file at `path` beside a live viewer: the stream's small chunks
+/// coalesced per entity first ([`CoalescingSink`]).
+pub fn coalesced_file_sink(path: &Path) -> Result<CoalescingSink<FileSink>, TelemetryError> {
+    Ok(CoalescingSink::new(file_sink(path)?))
+}
+
 /// Whether a window can open here (DISPLAY or WAYLAND_DISPLAY is set).
 pub fn has_display() -> bool {
     ["DISPLAY", "WAYLAND_DISPLAY"]
@@ -271,7 +277,10 @@ impl Sinks {
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = &self.save {
-            sinks.push(Box::new(file_sink(path)?));
+            sinks.push(match self.delivery() {
+                Delivery::Live => Box::new(coalesced_file_sink(path)?),
+                Delivery::Batched => Box::new(file_sink(path)?),
+            });
         }
         if self.spawn {
             if !has_display() {
