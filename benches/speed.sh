@@ -54,7 +54,7 @@ for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$sc
 : >"$scratch/NEW.free_off"; : >"$scratch/visp"
 sed 's/^\[robot\]/features = "projected"\n\n[robot]/' scenes/exp1_free_camera.toml >scenes/.bench_free.toml
 for round in $(seq "$ROUNDS"); do
-  taskset -c 0 "$VISP_BIN" 4800 120 | awk '{print $6}' >>"$scratch/visp"
+  taskset -c 0 "$VISP_BIN" 4800 120 | awk '{print $7}' >>"$scratch/visp"
   steps_per_s "$OLD" run scenes/.bench_free.toml >>"$scratch/OLD.free"
   steps_per_s "$NEW" run scenes/.bench_free.toml >>"$scratch/NEW.free"
   steps_per_s "$NEW" run scenes/.bench_free.toml --theory off >>"$scratch/NEW.free_off"
