@@ -9,7 +9,7 @@
 
 use rerun::log::{Chunk, LogMsg};
 use rerun::sink::{LogSink, SinkFlushError};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::Duration;
 
@@ -30,10 +30,14 @@ struct Pending {
 
 /// A sink that coalesces the temporal chunks it is sent, per entity, before its inner sink
 /// (a file) gets them; everything else goes through at once. Flushing or dropping it hands
-/// the inner sink what it holds first.
+/// the inner sink what it holds first. The SDK flushes its sinks on every `flush_async` as
+/// well, which the workbench calls after each command (`Telemetry::send_now`): the file then
+/// gets what was pending, one chunk per entity, at the pace of a person's clicks.
 pub struct CoalescingSink<S: LogSink> {
     inner: S,
-    pending: Mutex<HashMap<rerun::EntityPath, Pending>>,
+    /// Each entity's rows not yet in the file, in entity order (so that what a flush forwards
+    /// comes in the same order on every run).
+    pending: Mutex<BTreeMap<rerun::EntityPath, Pending>>,
 }
 
 impl<S: LogSink> CoalescingSink<S> {
@@ -41,7 +45,7 @@ impl<S: LogSink> CoalescingSink<S> {
     pub fn new(inner: S) -> Self {
         Self {
             inner,
-            pending: Mutex::new(HashMap::new()),
+            pending: Mutex::new(BTreeMap::new()),
         }
     }
 
@@ -56,8 +60,10 @@ impl<S: LogSink> CoalescingSink<S> {
 
     fn forward_all(&self) {
         let drained: Vec<Pending> = match self.pending.lock() {
-            Ok(mut pending) => pending.drain().map(|(_, p)| p).collect(),
-            Err(poisoned) => poisoned.into_inner().drain().map(|(_, p)| p).collect(),
+            Ok(mut pending) => std::mem::take(&mut *pending).into_values().collect(),
+            Err(poisoned) => std::mem::take(&mut *poisoned.into_inner())
+                .into_values()
+                .collect(),
         };
         for pending in drained {
             self.forward(pending);
