@@ -240,9 +240,12 @@ impl Run {
             return Err(RunError::Ended(stop));
         }
         let record = self.sim.step()?;
-        let checking = Instant::now();
-        let theory = self.monitor.as_mut().map(|m| m.observe(&record));
-        self.timings.theory += checking.elapsed();
+        let theory = self.monitor.as_mut().map(|monitor| {
+            let checking = Instant::now();
+            let sample = monitor.observe(&record);
+            self.timings.theory += checking.elapsed();
+            sample
+        });
         let mut events = Vec::with_capacity(2);
         match Switch::of(&record) {
             Some(switch) => events.push(Event::Switch(switch)),

@@ -27,7 +27,7 @@ use crate::check::{Invalid, check, positive};
 use crate::dmp::{self, DmpPhase, DmpResume, Phase, Weights};
 use crate::features::{FeatureVector, POINTS};
 use crate::handover::{Handover, HandoverSpec};
-use crate::ibvs::{self, FeatureRateEstimator, Ibvs, IbvsSpec};
+use crate::ibvs::{self, FeatureRateEstimator, Ibvs, IbvsSpec, PseudoInverses};
 use crate::state::{self, CommonState};
 use crate::supervisor::{Decision, Mode, Supervisor, SupervisorSpec, SwitchReason};
 use crate::twist;
@@ -289,6 +289,8 @@ struct ImageError {
 pub struct SwitchedController {
     params: Params,
     ibvs: Ibvs,
+    /// `L̂_i^+` of the features of the current frame.
+    pseudo_inverses: PseudoInverses,
     estimator: FeatureRateEstimator,
     weights: Weights,
     p_d: SMatrix<f64, 12, 12>,
@@ -316,6 +318,7 @@ impl SwitchedController {
         check(goal_ok, "goal", "s* must be finite and every Z* positive")?;
         Ok(Self {
             ibvs: Ibvs::new(&params.ibvs, goal.s_star, goal.z_star),
+            pseudo_inverses: PseudoInverses::default(),
             estimator: FeatureRateEstimator::new(&params.ibvs, params.focal_px),
             p_d: state::dmp_lyapunov_matrix(&weights.gains, params.epsilon_2),
             phase: Phase::START,
@@ -529,7 +532,7 @@ impl SwitchedController {
 
     /// The active subsystem's acceleration ξ̇_{c*} (goal frame) and Lyapunov value.
     fn law(
-        &self,
+        &mut self,
         mode: Mode,
         pose: &CameraPose,
         twist: &Vector6<f64>,
@@ -570,7 +573,7 @@ impl SwitchedController {
     /// (eq:IBVS_control) at the measured features (or the filter's, with
     /// `ibvs.filtered_error`), its camera-frame acceleration converted to c*.
     fn ibvs_law(
-        &self,
+        &mut self,
         pose: &CameraPose,
         xi_c: &Vector6<f64>,
         measured: &FeatureVector,
@@ -582,11 +585,16 @@ impl SwitchedController {
             _ => None,
         };
         let s = filtered.unwrap_or(*measured);
-        let (xi_c_dot, v_v) = self.ibvs.law(&s, &rate);
+        let l_pinv = self.pseudo_inverses.at(&self.ibvs, &s);
+        let (xi_c_dot, v_v) = self.ibvs.law_with(&l_pinv, &s, &rate);
         // V_v of the measured features too, so that "V_v falls" is checked on the plant and
         // not on the filter's ê_i (the same value without the filter).
         let v_v_measured = match filtered {
-            Some(_) => self.ibvs.lyapunov(measured, &rate),
+            Some(_) => {
+                let l_pinv = self.pseudo_inverses.at(&self.ibvs, measured);
+                self.ibvs
+                    .lyapunov_with(&l_pinv, &self.ibvs.error(measured), &rate)
+            }
             None => v_v,
         };
         Command {

@@ -221,10 +221,19 @@ impl Ibvs {
     /// The acceleration of (eq:IBVS_control) and `V_v` of (eq:IBVS_Lyapunov) together, sharing
     /// one pseudo-inverse `L̂_i^+` (what a control step needs).
     pub fn law(&self, s: &FeatureVector, e_i_rate: &FeatureVector) -> (Vector6<f64>, f64) {
-        let l_pinv = pseudo_inverse(&self.interaction_estimate(s));
+        self.law_with(&pseudo_inverse(&self.interaction_estimate(s)), s, e_i_rate)
+    }
+
+    /// [`Ibvs::law`] with `L̂_i^+` already computed at `s` (see [`PseudoInverses`]).
+    pub fn law_with(
+        &self,
+        l_pinv: &InteractionPseudoInverse,
+        s: &FeatureVector,
+        e_i_rate: &FeatureVector,
+    ) -> (Vector6<f64>, f64) {
         let e = self.error(s);
         let acceleration = l_pinv * (-self.k_p * e - self.k_v * e_i_rate);
-        (acceleration, self.lyapunov_with(&l_pinv, &e, e_i_rate))
+        (acceleration, self.lyapunov_with(l_pinv, &e, e_i_rate))
     }
 
     /// `V_v = ρᵀ Q ρ` of (eq:IBVS_Lyapunov) for `ρ = [e_i; ė_i]` and a given `L̂_i^+`.
@@ -237,6 +246,29 @@ impl Ibvs {
         // ρᵀQρ with M = (L̂⁺)ᵀL̂⁺, as products of y = L̂⁺e_i and ẏ = L̂⁺ė_i (eᵀMė = y·ẏ).
         let (y, y_rate) = (l_pinv * e_i, l_pinv * e_i_rate);
         0.5 * y.norm_squared() + 0.5 * self.epsilon_1 * y.dot(&y_rate) + 0.5 * y_rate.norm_squared()
+    }
+}
+
+/// `L̂_i^+(s_i, Z*)` of the last two feature vectors it was asked for, computed again only for
+/// another one: the features change at camera frames and the law runs at every control step
+/// (4 per frame at the paper's rates), with the filtered error at two vectors per step (the
+/// law's and V_v's of the measured features). The same matrices [`pseudo_inverse`] gives, for
+/// one [`Ibvs`], whose Z* stays what it was built with.
+#[derive(Debug, Clone, Default)]
+pub struct PseudoInverses {
+    /// The most recent first.
+    recent: [Option<(FeatureVector, InteractionPseudoInverse)>; 2],
+}
+
+impl PseudoInverses {
+    /// `L̂_i^+` at `s` of `ibvs`: the one kept when `s` is one of the last two, else computed.
+    pub fn at(&mut self, ibvs: &Ibvs, s: &FeatureVector) -> InteractionPseudoInverse {
+        if let Some((_, l_pinv)) = self.recent.iter().flatten().find(|(at, _)| at == s) {
+            return *l_pinv;
+        }
+        let l_pinv = pseudo_inverse(&ibvs.interaction_estimate(s));
+        self.recent = [Some((*s, l_pinv)), self.recent[0]];
+        l_pinv
     }
 }
 
@@ -499,6 +531,21 @@ mod tests {
             check.lambda_v
         );
         assert!(check.best_lambda_v >= check.lambda_v);
+    }
+
+    /// Asked in turn for the features of two frames, then of a third, the kept pseudo-inverses
+    /// are each exactly the one computed anew at the features asked for.
+    #[test]
+    fn kept_pseudo_inverses_are_those_of_the_features_asked_for() {
+        let (s_star, z_star) = features(&Isometry3::translation(0.0, 0.0, -0.3));
+        let ibvs = Ibvs::new(&IbvsSpec::default(), s_star, z_star);
+        let (tilted, _) = features(&tilted_camera());
+        let (s1, s2, s3) = (tilted, tilted * 0.9, tilted * 1.1);
+        let mut kept = PseudoInverses::default();
+        for s in [s1, s2, s1, s2, s2, s3, s1, s3] {
+            let fresh = pseudo_inverse(&ibvs.interaction_estimate(&s));
+            assert_eq!(kept.at(&ibvs, &s), fresh);
+        }
     }
 
     #[test]
