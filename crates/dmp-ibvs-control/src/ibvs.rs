@@ -552,8 +552,9 @@ mod tests {
     fn the_pseudo_inverse_is_the_svd_one_well_and_ill_conditioned_and_deficient() {
         let (s, z) = features(&tilted_camera());
         let full = interaction_matrix(&s, &z);
-        // The four points within 1e-4 of their mean (a marker seen from afar): full rank, a
-        // condition number the normal equations would square past what f64 holds.
+        // The four points within 1e-4 of their mean (a marker seen from afar): full rank, and
+        // a condition number above 1e5, whose square in the normal equations would leave
+        // fewer than the 9 digits the bound below asks for.
         let mean = |k: usize| (0..POINTS).map(|j| s[2 * j + k]).sum::<f64>() / POINTS as f64;
         let huddled = FeatureVector::from_fn(|i, _| mean(i % 2) + 1e-4 * (s[i] - mean(i % 2)));
         let ill = interaction_matrix(&huddled, &z);
