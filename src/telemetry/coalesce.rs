@@ -10,7 +10,7 @@
 use rerun::log::{Chunk, LogMsg};
 use rerun::sink::{LogSink, SinkFlushError};
 use std::collections::BTreeMap;
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 /// Rows a coalesced chunk gathers before it goes to the file (a file-only run's column flush,
@@ -58,14 +58,14 @@ impl<S: LogSink> CoalescingSink<S> {
         }
     }
 
+    /// The pending rows (a panic elsewhere while they were held leaves them as they were).
+    fn held(&self) -> MutexGuard<'_, BTreeMap<rerun::EntityPath, Pending>> {
+        self.pending.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
     fn forward_all(&self) {
-        let drained: Vec<Pending> = match self.pending.lock() {
-            Ok(mut pending) => std::mem::take(&mut *pending).into_values().collect(),
-            Err(poisoned) => std::mem::take(&mut *poisoned.into_inner())
-                .into_values()
-                .collect(),
-        };
-        for pending in drained {
+        let drained = std::mem::take(&mut *self.held());
+        for pending in drained.into_values() {
             self.forward(pending);
         }
     }
@@ -78,10 +78,7 @@ impl<S: LogSink> CoalescingSink<S> {
         bytes: usize,
     ) -> Vec<Pending> {
         let mut due = Vec::new();
-        let mut pending = match self.pending.lock() {
-            Ok(pending) => pending,
-            Err(poisoned) => poisoned.into_inner(),
-        };
+        let mut pending = self.held();
         let path = chunk.entity_path().clone();
         let incoming = Pending {
             chunk,
