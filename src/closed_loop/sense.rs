@@ -289,7 +289,7 @@ impl Vision {
         let mut rejection = None;
         if let Some(recorded) = corners {
             let ideal = self.detector.ideal_pixels(&recorded)?;
-            if let Err(reason) = self.gates.check(&image, &recorded, &ideal)? {
+            if let Err(reason) = self.gates.check(image, &recorded, &ideal)? {
                 rejection = Some((reason, ideal));
                 corners = None;
             }
