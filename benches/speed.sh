@@ -52,7 +52,10 @@ taskset -c 1 rerun --serve-grpc --port "$PORT" >"$scratch/receiver.log" 2>&1 &
 sleep 3
 for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"; done
 : >"$scratch/NEW.free_off"; : >"$scratch/visp"
-sed 's/^\[robot\]/features = "projected"\n\n[robot]/' scenes/exp1_free_camera.toml >scenes/.bench_free.toml
+# A copy of scene $1 with projected features, beside it as $2 (its relative paths hold).
+projected() { sed 's/^features = .*//; s/^\[robot\]/features = "projected"\n\n[robot]/' "$1" >"$2"; }
+projected scenes/exp1_free_camera.toml scenes/.bench_free.toml
+projected scenes/exp1.toml scenes/.bench_projected.toml
 for round in $(seq "$ROUNDS"); do
   taskset -c 0 "$VISP_BIN" 4800 120 | awk '{print $7}' >>"$scratch/visp"
   steps_per_s "$OLD" run scenes/.bench_free.toml >>"$scratch/OLD.free"
@@ -63,10 +66,7 @@ for round in $(seq "$ROUNDS"); do
     seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd" >>"$scratch/$bin.save"
     seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
       --connect "rerun+http://127.0.0.1:$PORT/proxy" >>"$scratch/$bin.live"
-    sed 's/^features = .*//; s/^\[robot\]/features = "projected"\n\n[robot]/' scenes/exp1.toml \
-      >scenes/.bench_projected.toml
     loop_seconds "$exe" run scenes/.bench_projected.toml >>"$scratch/$bin.loop"
-    rm -f scenes/.bench_projected.toml
   done
 done
 
