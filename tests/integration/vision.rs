@@ -26,17 +26,21 @@ fn marker(id: u32) -> Marker {
     }
 }
 
-fn table() -> Surface {
-    let h = 2.0;
+/// A rectangle parallel to the marker, over `x` × `y` at height `z` (marker frame, metres).
+fn rectangle(x: [f64; 2], y: [f64; 2], z: f64, shade: u8) -> Surface {
     Surface {
         corners: vec![
-            Point3::new(-h, -h, -1e-4),
-            Point3::new(h, -h, -1e-4),
-            Point3::new(h, h, -1e-4),
-            Point3::new(-h, h, -1e-4),
+            Point3::new(x[0], y[0], z),
+            Point3::new(x[1], y[0], z),
+            Point3::new(x[1], y[1], z),
+            Point3::new(x[0], y[1], z),
         ],
-        shade: 120,
+        shade,
     }
+}
+
+fn table() -> Surface {
+    rectangle([-2.0, 2.0], [-2.0, 2.0], -1e-4, 120)
 }
 
 /// A camera at `distance` from the marker centre, its optical axis through the centre, tilted by
@@ -305,15 +309,7 @@ fn with_lens_distortion_the_undistorted_corners_match_the_projection() {
 fn a_half_covered_marker_is_not_detected() {
     let pose = camera(distance_for(0.1), 0.0, 0.0, 0.0);
     // A sheet 2 cm above the marker covering its x > 0 half.
-    let sheet = Surface {
-        corners: vec![
-            Point3::new(0.0, -0.2, 0.02),
-            Point3::new(0.3, -0.2, 0.02),
-            Point3::new(0.3, 0.2, 0.02),
-            Point3::new(0.0, 0.2, 0.02),
-        ],
-        shade: 230,
-    };
+    let sheet = rectangle([0.0, 0.3], [-0.2, 0.2], 0.02, 230);
     assert!(
         detection_error(&pose, Degradation::default(), &[], 7).is_some(),
         "visible without the sheet"
@@ -444,15 +440,7 @@ fn a_corner_at_the_image_border_is_rejected() {
 #[test]
 fn a_marker_with_a_corner_covered_is_rejected_even_when_the_detector_finds_it() {
     for shade in [160, 250] {
-        let sheet = Surface {
-            corners: vec![
-                Point3::new(-0.3, 0.04, 0.01),
-                Point3::new(-0.04, 0.04, 0.01),
-                Point3::new(-0.04, 0.3, 0.01),
-                Point3::new(-0.3, 0.3, 0.01),
-            ],
-            shade,
-        };
+        let sheet = rectangle([-0.3, -0.04], [0.04, 0.3], 0.01, shade);
         let seen = see(
             &camera(distance_for(0.1), 0.3, 1.0, 0.2),
             Degradation::default(),
@@ -670,15 +658,7 @@ fn a_region_renders_as_the_whole_frame_does_there() {
     )
     .expect("renderer");
     // A sheet over the table beside the marker (past its quiet zone), so an object is drawn too.
-    let sheet = Surface {
-        corners: vec![
-            Point3::new(0.09, -0.2, 0.02),
-            Point3::new(0.3, -0.2, 0.02),
-            Point3::new(0.3, 0.2, 0.02),
-            Point3::new(0.09, 0.2, 0.02),
-        ],
-        shade: 230,
-    };
+    let sheet = rectangle([0.09, 0.3], [-0.2, 0.2], 0.02, 230);
     let (w, h) = (pinhole.width as i32, pinhole.height as i32);
     let g = dmp_ibvs::vision::REGION_GUARD_PX;
     let (mut compared, mut differing, mut largest, mut corners_apart) =
