@@ -374,7 +374,13 @@ fn run(
     }
     println!("running {} for {duration} s", path.display());
     let started = std::time::Instant::now();
-    let taps: &mut [&mut dyn Tap] = &mut [&mut telemetry];
+    // Without a sink the telemetry records nothing, and the run hands its steps to no tap.
+    let mut telemetry_tap: [&mut dyn Tap; 1] = [&mut telemetry];
+    let taps: &mut [&mut dyn Tap] = if sinks.any() {
+        &mut telemetry_tap
+    } else {
+        &mut []
+    };
     let ended = run.run(duration, &stop, taps)?;
     let wall = started.elapsed().as_secs_f64();
     let summary = ended.summary;
@@ -388,7 +394,7 @@ fn run(
     drop(telemetry);
     print!("{summary}");
     println!(
-        "wall time {:.3} s: {:.1}× real time",
+        "wall time {:.4} s: {:.1}× real time",
         wall,
         summary.duration / wall.max(1e-9)
     );

@@ -145,6 +145,8 @@ pub struct Run {
     summary: SummaryBuilder,
     stop: Option<Stop>,
     timings: TapTimings,
+    /// The events of the step the taps are handed, kept to be refilled (no allocation a step).
+    events: Vec<Event>,
 }
 
 impl Run {
@@ -182,6 +184,7 @@ impl Run {
             summary: SummaryBuilder::default(),
             stop: None,
             timings: TapTimings::default(),
+            events: Vec::with_capacity(2),
         }
     }
 
@@ -246,7 +249,8 @@ impl Run {
             self.timings.theory += checking.elapsed();
             sample
         });
-        let mut events = Vec::with_capacity(2);
+        let events = &mut self.events;
+        events.clear();
         match Switch::of(&record) {
             Some(switch) => events.push(Event::Switch(switch)),
             None if record.control.hold_begins => {
@@ -268,16 +272,18 @@ impl Run {
             None
         };
         events.extend(stop.map(Event::Stop));
-        let logging = Instant::now();
-        let step = Step {
-            record: &record,
-            theory: theory.as_ref(),
-            events: &events,
-        };
-        for tap in taps.iter_mut() {
-            tap.step(&step)?;
+        if !taps.is_empty() {
+            let logging = Instant::now();
+            let step = Step {
+                record: &record,
+                theory: theory.as_ref(),
+                events,
+            };
+            for tap in taps.iter_mut() {
+                tap.step(&step)?;
+            }
+            self.timings.logging += logging.elapsed();
         }
-        self.timings.logging += logging.elapsed();
         self.summary.record(&record);
         if let Some(stop) = stop {
             self.summary.mark_stopped(stop);

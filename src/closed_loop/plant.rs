@@ -123,7 +123,6 @@ impl Plant {
         dt: f64,
     ) -> Actuation {
         let twist_in_world = twist::rotate_twist(&world_from_goal.rotation, commanded);
-        let physics_started = std::time::Instant::now();
         let steps = self.physics_steps;
         let (qdot_command, sigma_min, damping) = match &mut self.carrier {
             Carrier::Arm => {
@@ -136,7 +135,9 @@ impl Plant {
                     &world_from_goal.rotation.inverse(),
                     &Vector6::from_column_slice(achieved_in_world.as_slice()),
                 );
+                let physics_started = std::time::Instant::now();
                 self.world.step(&qdot_command, steps);
+                self.physics_time += physics_started.elapsed();
                 (qdot_command, solution.sigma_min, solution.damping)
             }
             Carrier::FreeCamera { camera, .. } => {
@@ -147,7 +148,6 @@ impl Plant {
                 (JointVector::zeros(arm.q.len()), 1.0, 0.0)
             }
         };
-        self.physics_time += physics_started.elapsed();
         Actuation {
             qdot_command,
             sigma_min,

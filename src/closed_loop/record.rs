@@ -83,8 +83,9 @@ pub struct StepRecord {
     pub measurement: Measurement,
     /// Stage 2: the corners' projection at this step, without occlusion.
     pub truth: Measurement,
-    /// Stage 2: the rendered frame of this step's camera frame (`features = "detected"`).
-    pub camera_frame: Option<CameraFrame>,
+    /// Stage 2: the rendered frame of this step's camera frame (`features = "detected"`), boxed:
+    /// most steps have none, and every step's record is moved.
+    pub camera_frame: Option<Box<CameraFrame>>,
     /// Stage 2: a fault injected into this step's camera frame.
     pub fault: Option<Fault>,
     /// Stage 2: a detection of this step's camera frame that the trust gates rejected.

@@ -31,7 +31,7 @@ pub(super) struct Sensed {
     /// The features of the camera frame taken at this step, if one was due.
     pub(super) frame: Option<Measurement>,
     /// The rendered frame (`features = "detected"`).
-    pub(super) camera_frame: Option<CameraFrame>,
+    pub(super) camera_frame: Option<Box<CameraFrame>>,
     /// A fault injected into this frame.
     pub(super) fault: Option<crate::faults::Fault>,
     /// A detection the trust gates rejected.
@@ -138,7 +138,7 @@ impl Sensing {
                     &mut self.faults,
                     &mut self.timings,
                 )?;
-                sensed.camera_frame = Some(seen.camera_frame);
+                sensed.camera_frame = Some(Box::new(seen.camera_frame));
                 (seen.measurement, seen.fault, seen.rejection)
             }
             None => {
