@@ -13,7 +13,7 @@ BIN := $(CARGO_TARGET_DIR)/release/dmp-ibvs
 # Extra flags for `make test`'s cargo, e.g. CARGO_TEST_FLAGS=--timings for a build-time report.
 CARGO_TEST_FLAGS ?=
 
-.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench bench-speed bench-visp assets report
+.PHONY: demo test deps gui-deps browser-deps slurm-deps install-debs viewer build gui screenshot web-screenshot bench bench-speed bench-visp visp-compare assets report
 
 ## Debian packages the crates build against (installed only when missing).
 deps:
@@ -108,6 +108,20 @@ bench-visp:
 	@$(MAKE) --no-print-directory $(VISP_BIN)
 
 $(VISP_BIN): benches/visp/ibvs_4pts.cpp
+	@mkdir -p $(dir $@)
+	g++ -O2 $$(pkg-config --cflags visp) $< -o $@ $$(pkg-config --libs visp)
+
+## ViSP 3.5's own servo laws from its 4-point benchmark (benches/visp/compare_laws.cpp), built
+## against Debian's libvisp-dev: refreshes benches/visp/compare_laws.expected from ViSP, then
+## checks the control crate's laws against it (git diff shows whether ViSP's output moved).
+VISP_LAWS := $(CARGO_TARGET_DIR)/visp/compare_laws
+visp-compare:
+	@$(MAKE) --no-print-directory install-debs PACKAGES="libvisp-dev g++ pkg-config"
+	@$(MAKE) --no-print-directory $(VISP_LAWS)
+	$(VISP_LAWS) | grep '^case' >benches/visp/compare_laws.expected
+	cargo test --release --locked -p dmp-ibvs-control --test visp_four_points -- --nocapture
+
+$(VISP_LAWS): benches/visp/compare_laws.cpp
 	@mkdir -p $(dir $@)
 	g++ -O2 $$(pkg-config --cflags visp) $< -o $@ $$(pkg-config --libs visp)
 

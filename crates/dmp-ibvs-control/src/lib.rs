@@ -42,6 +42,8 @@
 //!   [`demonstration`], the canonical systems' phase.
 //! - [`ibvs`]: (eq:Li), (eq:IBVS_control), (eq:IBVS_Lyapunov), the gain condition
 //!   (eq:IBVS_gain_cond) and ė̂_i's estimators.
+//! - [`servo`]: the visual-servo laws beside the paper's IBVS (PBVS, 2½D), the interaction
+//!   matrix choices and ViSP's adaptive gain.
 //! - [`supervisor`]: Algorithm 1 and the typed reason of each switch.
 //! - [`state`]: the common state x of (eq:State), V_d of (eq:DMP_Lyapunov) and
 //!   (eq:DMP_gain_cond).
@@ -59,6 +61,7 @@ pub mod handover;
 pub mod ibvs;
 pub mod pose;
 pub mod rng;
+pub mod servo;
 pub mod state;
 pub mod supervisor;
 pub mod theory;
