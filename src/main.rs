@@ -84,6 +84,10 @@ enum Command {
         /// `theory.enabled`, itself on by default).
         #[arg(long, value_enum)]
         theory: Option<OnOff>,
+        /// Set a scene key on top of the file, e.g. `--set servo.law=pbvs` or
+        /// `--set ibvs.k_v=12` (repeatable; a bare word is a string).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<scene::KeyOverride>,
     },
     /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
     Train {
@@ -198,8 +202,10 @@ fn main() -> Result<()> {
             summary_json,
             controller,
             theory,
+            set,
         } => run(
             scene,
+            &set,
             Sinks {
                 save,
                 spawn,
@@ -338,6 +344,7 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
 
 fn run(
     path: PathBuf,
+    set: &[scene::KeyOverride],
     sinks: Sinks,
     duration: Option<f64>,
     summary_json: Option<PathBuf>,
@@ -348,7 +355,7 @@ fn run(
     let handler_flag = stop.clone();
     ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let mut scene = scene::load(&path)?;
+    let mut scene = scene::load_with(&path, set)?;
     if let Some(enabled) = theory {
         scene.theory.enabled = enabled;
     }

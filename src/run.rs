@@ -14,7 +14,7 @@ use crate::closed_loop::{
 use crate::scene::Scene;
 use crate::summary::{Stop, Summary, SummaryBuilder, Switch};
 use crate::telemetry::TelemetryError;
-use crate::theory::{Condition, Monitor, Sample};
+use crate::theory::{Condition, ConditionKey, Monitor, Sample, Verdict};
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::dmp::Weights;
 use nalgebra::Isometry3;
@@ -174,12 +174,10 @@ impl Run {
     }
 
     fn of(sim: Simulation) -> Self {
+        let scene = sim.scene();
+        let checked = scene.theory.enabled && scene.servo.papers_law();
         Self {
-            monitor: sim
-                .scene()
-                .theory
-                .enabled
-                .then(|| Monitor::new(sim.controller(), sim.control_dt())),
+            monitor: checked.then(|| Monitor::new(sim.controller(), sim.control_dt())),
             sim,
             summary: SummaryBuilder::default(),
             stop: None,
@@ -201,10 +199,13 @@ impl Run {
         messages
     }
 
-    /// The theorems' constants, with each false premise.
+    /// The theorems' constants, with each false premise; or why they do not apply to the
+    /// scene's servo law.
     fn theory_messages(&self) -> Vec<Message> {
         let premises = self.monitor.iter().flat_map(Monitor::start_messages);
+        let not_applicable = self.theory_not_applicable().map(|why| (why, true));
         premises
+            .chain(not_applicable)
             .map(|(text, holds)| Message {
                 topic: Topic::Theory,
                 text,
@@ -213,8 +214,27 @@ impl Run {
             .collect()
     }
 
-    /// Every condition of the paper as the run so far says.
+    /// Why the theorems are not checked on a run that asks for them: its servo law is not the
+    /// paper's (`servo`).
+    fn theory_not_applicable(&self) -> Option<String> {
+        let scene = self.sim.scene();
+        let why = scene.servo.theory_not_applicable()?;
+        scene.theory.enabled.then_some(why)
+    }
+
+    /// Every condition of the paper as the run so far says: none with the theory off, each n/a
+    /// with the reason when the servo law is not the paper's.
     pub fn theory_conditions(&self) -> Vec<Condition> {
+        if let Some(why) = self.theory_not_applicable() {
+            return ConditionKey::all()
+                .map(|key| Condition {
+                    key,
+                    verdict: Verdict::NotApplicable,
+                    value: None,
+                    detail: why.clone(),
+                })
+                .collect();
+        }
         self.monitor
             .as_ref()
             .map(Monitor::conditions)

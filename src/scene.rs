@@ -6,10 +6,12 @@
 
 pub mod chain;
 mod keys;
+mod overrides;
 mod spec;
 pub mod urdf_check;
 mod validate;
 
+pub use overrides::{BadOverride, KeyOverride};
 pub use spec::*;
 pub use validate::{ARUCO_DICTIONARIES, Invalid, iota_lower_below_upper, positive};
 
@@ -40,6 +42,16 @@ pub enum SceneError {
         /// The parser's explanation.
         message: String,
     },
+    /// A key set on the command line (`--set`) cannot be used in the scene.
+    #[error("{file} with {set}: {message}")]
+    Override {
+        /// The scene file.
+        file: PathBuf,
+        /// The `--set` arguments, as given.
+        set: String,
+        /// What is wrong, with the key.
+        message: String,
+    },
     /// A value is well-formed but out of its allowed range.
     #[error("{file}:{line}: key `{key}`: {message}")]
     Invalid {
@@ -64,11 +76,51 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
     parse(&text, path)
 }
 
+/// [`load`] with keys set on top of the file (`run --set`): the file is checked as it is, then
+/// with the keys set; an error of the second check names the `--set` arguments and the key.
+pub fn load_with(path: &Path, overrides: &[KeyOverride]) -> Result<Scene, SceneError> {
+    let scene = load(path)?;
+    if overrides.is_empty() {
+        return Ok(scene);
+    }
+    let set = overrides
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(" ");
+    let refused = |message: String| SceneError::Override {
+        file: path.to_path_buf(),
+        set: set.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| refused(e.to_string()))?;
+    for over in overrides {
+        overrides::set(&mut table, over).map_err(&refused)?;
+    }
+    let scene: Scene = table
+        .try_into()
+        .map_err(|e: toml::de::Error| refused(e.message().trim().to_owned()))?;
+    scene
+        .validate()
+        .map_err(|invalid| refused(format!("key `{}`: {}", invalid.key, invalid.message)))?;
+    checked_against_urdf(scene, path, "")
+}
+
 /// Parse and validate scene text; `path` names the file in errors and anchors relative paths.
 /// The `[robot]` keys are checked against the URDF they name (its chain to the camera, the
 /// joint count and limits of `initial_q`).
 pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
-    let mut scene: Scene = parse_toml(text, path, Scene::validate)?;
+    let scene: Scene = parse_toml(text, path, Scene::validate)?;
+    checked_against_urdf(scene, path, text)
+}
+
+/// The scene with its relative paths resolved against its file's folder, once its `[robot]`
+/// keys agree with the URDF they name (`text` locates the key's line, when there is one).
+fn checked_against_urdf(mut scene: Scene, path: &Path, text: &str) -> Result<Scene, SceneError> {
     scene.resolve_paths(path.parent().unwrap_or(Path::new(".")));
     chain::read(&scene.robot).map_err(|error| SceneError::Invalid {
         file: path.to_path_buf(),

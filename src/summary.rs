@@ -4,7 +4,7 @@
 
 use crate::closed_loop::StepRecord;
 use crate::features::CornerStatus;
-use crate::theory::Condition;
+use crate::theory::{Condition, Verdict};
 use crate::vision::trust::Rejection;
 use dmp_ibvs_control::features::POINTS;
 use dmp_ibvs_control::supervisor::{Mode, SwitchReason};
@@ -95,6 +95,10 @@ impl fmt::Display for Switch {
                 write!(f, "IBVS → DMP: marker lost, {}", Corners(corners))?
             }
             (SwitchReason::FeaturesLost, None) => write!(f, "IBVS → DMP: marker lost")?,
+            (SwitchReason::PoseLost, _) => write!(
+                f,
+                "IBVS → DMP: all 4 corners visible, but no pose of the marker fits them (the servo law needs one)"
+            )?,
         }
         if let Some(t_c) = self.compensation {
             write!(f, "; N_σ reached N̄: compensation t_c = {t_c:.3} s")?;
@@ -384,8 +388,9 @@ impl SummaryBuilder {
             });
         }
         self.switches.extend(Switch::of(r));
-        // A halted step runs no law, so it has no Lyapunov value.
-        let v = c.v_d.or(c.v_v).unwrap_or(f64::NAN);
+        // A halted step runs no law, and a pose-based law has no V_v: no Lyapunov value.
+        let lyapunov = c.v_d.or(c.v_v);
+        let v = lyapunov.unwrap_or(f64::NAN);
         if c.mode == Mode::Ibvs && !c.halted {
             let starts = self.intervals.last().is_none_or(|i| i.mode != Mode::Ibvs);
             let sums = self.ibvs_accel.get_or_insert((0.0, 0.0, 0));
@@ -419,7 +424,7 @@ impl SummaryBuilder {
         let finite = c.x.iter().all(|v| v.is_finite())
             && c.accel.iter().all(|v| v.is_finite())
             && r.qdot_command.iter().all(|v| v.is_finite())
-            && (v.is_finite() || c.halted);
+            && lyapunov.is_none_or(f64::is_finite);
         self.nan |= !finite;
     }
 
@@ -535,9 +540,19 @@ impl fmt::Display for Summary {
         if !self.theory.is_empty() {
             writeln!(f, "the paper's conditions on this run:")?;
         }
-        for c in &self.theory {
-            let verdict: &str = c.verdict.into();
-            writeln!(f, "  {verdict:5} {}: {}", c.key.label(), c.detail)?;
+        // Every condition n/a for one reason (a servo law not the paper's): the reason once.
+        let first = self.theory.first();
+        let one_reason = self.theory.len() > 1
+            && self.theory.iter().all(|c| {
+                c.verdict == Verdict::NotApplicable && Some(&c.detail) == first.map(|c| &c.detail)
+            });
+        if let Some(first) = first.filter(|_| one_reason) {
+            writeln!(f, "  n/a   every condition: {}", first.detail)?;
+        } else {
+            for c in &self.theory {
+                let verdict: &str = c.verdict.into();
+                writeln!(f, "  {verdict:5} {}: {}", c.key.label(), c.detail)?;
+            }
         }
         match self.outcome {
             Outcome::Converged { .. } => writeln!(f, "{}", self.outcome)?,

@@ -1,16 +1,18 @@
 //! Stage 2 of a control step, camera & features: when a frame is due, the marker corners from
 //! the feature source (projection, or a rendered frame through the ArUco detector), then the
-//! faults injected on purpose, the trust gates, the latency and the hold over short gaps. What
-//! it hands the controller is the frame's news: features found, not found, or no new frame.
+//! faults injected on purpose, the trust gates, the latency and the hold over short gaps, and,
+//! for a servo law that needs it, the marker's pose from the corners. What it hands the
+//! controller is the frame's news: features found (with the pose), not found, or no new frame.
 
 use super::record::{CameraFrame, VisionTimings};
 use crate::camera::{Marker, Pinhole};
 use crate::faults::{Faults, Frame};
 use crate::features::{self, CornerStatus, Measurement};
 use crate::vision::trust::{RejectedCorners, TrustGates};
-use crate::vision::{Detector, Renderer, Track, VisionError};
+use crate::vision::{Detector, Renderer, SquarePose, Track, VisionError};
 use crate::world::World;
-use dmp_ibvs_control::controller::Camera;
+use dmp_ibvs_control::controller::{Camera, TargetPose};
+use dmp_ibvs_control::features::FeatureVector;
 use nalgebra::{Isometry3, Point3};
 
 /// The renderer, detector and trust gates of the `detected` feature source.
@@ -53,6 +55,8 @@ pub(super) struct Sensing {
     /// (`vision.image_log_hz`); never when `None`.
     image_every: Option<u64>,
     hold_frames: usize,
+    /// The marker's square, when the servo law needs its pose (`servo`).
+    square_pose: Option<SquarePose>,
     /// The features held from the latest camera frame.
     measurement: Measurement,
     frames_taken: u64,
@@ -62,12 +66,14 @@ pub(super) struct Sensing {
 }
 
 impl Sensing {
-    /// The camera `pinhole` with `vision` (detected features) or without (projected), holding
+    /// The camera `pinhole` with `vision` (detected features) or without (projected), and the
+    /// marker's square to estimate its pose with (when the servo law needs it), holding
     /// `measurement` until the first frame.
     pub(super) fn new(
         scene: &crate::scene::Scene,
         pinhole: Pinhole,
         vision: Option<Vision>,
+        square_pose: Option<SquarePose>,
         measurement: Measurement,
     ) -> Self {
         Self {
@@ -77,6 +83,7 @@ impl Sensing {
             camera_hz: scene.rates.camera_hz,
             image_every: image_every(scene),
             hold_frames: scene.vision.hold_frames,
+            square_pose,
             measurement,
             frames_taken: 0,
             frames_missing: 0,
@@ -161,12 +168,35 @@ impl Sensing {
             return Ok(sensed);
         };
         sensed.camera = match measurement.is_complete() {
-            true => Camera::Found(measurement.s),
+            true => self.found(&measurement.s)?,
             false => Camera::NotFound,
         };
         self.measurement = measurement.clone();
         sensed.frame = Some(measurement);
         Ok(sensed)
+    }
+
+    /// A frame's complete features `s`, with the marker's pose when the law needs it (none when
+    /// no pose of the square has every corner in front of the camera).
+    fn found(&self, s: &FeatureVector) -> Result<Camera, VisionError> {
+        let Some(square) = &self.square_pose else {
+            return Ok(Camera::Found(*s));
+        };
+        let ideal = std::array::from_fn(|j| {
+            let normalized = nalgebra::Point2::new(s[2 * j], s[2 * j + 1]);
+            self.pinhole.pixel_from_normalized(&normalized)
+        });
+        let Some((camera_from_target, _residual)) = square.fit(&ideal)? else {
+            return Ok(Camera::Found(*s));
+        };
+        let depths = square
+            .corners()
+            .map(|corner| (camera_from_target * corner).z);
+        let pose = TargetPose {
+            camera_from_target,
+            depths,
+        };
+        Ok(Camera::FoundWithPose(*s, pose))
     }
 
     /// `None` when the frame lacks the marker but fewer than `vision.hold_frames` frames in a

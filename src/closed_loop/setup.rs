@@ -10,7 +10,7 @@ use crate::features;
 use crate::scene::{FeatureSource, Scene, Search};
 use crate::vision::render::Degradation;
 use crate::vision::trust::TrustGates;
-use crate::vision::{Detector, Renderer, Track, VisionError};
+use crate::vision::{Detector, Renderer, SquarePose, Track, VisionError};
 use crate::world::World;
 use crate::world::arm::ArmError;
 use dmp_ibvs_control::check::Invalid;
@@ -164,6 +164,7 @@ impl Simulation {
         );
         let params = Params {
             ibvs: scene.ibvs.clone(),
+            servo: scene.servo,
             supervisor: scene.supervisor.clone(),
             handover: scene.handover.clone(),
             phase: scene.dmp.phase,
@@ -175,12 +176,18 @@ impl Simulation {
         let goal = Goal {
             s_star: at_goal.s,
             z_star: at_goal.depths,
+            goal_from_target: world_from_goal.inverse() * marker.world_from_marker,
         };
         let plant = Plant::new(&scene, world);
         let start = plant.read();
         let measurement =
             features::measure(plant.world(), &pinhole, &marker, &start.world_from_camera);
-        let sensing = Sensing::new(&scene, pinhole, vision(&scene, &pinhole)?, measurement);
+        let square_pose = match scene.servo.needs_pose() {
+            true => Some(SquarePose::new(&pinhole, &marker)?),
+            false => None,
+        };
+        let vision = vision(&scene, &pinhole)?;
+        let sensing = Sensing::new(&scene, pinhole, vision, square_pose, measurement);
         Ok(Self {
             target: Target {
                 world_from_dmp_goal: world_from_dmp_goal(&scene, &marker),

@@ -4,6 +4,7 @@ use dmp_ibvs_control::demonstration::Demonstration;
 use dmp_ibvs_control::dmp::{self, DmpPhase, DmpResume, FitError, Gains, Weights};
 use dmp_ibvs_control::handover::HandoverSpec;
 use dmp_ibvs_control::ibvs::IbvsSpec;
+use dmp_ibvs_control::servo::ServoSpec;
 use dmp_ibvs_control::supervisor::SupervisorSpec;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -48,6 +49,9 @@ pub struct Scene {
     /// The IBVS law of Eq. (eq:IBVS_control).
     #[serde(default)]
     pub ibvs: IbvsSpec,
+    /// The visual-servo law σ = IBVS runs (the paper's IBVS by default) and its options.
+    #[serde(default)]
+    pub servo: ServoSpec,
     /// Algorithm 1's constants and thresholds.
     #[serde(default)]
     pub supervisor: SupervisorSpec,

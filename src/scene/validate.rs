@@ -273,6 +273,7 @@ impl Scene {
             "needs at least 2 basis functions",
         )?;
         self.ibvs.check()?;
+        self.servo.check()?;
         self.supervisor.check()?;
         positive(self.resolved_rate.damping_max, "resolved_rate.damping_max")?;
         positive(

@@ -4,11 +4,13 @@
 
 pub mod detect;
 pub mod render;
+pub mod square_pose;
 pub mod track;
 pub mod trust;
 
 pub use detect::{Detection, Detector};
 pub use render::{REGION_GUARD_PX, Renderer};
+pub use square_pose::SquarePose;
 pub use track::Track;
 
 /// OpenCV failed (a bug or a broken installation, never bad user data).

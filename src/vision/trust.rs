@@ -10,13 +10,13 @@
 mod pose;
 
 use super::VisionError;
-use super::render::camera_matrix;
+use super::square_pose::SquarePose;
 use crate::camera::{Marker, Pinhole};
 use crate::scene::TrustSpec;
 use dmp_ibvs_control::features::POINTS;
 use nalgebra::Point2;
 use opencv::aruco;
-use opencv::core::{Mat, Point2f, Point3f, Ptr, Size, TermCriteria, Vector};
+use opencv::core::{Mat, Point2f, Ptr, Size, TermCriteria, Vector};
 use opencv::{core, imgproc};
 use std::fmt;
 
@@ -123,9 +123,8 @@ const RESTARTS: [(f32, f32); 4] = [(0.7, 0.7), (-0.7, 0.7), (0.7, -0.7), (-0.7, 
 pub struct TrustGates {
     spec: TrustSpec,
     pinhole: Pinhole,
-    camera_matrix: Mat,
     distortion: Option<[f64; 5]>,
-    square: Vector<Point3f>,
+    square: SquarePose,
     template: pose::Template,
     refinement_window: i32,
     /// Cells across the marker's black square, its border included.
@@ -145,18 +144,12 @@ impl TrustGates {
         distortion: Option<[f64; 5]>,
         refinement_window: Option<i32>,
     ) -> Result<Self, VisionError> {
-        let h = (marker.side / 2.0) as f32;
         Ok(Self {
             spec: spec.clone(),
             pinhole: *pinhole,
-            camera_matrix: camera_matrix(pinhole)?,
             distortion,
             template: pose::template(marker, dictionary)?,
-            // IPPE_SQUARE's required order, which is the feature order.
-            square: [(-h, h), (h, h), (h, -h), (-h, -h)]
-                .into_iter()
-                .map(|(x, y)| Point3f::new(x, y, 0.0))
-                .collect(),
+            square: SquarePose::new(pinhole, marker)?,
             refinement_window: refinement_window.unwrap_or(0),
             cells: marker.cells(),
         })
@@ -204,7 +197,7 @@ impl TrustGates {
         if let Some(rejection) = shape(ideal, self.spec.max_side_ratio) {
             return Ok(Err(rejection));
         }
-        let Some((camera_from_marker, residual_px)) = self.fit_pose(ideal)? else {
+        let Some((camera_from_marker, residual_px)) = self.square.fit(ideal)? else {
             return Ok(Err(Rejection::Reprojection {
                 residual_px: f64::INFINITY,
             }));

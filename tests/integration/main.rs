@@ -24,6 +24,7 @@ mod promise;
 mod report;
 mod resume;
 mod second_arm;
+mod servo_laws;
 mod slurm;
 mod sweep;
 mod theory;

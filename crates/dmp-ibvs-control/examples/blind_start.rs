@@ -78,8 +78,13 @@ pub fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // The goal features: what the camera sees of the target from its goal pose.
     let (s_star, z_star) = project(&true_goal, &points).ok_or("the goal sees the target")?;
-    let mut controller =
-        SwitchedController::new(Params::paper(FOCAL_PX), weights, Goal { s_star, z_star })?;
+    // The points are given in world, so the target's frame is the world's.
+    let goal = Goal {
+        s_star,
+        z_star,
+        goal_from_target: true_goal.inverse(),
+    };
+    let mut controller = SwitchedController::new(Params::paper(FOCAL_PX), weights, goal)?;
 
     // The loop a robot runs: features (or none) in, a twist to command out.
     let dt = 1.0 / CONTROL_HZ;

@@ -27,7 +27,10 @@ use crate::check::{Invalid, check, positive};
 use crate::dmp::{self, DmpPhase, DmpResume, Phase, Weights};
 use crate::features::{FeatureVector, POINTS};
 use crate::handover::{Handover, HandoverSpec};
-use crate::ibvs::{self, FeatureRateEstimator, Ibvs, IbvsSpec, PseudoInverses};
+use crate::ibvs::{
+    self, FeatureRateEstimator, Ibvs, IbvsSpec, InteractionPseudoInverse, PseudoInverses,
+};
+use crate::servo::{self, DepthSource, InteractionAt, ServoLaw, ServoSpec};
 use crate::state::{self, CommonState};
 use crate::supervisor::{Decision, Mode, Supervisor, SupervisorSpec, SwitchReason};
 use crate::twist;
@@ -66,8 +69,10 @@ pub enum Controller {
 /// The parameters of a [`SwitchedController`] beyond the fitted DMP and the goal features.
 #[derive(Debug, Clone)]
 pub struct Params {
-    /// The IBVS law and its ė̂_i filter.
+    /// The IBVS law and its ė̂_i filter (k_p and k_v are every servo law's).
     pub ibvs: IbvsSpec,
+    /// The visual-servo law σ = IBVS runs and its options (the paper's IBVS by default).
+    pub servo: ServoSpec,
     /// Algorithm 1's constants and the usable band [ι̲, ῑ].
     pub supervisor: SupervisorSpec,
     /// The hand-over options beyond the paper (off by default).
@@ -89,6 +94,7 @@ impl Params {
     /// The first parameter out of its range, named by its key.
     pub fn check(&self) -> Result<(), Invalid> {
         self.ibvs.check()?;
+        self.servo.check()?;
         self.supervisor.check()?;
         self.handover.check()?;
         positive(self.epsilon_2, "dmp.epsilon_2")?;
@@ -99,6 +105,7 @@ impl Params {
     pub fn paper(focal_px: f64) -> Self {
         Self {
             ibvs: IbvsSpec::default(),
+            servo: ServoSpec::default(),
             supervisor: SupervisorSpec::default(),
             handover: HandoverSpec::default(),
             phase: DmpPhase::default(),
@@ -110,14 +117,27 @@ impl Params {
     }
 }
 
-/// The goal features: s* and the depths Z* of its points (m), as the camera sees the target
-/// from the goal pose c*.
+/// The goal: s* and the depths Z* of its points (m), as the camera sees the target from the goal
+/// pose c*, and the target's pose there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Goal {
     /// s*.
     pub s_star: FeatureVector,
     /// Z*, metres.
     pub z_star: [f64; POINTS],
+    /// T_t^{c*}: the target (the frame its points are given in) seen from c*, the pose-based
+    /// laws' goal (`servo.law`).
+    pub goal_from_target: Isometry3<f64>,
+}
+
+/// The target's pose estimated from a frame's points (a PnP solve), for the laws that need it
+/// ([`ServoSpec::needs_pose`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetPose {
+    /// T_t^c, the target in the camera frame.
+    pub camera_from_target: Isometry3<f64>,
+    /// The depth of each point at that pose, metres, in the order of [`Goal::s_star`].
+    pub depths: [f64; POINTS],
 }
 
 /// The camera's pose, as the two laws need it.
@@ -158,6 +178,8 @@ pub enum Camera {
     /// A frame in which all m points were found, at these normalised coordinates, in the order
     /// of [`Goal::s_star`].
     Found(FeatureVector),
+    /// A frame in which all m points were found, and the target's pose estimated from them.
+    FoundWithPose(FeatureVector, TargetPose),
     /// A frame in which they were not (not all in view, or not trusted).
     NotFound,
 }
@@ -301,6 +323,10 @@ pub struct SwitchedController {
     handover: Handover,
     /// The features of the last frame in which all points were found, until one without.
     features: Option<FeatureVector>,
+    /// The target's pose estimated in that frame, if it was.
+    target_pose: Option<TargetPose>,
+    /// T_t^{c*}, the pose-based laws' goal.
+    goal_from_target: Isometry3<f64>,
     previous_mode: Option<Mode>,
     /// The DMP was held by the dwell-time condition since the features last became unusable.
     held: bool,
@@ -326,6 +352,8 @@ impl SwitchedController {
             supervisor: Supervisor::new(&params.supervisor),
             handover: Handover::new(&params.handover),
             features: None,
+            target_pose: None,
+            goal_from_target: goal.goal_from_target,
             previous_mode: None,
             held: false,
             weights,
@@ -468,32 +496,43 @@ impl SwitchedController {
         }
     }
 
-    /// Camera & features: a new frame's features are held, and ė̂_i's filter takes them with
-    /// the model's rate `L̂_i ξ_c`; a frame without them drops the held ones and resets it.
+    /// Camera & features: a new frame's features (and the target's pose, if estimated) are
+    /// held, and ė̂_i's filter takes them with the model's rate `L̂_i ξ_c`; a frame without them
+    /// drops the held ones and resets it.
     fn sense(&mut self, t: f64, camera: Camera, xi_c: &Vector6<f64>) {
-        match camera {
-            Camera::NoNewFrame => {}
-            Camera::Found(s) => {
-                let e_i = self.ibvs.error(&s);
-                let model = ibvs::model_feature_rate(&self.ibvs, &s, xi_c);
-                self.estimator.update(t, &e_i, &model);
-                self.features = Some(s);
-            }
+        let (s, target_pose) = match camera {
+            Camera::NoNewFrame => return,
+            Camera::Found(s) => (s, None),
+            Camera::FoundWithPose(s, pose) => (s, Some(pose)),
             Camera::NotFound => {
                 self.estimator.reset();
                 self.features = None;
+                self.target_pose = None;
+                return;
             }
-        }
+        };
+        let e_i = self.ibvs.error(&s);
+        let model = ibvs::model_feature_rate(&self.ibvs, &s, xi_c);
+        self.estimator.update(t, &e_i, &model);
+        self.features = Some(s);
+        self.target_pose = target_pose;
     }
 
-    /// `e_i`, ė̂_i and usability of the held features.
+    /// `e_i`, ė̂_i and usability of the held features: within the band, and with the target's
+    /// pose when the law needs it.
     fn image_error(&self) -> ImageError {
         let e_i = self.features.map(|s| self.ibvs.error(&s));
         ImageError {
             e_i,
             e_i_rate: e_i.map(|_| self.estimator.rate()),
-            usable: e_i.is_some_and(|e| self.params.supervisor.within_band(&e)),
+            usable: e_i.is_some_and(|e| self.params.supervisor.within_band(&e))
+                && !self.pose_missing(),
         }
+    }
+
+    /// The law needs the target's pose and the held frame gave none.
+    fn pose_missing(&self) -> bool {
+        self.params.servo.needs_pose() && self.target_pose.is_none()
     }
 
     /// Algorithm 1 for the switched system (on the usability the hand-over's hysteresis lets
@@ -522,6 +561,7 @@ impl SwitchedController {
         let switch = decision.switched.then(|| match decision.mode {
             Mode::Ibvs if self.held => SwitchReason::CompensationElapsed,
             Mode::Ibvs => SwitchReason::FeaturesUsable,
+            Mode::Dmp if self.features.is_some() && self.pose_missing() => SwitchReason::PoseLost,
             Mode::Dmp if self.features.is_some() => SwitchReason::LeftBand,
             Mode::Dmp => SwitchReason::FeaturesLost,
         });
@@ -541,7 +581,10 @@ impl SwitchedController {
     ) -> Command {
         match (mode, self.features) {
             (Mode::Dmp, _) => self.dmp_law(pose, twist),
-            (Mode::Ibvs, Some(measured)) => self.ibvs_law(pose, xi_c, &measured, image),
+            (Mode::Ibvs, Some(measured)) if self.params.servo.law == ServoLaw::Ibvs => {
+                self.ibvs_law(pose, xi_c, &measured, image)
+            }
+            (Mode::Ibvs, Some(_)) => self.pose_law(pose, xi_c),
             // IBVS runs on usable features only: the supervisor does not choose it without
             // them, and the IBVS-alone baseline is halted.
             (Mode::Ibvs, None) => Command::STOPPED,
@@ -585,13 +628,19 @@ impl SwitchedController {
             _ => None,
         };
         let s = filtered.unwrap_or(*measured);
-        let l_pinv = self.pseudo_inverses.at(&self.ibvs, &s);
-        let (xi_c_dot, v_v) = self.ibvs.law_with(&l_pinv, &s, &rate);
+        let l_pinv = self.interaction_pseudo_inverse(&s);
+        let (xi_c_dot, v_v) = match &self.params.servo.adaptive_gain {
+            None => self.ibvs.law_with(&l_pinv, &s, &rate),
+            Some(adaptive) => {
+                let k_p = adaptive.gain((l_pinv * self.ibvs.error(&s)).amax());
+                self.ibvs.law_with_gain(&l_pinv, &s, &rate, k_p)
+            }
+        };
         // V_v of the measured features too, so that "V_v falls" is checked on the plant and
         // not on the filter's ê_i (the same value without the filter).
         let v_v_measured = match filtered {
             Some(_) => {
-                let l_pinv = self.pseudo_inverses.at(&self.ibvs, measured);
+                let l_pinv = self.interaction_pseudo_inverse(measured);
                 self.ibvs
                     .lyapunov_with(&l_pinv, &self.ibvs.error(measured), &rate)
             }
@@ -606,6 +655,49 @@ impl SwitchedController {
             v_d: None,
             v_v: Some(v_v),
             v_v_measured: Some(v_v_measured),
+        }
+    }
+
+    /// `L̂_i^+` at `s` as `servo.interaction` and `servo.depth` choose `L̂_i`: the paper's
+    /// `L_i(s, Z*)` kept between frames ([`PseudoInverses`]), another computed at each step.
+    fn interaction_pseudo_inverse(&mut self, s: &FeatureVector) -> InteractionPseudoInverse {
+        let servo = &self.params.servo;
+        if (servo.interaction, servo.depth) == (InteractionAt::Current, DepthSource::ZStar) {
+            return self.pseudo_inverses.at(&self.ibvs, s);
+        }
+        let depths = self.target_pose.as_ref().map(|pose| &pose.depths);
+        let l = servo::ibvs_interaction(servo, s, &self.ibvs.s_star, &self.ibvs.z_star, depths);
+        ibvs::pseudo_inverse(&l)
+    }
+
+    /// A pose-based law ([`servo::pose_task`]) in the acceleration form of
+    /// [`servo::acceleration`] with the IBVS gains (k_p adaptive if `servo.adaptive_gain`), its
+    /// camera-frame acceleration converted to c*; no Lyapunov value (the paper's V_v is IBVS's).
+    /// It runs on a pose only: the supervisor does not choose it without one.
+    fn pose_law(&self, pose: &CameraPose, xi_c: &Vector6<f64>) -> Command {
+        let servo = &self.params.servo;
+        let task = self.target_pose.and_then(|target| {
+            servo::pose_task(
+                servo.law,
+                &target.camera_from_target,
+                &self.goal_from_target,
+            )
+        });
+        let Some(task) = task else {
+            return Command::STOPPED;
+        };
+        let twist_to_goal = task.twist_to_goal();
+        let k_p = servo::gain(self.ibvs.k_p, servo.adaptive_gain.as_ref(), &twist_to_goal);
+        let xi_c_dot = servo::acceleration(&twist_to_goal, k_p, self.ibvs.k_v, xi_c);
+        Command {
+            accel: twist::goal_acceleration_from_camera(
+                &pose.goal_from_camera.rotation,
+                xi_c,
+                &xi_c_dot,
+            ),
+            v_d: None,
+            v_v: None,
+            v_v_measured: None,
         }
     }
 

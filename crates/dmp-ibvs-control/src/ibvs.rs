@@ -231,8 +231,20 @@ impl Ibvs {
         s: &FeatureVector,
         e_i_rate: &FeatureVector,
     ) -> (Vector6<f64>, f64) {
+        self.law_with_gain(l_pinv, s, e_i_rate, self.k_p)
+    }
+
+    /// [`Ibvs::law_with`] at another k_p (an adaptive gain's value, see
+    /// [`crate::servo::AdaptiveGain`]).
+    pub fn law_with_gain(
+        &self,
+        l_pinv: &InteractionPseudoInverse,
+        s: &FeatureVector,
+        e_i_rate: &FeatureVector,
+        k_p: f64,
+    ) -> (Vector6<f64>, f64) {
         let e = self.error(s);
-        let acceleration = l_pinv * (-self.k_p * e - self.k_v * e_i_rate);
+        let acceleration = l_pinv * (-k_p * e - self.k_v * e_i_rate);
         (acceleration, self.lyapunov_with(l_pinv, &e, e_i_rate))
     }
 

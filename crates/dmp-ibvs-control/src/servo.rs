@@ -16,7 +16,7 @@
 use crate::check::{Invalid, check, positive};
 use crate::features::{FeatureVector, POINTS};
 use crate::ibvs::{InteractionMatrix, interaction_matrix};
-use nalgebra::Vector6;
+use nalgebra::{Isometry3, Vector6};
 use serde::Deserialize;
 
 pub mod pose_based;
@@ -36,6 +36,35 @@ pub fn gain(constant: f64, adaptive: Option<&AdaptiveGain>, twist_to_goal: &Vect
 /// ViSP's own simulation).
 pub fn velocity(twist_to_goal: &Vector6<f64>, lambda: f64) -> Vector6<f64> {
     -lambda * twist_to_goal
+}
+
+/// The second-order form of [`velocity`] for a pose-based task, as the paper turns velocity IBVS
+/// into (eq:IBVS_control): `ξ̇_c = L_e^{-1}(−k_p e − k_v ė)` with the task's rate `ė = L_e ξ_c`
+/// from the camera's twist `xi_c`, that is `ξ̇_c = −k_p L_e^{-1}e − k_v ξ_c`.
+pub fn acceleration(
+    twist_to_goal: &Vector6<f64>,
+    k_p: f64,
+    k_v: f64,
+    xi_c: &Vector6<f64>,
+) -> Vector6<f64> {
+    -k_p * twist_to_goal - k_v * xi_c
+}
+
+/// The pose-based task of `law` for the target at `camera_from_target` (estimated) and at
+/// `goal_from_target` from the goal c*; none for IBVS (it servos on the points) and for 2½D
+/// with the target's origin behind a camera.
+pub fn pose_task(
+    law: ServoLaw,
+    camera_from_target: &Isometry3<f64>,
+    goal_from_target: &Isometry3<f64>,
+) -> Option<pose_based::PoseTask> {
+    match law {
+        ServoLaw::Ibvs => None,
+        ServoLaw::Pbvs => Some(pose_based::pbvs(
+            &(goal_from_target * camera_from_target.inverse()),
+        )),
+        ServoLaw::TwoHalfD => pose_based::two_half_d(camera_from_target, goal_from_target),
+    }
 }
 
 /// The law σ = IBVS runs (`servo.law`).

@@ -171,6 +171,9 @@ pub enum SwitchReason {
     LeftBand,
     /// IBVS → DMP: not all points found.
     FeaturesLost,
+    /// IBVS → DMP: all points found, but the law needs the target's pose (`servo.law` PBVS or
+    /// 2½D, or `servo.depth = "estimated"`) and the frame gave none.
+    PoseLost,
 }
 
 impl SwitchReason {
@@ -178,7 +181,9 @@ impl SwitchReason {
     pub fn to(self) -> Mode {
         match self {
             SwitchReason::FeaturesUsable | SwitchReason::CompensationElapsed => Mode::Ibvs,
-            SwitchReason::LeftBand | SwitchReason::FeaturesLost => Mode::Dmp,
+            SwitchReason::LeftBand | SwitchReason::FeaturesLost | SwitchReason::PoseLost => {
+                Mode::Dmp
+            }
         }
     }
 }

@@ -1,14 +1,13 @@
-//! The pose-based gates: the best pose of the marker's square for the corners, and what the
-//! marker must look like at that pose (its white quiet zone, its black border and bits).
+//! The pose-based gates: what the marker must look like at the best pose of its square for the
+//! corners ([`crate::vision::SquarePose`]): its white quiet zone, its black border and bits.
 
 use super::{Rejection, TrustGates};
 use crate::camera::{Marker, Pinhole};
 use crate::vision::VisionError;
-use dmp_ibvs_control::features::POINTS;
-use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
-use opencv::core::{Mat, Point2f, Ptr, Vector};
+use nalgebra::{Isometry3, Point2, Point3};
+use opencv::aruco;
+use opencv::core::{Mat, Ptr};
 use opencv::prelude::*;
-use opencv::{aruco, calib3d, core};
 
 /// Quiet-zone samples per side of the square, besides the four outside its corners.
 const SAMPLES_PER_SIDE: usize = 6;
@@ -84,66 +83,6 @@ fn distort(n: &Point2<f64>, d: &[f64; 5]) -> Point2<f64> {
 }
 
 impl TrustGates {
-    /// The marker square's best pose for the `ideal` corners (IPPE_SQUARE, refined by
-    /// Levenberg–Marquardt) and its largest corner residual, px; `None` when there is none in
-    /// front of the camera.
-    pub(super) fn fit_pose(
-        &self,
-        ideal: &[Point2<f64>; POINTS],
-    ) -> Result<Option<(Isometry3<f64>, f64)>, VisionError> {
-        let image: Vector<Point2f> = ideal
-            .iter()
-            .map(|p| Point2f::new(p.x as f32, p.y as f32))
-            .collect();
-        let (mut rvec, mut tvec) = (Mat::default(), Mat::default());
-        let solved = calib3d::solve_pnp(
-            &self.square,
-            &image,
-            &self.camera_matrix,
-            &core::no_array(),
-            &mut rvec,
-            &mut tvec,
-            false,
-            calib3d::SOLVEPNP_IPPE_SQUARE,
-        )?;
-        if !solved {
-            return Ok(None);
-        }
-        // IPPE solves from the homography; refine to the least-squares reprojection optimum.
-        calib3d::solve_pnp_refine_lm_def(
-            &self.square,
-            &image,
-            &self.camera_matrix,
-            &core::no_array(),
-            &mut rvec,
-            &mut tvec,
-        )?;
-        let vector = |m: &Mat| -> Result<Vector3<f64>, VisionError> {
-            Ok(Vector3::new(
-                *m.at::<f64>(0)?,
-                *m.at::<f64>(1)?,
-                *m.at::<f64>(2)?,
-            ))
-        };
-        let camera_from_marker = Isometry3::from_parts(
-            Translation3::from(vector(&tvec)?),
-            UnitQuaternion::from_scaled_axis(vector(&rvec)?),
-        );
-        let mut worst: f64 = 0.0;
-        for (corner, observed) in self.square.iter().zip(ideal) {
-            let in_marker = Point3::new(f64::from(corner.x), f64::from(corner.y), 0.0);
-            let in_camera = camera_from_marker * in_marker;
-            if in_camera.z <= 0.0 {
-                return Ok(None);
-            }
-            let pixel = self
-                .pinhole
-                .pixel_from_normalized(&Pinhole::normalized(&in_camera));
-            worst = worst.max((pixel - observed).norm());
-        }
-        Ok(Some((camera_from_marker, worst)))
-    }
-
     /// Gray level of the recorded `frame` at `point` (marker frame) seen at
     /// `camera_from_marker`, or `None` outside the image.
     fn sample(
@@ -230,6 +169,8 @@ fn median(values: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use opencv::calib3d;
+    use opencv::core::{self, Point2f, Vector};
 
     /// The appearance gate fails closed: at a pose that puts the marker outside the frame
     /// there are no samples to compare, and the detection is rejected (it used to pass).

@@ -20,6 +20,7 @@ fn goal() -> Goal {
     Goal {
         s_star: FeatureVector::from_column_slice(&[-h, -h, h, -h, h, h, -h, h]),
         z_star: [0.4; POINTS],
+        goal_from_target: Isometry3::translation(0.0, 0.0, 0.4),
     }
 }
 
@@ -183,4 +184,44 @@ fn a_refused_retune_changes_nothing() {
     assert_eq!(c.ibvs().k_p, IbvsSpec::default().k_p);
     c.retune(Tuning::KP(2.0)).expect("accepted");
     assert_eq!((c.ibvs().k_p, c.params().ibvs.k_p), (2.0, 2.0));
+}
+
+/// PBVS (`servo.law = "pbvs"`) runs on the target's pose: a frame without one is not usable
+/// (the DMP stays, and a lost pose hands the DMP back as `PoseLost`); with one, the acceleration
+/// is the closed form `ξ̇_c = −k_p (R_c^{c*ᵀ} t, θu) − k_v ξ_c` of the estimated `T_c^{c*}`,
+/// converted to c* (here R = I: `[v̇ + ω × v; ω̇]`).
+#[test]
+fn a_pose_law_runs_on_the_estimated_pose_and_names_its_absence() {
+    let mut params = Params::paper(400.0);
+    params.servo.law = ServoLaw::Pbvs;
+    let mut c = controller(params);
+    let near = goal().s_star.add_scalar(0.01);
+    let out = c.step(&input(0.0, Camera::Found(near)));
+    assert_eq!((out.mode, out.usable), (Mode::Dmp, false), "no pose");
+    let camera_from_target = Isometry3::from_parts(
+        Translation3::new(0.02, -0.01, 0.45),
+        UnitQuaternion::from_euler_angles(0.1, -0.05, 0.2),
+    );
+    let pose = TargetPose {
+        camera_from_target,
+        depths: [0.45; POINTS],
+    };
+    let out = c.step(&input(0.01, Camera::FoundWithPose(near, pose)));
+    assert_eq!(out.switch, Some(SwitchReason::FeaturesUsable));
+    let goal_from_camera = goal().goal_from_target * camera_from_target.inverse();
+    let rotation = goal_from_camera.rotation;
+    let twist = input(0.0, Camera::NoNewFrame).twist;
+    let (v, w) = (twist.fixed_rows::<3>(0), twist.fixed_rows::<3>(3));
+    let v_dot = -5.0 * (rotation.inverse() * goal_from_camera.translation.vector) - 10.0 * v;
+    let w_dot = -5.0 * rotation.scaled_axis() - 10.0 * w;
+    let expected =
+        Vector6::from_iterator((v_dot + w.cross(&v)).iter().chain(w_dot.iter()).copied());
+    assert!(
+        (out.accel - expected).amax() < 1e-12,
+        "{} vs {expected}",
+        out.accel
+    );
+    assert!(out.v_v.is_none(), "V_v is the paper's IBVS's");
+    let out = c.step(&input(0.02, Camera::Found(near)));
+    assert_eq!(out.switch, Some(SwitchReason::PoseLost));
 }

@@ -17,7 +17,7 @@
 //! ViSP `vpFeatureThetaU::interaction`).
 //!
 //! The velocity law is [`crate::servo::velocity`] of [`PoseTask::twist_to_goal`]. The acceleration
-//! form the switched system needs turns the velocity law into a second-order
+//! form the switched system needs, [`crate::servo::acceleration`], turns the velocity law into a second-order
 //! one as the paper turns velocity IBVS into (eq:IBVS_control):
 //! `ξ̇_c = L_e^{-1}(−k_p e − k_v ė)` with `ė = L_e ξ_c`, the task's rate from the camera's own
 //! twist (the pose estimate's rate is not differenced: its noise would be), so
@@ -49,11 +49,6 @@ impl PoseTask {
                 .map(|p| p * self.error)
                 .unwrap_or_default(),
         }
-    }
-
-    /// The acceleration law `ξ̇_c = −k_p L_e^{-1} e − k_v ξ_c` (see the module's notes).
-    pub fn acceleration(&self, k_p: f64, k_v: f64, xi_c: &Vector6<f64>) -> Vector6<f64> {
-        -k_p * self.twist_to_goal() - k_v * xi_c
     }
 }
 
