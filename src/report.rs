@@ -13,6 +13,7 @@ use crate::theory::{Cell, ConditionKey};
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::dmp::DmpResume;
 use dmp_ibvs_control::handover::HandoverSpec;
+use dmp_ibvs_control::servo::ServoLaw;
 use dmp_ibvs_control::supervisor::Mode;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -57,6 +58,8 @@ pub enum Variant {
     Untrusted,
     /// Both: the trust gates off and Algorithm 1 as printed.
     UntrustedAsPrinted,
+    /// Another visual-servo law than the paper's IBVS (`servo.law`).
+    Servo(ServoLaw),
 }
 
 impl Variant {
@@ -73,6 +76,9 @@ impl Variant {
         if matches!(self, Variant::Untrusted | Variant::UntrustedAsPrinted) {
             scene.vision.trust.enabled = false;
         }
+        if let Variant::Servo(law) = self {
+            scene.servo.law = law;
+        }
     }
 
     /// How the variant reads in a figure title.
@@ -82,6 +88,9 @@ impl Variant {
             Variant::AsPrinted => ", Algorithm 1 as printed",
             Variant::Untrusted => ", no trust gates",
             Variant::UntrustedAsPrinted => ", no trust gates, Algorithm 1 as printed",
+            Variant::Servo(ServoLaw::Ibvs) => "",
+            Variant::Servo(ServoLaw::Pbvs) => ", PBVS",
+            Variant::Servo(ServoLaw::TwoHalfD) => ", 2½D",
         }
     }
 }
@@ -94,8 +103,9 @@ const NOTHING: Paper = Paper {
 
 /// The runs: each experiment with the switched system and detected features (as the paper),
 /// its baselines, the switched system again with the analytic projection, and the
-/// behind-the-walls scene with and without its hand-over options.
-pub const RUNS: [RunSpec; 15] = [
+/// behind-the-walls scene with and without its hand-over options, and Experiment 1 with the
+/// other servo laws, switched and alone.
+pub const RUNS: [RunSpec; 19] = [
     RunSpec {
         id: "exp1",
         scene: "exp1.toml",
@@ -123,6 +133,38 @@ pub const RUNS: [RunSpec; 15] = [
         features: FeatureSource::Detected,
         paper: NOTHING,
         variant: Variant::AsScene,
+    },
+    RunSpec {
+        id: "exp1_pbvs",
+        scene: "exp1.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::Servo(ServoLaw::Pbvs),
+    },
+    RunSpec {
+        id: "exp1_pbvs_alone",
+        scene: "exp1.toml",
+        controller: Controller::Ibvs,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::Servo(ServoLaw::Pbvs),
+    },
+    RunSpec {
+        id: "exp1_2halfd",
+        scene: "exp1.toml",
+        controller: Controller::Switched,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::Servo(ServoLaw::TwoHalfD),
+    },
+    RunSpec {
+        id: "exp1_2halfd_alone",
+        scene: "exp1.toml",
+        controller: Controller::Ibvs,
+        features: FeatureSource::Detected,
+        paper: NOTHING,
+        variant: Variant::Servo(ServoLaw::TwoHalfD),
     },
     RunSpec {
         id: "exp2",
@@ -232,6 +274,13 @@ pub const RUNS: [RunSpec; 15] = [
         paper: NOTHING,
         variant: Variant::AsScene,
     },
+];
+
+/// The runs whose camera paths `exp1_laws_paths.svg` draws side by side, with their law.
+const PATHS: [(&str, &str); 3] = [
+    ("exp1", "IBVS (the paper)"),
+    ("exp1_pbvs", "PBVS"),
+    ("exp1_2halfd", "2½D"),
 ];
 
 /// The report could not be made.
@@ -348,6 +397,7 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
     };
     std::fs::create_dir_all(out).map_err(io(out))?;
     let mut rows = Vec::new();
+    let mut paths = Vec::new();
     for spec in RUNS {
         let mut scene = scene::load(&scenes.join(spec.scene))?;
         scene.features = spec.features;
@@ -381,12 +431,24 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
             file: figure.clone(),
             source,
         })?;
+        let converged_at = trace.time_to_converge(tolerance);
+        if let Some(&(_, law)) = PATHS.iter().find(|(id, _)| *id == spec.id) {
+            paths.push((law, trace));
+        }
         rows.push(Row {
-            converged_at: trace.time_to_converge(tolerance),
+            converged_at,
             spec,
             summary,
         });
     }
+    let figure = out.join("exp1_laws_paths.svg");
+    let runs: Vec<(&str, &Trace)> = paths.iter().map(|(law, trace)| (*law, trace)).collect();
+    let title =
+        "Experiment 1: the camera's path with each servo law (dots: the switch to it; cross: c*)";
+    figures::draw_paths(&figure, title, &runs).map_err(|source| ReportError::Figure {
+        file: figure.clone(),
+        source,
+    })?;
     let markdown = out.join("table.md");
     let text = format!(
         "{}\n{}\n{}",

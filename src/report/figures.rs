@@ -1,6 +1,7 @@
 //! The paper's figure panels for one run, drawn with plotters as one SVG: (a) camera
 //! acceleration with the switch instants marked, (b) e_p, (c) e_i while IBVS is active, (d) V_σ
-//! with V_d and V_v on their own (logarithmic) axes.
+//! with V_d and V_v on their own (logarithmic) axes; and the camera paths of runs with several
+//! servo laws side by side.
 
 use super::Trace;
 use plotters::coord::Shift;
@@ -200,6 +201,72 @@ pub fn draw(file: &Path, title: &str, trace: &Trace) -> PlotResult {
         &|r, c| trace.e_i[r].map(|e| e[c]),
     )?;
     lyapunov_panel(&panels[3], trace)?;
+    root.present()?;
+    Ok(())
+}
+
+/// The camera's paths in the goal frame c* (`t_c^{c*}`, the first half of e_p) of runs that
+/// differ in their servo law, seen along c*'s z axis (x, y) and from its side (x, z), each
+/// with its switch to the law marked: PBVS's straight line beside IBVS's curve.
+pub fn draw_paths(file: &Path, title: &str, runs: &[(&str, &Trace)]) -> PlotResult {
+    let root = SVGBackend::new(file, (1400, 650)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 24))?;
+    let panels = root.split_evenly((1, 2));
+    // Each legend in its panel's empty corner, off the goal and the paths (Experiment 1's).
+    let views = [
+        (
+            "(a) seen along c*'s z axis",
+            1,
+            "y",
+            SeriesLabelPosition::UpperRight,
+        ),
+        (
+            "(b) seen from the side",
+            2,
+            "z",
+            SeriesLabelPosition::UpperLeft,
+        ),
+    ];
+    for (panel, (caption, axis, name, legend)) in panels.iter().zip(views) {
+        let points = |trace: &Trace| -> Vec<(f64, f64)> {
+            trace.e_p.iter().map(|e| (e[0], e[axis])).collect()
+        };
+        let all: Vec<(f64, f64)> = runs.iter().flat_map(|(_, t)| points(t)).collect();
+        let (x_lo, x_hi) = range(all.iter().map(|p| p.0));
+        let (y_lo, y_hi) = range(all.iter().map(|p| p.1));
+        let mut chart = ChartBuilder::on(panel)
+            .caption(caption, ("sans-serif", 20))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("x in c* [m]")
+            .y_desc(format!("{name} in c* [m]"))
+            .light_line_style(WHITE)
+            .draw()?;
+        for (k, (name, trace)) in runs.iter().enumerate() {
+            let color = COLORS[k % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(points(trace), color.stroke_width(2)))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
+            let switches = trace.switches.iter().filter_map(|&s| {
+                let k = trace.t.iter().position(|&t| t >= s)?;
+                Some(Circle::new(points(trace)[k], 5, color.filled()))
+            });
+            chart.draw_series(switches)?;
+        }
+        chart.draw_series([Cross::new((0.0, 0.0), 8, BLACK.stroke_width(2))])?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(legend)
+            .draw()?;
+    }
     root.present()?;
     Ok(())
 }
