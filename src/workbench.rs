@@ -13,6 +13,7 @@ use crate::run::GainCondition;
 use crate::scene::FeatureSource;
 use crate::summary::{Stop, Switch};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::servo::ServoLaw;
 use dmp_ibvs_control::supervisor::Mode;
 use rerun::sink::LogSink;
 use std::panic::AssertUnwindSafe;
@@ -74,6 +75,8 @@ pub enum Command {
     Controller(Controller),
     /// The feature source for the next Reset.
     Features(FeatureSource),
+    /// The servo law for the next Reset (`servo.law`).
+    ServoLaw(ServoLaw),
     /// Change the running simulation now: a gain, the hand-held sheet, a nudge of the marker.
     Change(Change),
     /// Load another scene file and start it; on an error the running scene goes on.
@@ -120,6 +123,10 @@ pub struct Status {
     pub next_controller: Controller,
     /// The feature source the next Reset uses.
     pub next_features: Option<FeatureSource>,
+    /// The servo law running.
+    pub law: Option<ServoLaw>,
+    /// The servo law the next Reset uses (none: the scene's).
+    pub next_law: Option<ServoLaw>,
     /// Simulated time, seconds.
     pub t: f64,
     /// Control steps run.

@@ -5,6 +5,7 @@ use super::{Command, RunState, Speed, Status};
 use crate::closed_loop::{Change, Gain};
 use crate::scene::FeatureSource;
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::servo::ServoLaw;
 use dmp_ibvs_control::supervisor::Mode;
 use egui::{Color32, RichText, Ui};
 use std::path::Path;
@@ -114,6 +115,15 @@ impl Panel {
                     .clicked()
                 {
                     send(Command::Features(features));
+                }
+            }
+        });
+        let next_law = status.next_law.or(status.law);
+        ui.horizontal(|ui| {
+            for law in <ServoLaw as strum::IntoEnumIterator>::iter() {
+                let label: &str = law.into();
+                if ui.selectable_label(next_law == Some(law), label).clicked() {
+                    send(Command::ServoLaw(law));
                 }
             }
         });

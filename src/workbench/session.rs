@@ -7,6 +7,7 @@ use crate::scene::{self, FeatureSource};
 use crate::summary::Switch;
 use crate::telemetry::Telemetry;
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::servo::ServoLaw;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -57,6 +58,8 @@ pub(super) struct Session {
     until: Option<f64>,
     next_controller: Controller,
     next_features: Option<FeatureSource>,
+    /// The servo law the next Reset uses (none: the scene's).
+    next_law: Option<ServoLaw>,
     generation: u64,
     error: Option<String>,
     /// The picker's scene files, read at each (re)start.
@@ -71,12 +74,16 @@ fn start_run(
     scene_file: &Path,
     controller: Controller,
     features: Option<FeatureSource>,
+    law: Option<ServoLaw>,
     options: &Options,
     generation: u64,
 ) -> Result<Active, WorkbenchError> {
     let mut scene = scene::load(scene_file)?;
     if let Some(features) = features {
         scene.features = features;
+    }
+    if let Some(law) = law {
+        scene.servo.law = law;
     }
     let name = if generation == 0 {
         scene.name.clone()
@@ -112,7 +119,7 @@ impl Active {
 impl Session {
     /// Load the scene and prepare its run (paused unless `options.run`).
     pub(super) fn new(scene_file: &Path, options: Options) -> Result<Self, WorkbenchError> {
-        let active = start_run(scene_file, Controller::Switched, None, &options, 0)?;
+        let active = start_run(scene_file, Controller::Switched, None, None, &options, 0)?;
         let state = if options.run {
             RunState::Running
         } else {
@@ -133,6 +140,7 @@ impl Session {
             until: None,
             next_controller: Controller::Switched,
             next_features: None,
+            next_law: None,
             generation: 0,
             error: None,
             status: Arc::new(Mutex::new(Status::default())),
@@ -217,6 +225,10 @@ impl Session {
             Command::Features(f) => {
                 self.next_features = Some(*f);
                 self.log_ui(t, &format!("features at the next Reset: {f:?}"), None)
+            }
+            Command::ServoLaw(law) => {
+                self.next_law = Some(*law);
+                self.log_ui(t, &format!("servo law at the next Reset: {law}"), None)
             }
             Command::Change(Change::Gain(gain, value)) => self.set_gain(*gain, *value),
             Command::Change(Change::Cover(covered)) => self.cover(*covered),
@@ -326,6 +338,7 @@ impl Session {
             &scene_file,
             self.next_controller,
             self.next_features,
+            self.next_law,
             &self.options,
             generation,
         );
@@ -445,8 +458,10 @@ impl Session {
             speed: self.speed,
             controller: sim.controller_kind(),
             features: Some(scene.features),
+            law: Some(scene.servo.law),
             next_controller: self.next_controller,
             next_features: self.next_features,
+            next_law: self.next_law,
             t: sim.time(),
             frames: a.frames,
             last_switch: a.last_switch,

@@ -7,6 +7,7 @@ use dmp_ibvs::scene::FeatureSource;
 use dmp_ibvs::workbench::panel::{COVER_LABEL, Panel};
 use dmp_ibvs::workbench::{Command, Options, RunState, Speed, Status, Workbench};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::servo::ServoLaw;
 use dmp_ibvs_control::supervisor::{Mode, SwitchReason};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -170,6 +171,14 @@ fn reset_restores_the_scene() {
         s.next_features == Some(FeatureSource::Projected)
     });
     assert!(changed.covered && changed.marker != start_status.marker);
+    let changed = apply(&w, Command::ServoLaw(ServoLaw::Pbvs), |s| {
+        s.next_law == Some(ServoLaw::Pbvs)
+    });
+    assert_eq!(
+        changed.law,
+        Some(ServoLaw::Ibvs),
+        "the law changes at the Reset, not before"
+    );
     let s = apply(&w, Command::Reset, |s| s.generation == 1);
     assert_eq!(s.t, 0.0);
     assert_eq!(s.steps, 0);
@@ -177,6 +186,7 @@ fn reset_restores_the_scene() {
     assert_eq!(s.marker, start_status.marker);
     assert_eq!(s.gains, start_status.gains);
     assert_eq!(s.features, Some(FeatureSource::Projected));
+    assert_eq!(s.law, Some(ServoLaw::Pbvs), "the Reset runs the law chosen");
 }
 
 #[test]
