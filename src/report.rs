@@ -444,7 +444,7 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
     let figure = out.join("exp1_laws_paths.svg");
     let runs: Vec<(&str, &Trace)> = paths.iter().map(|(law, trace)| (*law, trace)).collect();
     let title =
-        "Experiment 1: the camera's path with each servo law (dots: the switch to it; cross: c*)";
+        "Experiment 1: the camera's path with each servo law (dots: the switches; cross: c*)";
     figures::draw_paths(&figure, title, &runs).map_err(|source| ReportError::Figure {
         file: figure.clone(),
         source,

@@ -97,7 +97,7 @@ impl fmt::Display for Switch {
             (SwitchReason::FeaturesLost, None) => write!(f, "IBVS → DMP: marker lost")?,
             (SwitchReason::PoseLost, _) => write!(
                 f,
-                "IBVS → DMP: all 4 corners visible, but no pose of the marker fits them (the servo law needs one)"
+                "IBVS → DMP: all {POINTS} corners visible and e_i within [ι̲, ῑ], but no pose of the marker fits them (the servo law needs one)"
             )?,
         }
         if let Some(t_c) = self.compensation {

@@ -207,7 +207,7 @@ pub fn draw(file: &Path, title: &str, trace: &Trace) -> PlotResult {
 
 /// The camera's paths in the goal frame c* (`t_c^{c*}`, the first half of e_p) of runs that
 /// differ in their servo law, seen along c*'s z axis (x, y) and from its side (x, z), each
-/// with its switch to the law marked: PBVS's straight line beside IBVS's curve.
+/// with its switches marked: PBVS's nearly straight line beside IBVS's curve.
 pub fn draw_paths(file: &Path, title: &str, runs: &[(&str, &Trace)]) -> PlotResult {
     let root = SVGBackend::new(file, (1400, 650)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -249,14 +249,18 @@ pub fn draw_paths(file: &Path, title: &str, runs: &[(&str, &Trace)]) -> PlotResu
             .draw()?;
         for (k, (name, trace)) in runs.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
+            let path = points(trace);
+            let switches: Vec<_> = trace
+                .switches
+                .iter()
+                .filter_map(|&s| trace.t.iter().position(|&t| t >= s))
+                .filter_map(|k| path.get(k).copied())
+                .map(|at| Circle::new(at, 5, color.filled()))
+                .collect();
             chart
-                .draw_series(LineSeries::new(points(trace), color.stroke_width(2)))?
+                .draw_series(LineSeries::new(path, color.stroke_width(2)))?
                 .label(*name)
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
-            let switches = trace.switches.iter().filter_map(|&s| {
-                let k = trace.t.iter().position(|&t| t >= s)?;
-                Some(Circle::new(points(trace)[k], 5, color.filled()))
-            });
             chart.draw_series(switches)?;
         }
         chart.draw_series([Cross::new((0.0, 0.0), 8, BLACK.stroke_width(2))])?;

@@ -6,7 +6,8 @@ use std::fmt;
 use std::str::FromStr;
 
 /// One `KEY=VALUE` of `--set`: a dotted key into the scene's tables and a TOML value (a bare
-/// word that is not one is taken as a string: `servo.law=2.5d`).
+/// word that is not one is taken as a string: `servo.law=2.5d`; anything else that is not TOML
+/// is refused).
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyOverride {
     /// The dotted key, `ibvs.k_v`.
@@ -41,9 +42,18 @@ impl FromStr for KeyOverride {
         let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
             .ok()
             .and_then(|mut table| table.remove("v"));
+        let bare_word = !value.is_empty()
+            && value
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "._-+".contains(c));
+        let value = match parsed {
+            Some(value) => value,
+            None if bare_word => toml::Value::String(value.to_owned()),
+            None => return Err(bad()),
+        };
         Ok(Self {
             key: key.to_owned(),
-            value: parsed.unwrap_or_else(|| toml::Value::String(value.to_owned())),
+            value,
         })
     }
 }
@@ -99,7 +109,13 @@ mod tests {
         assert_eq!(law.value.as_str(), Some("2.5d"));
         let q: KeyOverride = "robot.initial_q=[0.1, 0.2]".parse().expect("valid");
         assert_eq!(q.value.as_array().map(Vec::len), Some(2));
-        for bad in ["servo.law", "=3", "servo..law=1", "a b=1"] {
+        for bad in [
+            "servo.law",
+            "=3",
+            "servo..law=1",
+            "a b=1",
+            "robot.initial_q=[0.1, 0.2",
+        ] {
             assert!(bad.parse::<KeyOverride>().is_err(), "{bad}");
         }
         let mut table: toml::Table = "[ibvs]\nk_p = 5\nname = 3".parse().expect("toml");

@@ -24,7 +24,10 @@ pub struct SquarePose {
 impl SquarePose {
     /// The square of `marker` seen through `pinhole`.
     pub fn new(pinhole: &Pinhole, marker: &Marker) -> Result<Self, VisionError> {
-        let corners = marker.corners_in_marker();
+        // As OpenCV gets them (f32), so that a residual is the same whichever copy it uses.
+        let corners = marker
+            .corners_in_marker()
+            .map(|c| Point3::new(f64::from(c.x as f32), f64::from(c.y as f32), 0.0));
         Ok(Self {
             pinhole: *pinhole,
             camera_matrix: camera_matrix(pinhole)?,

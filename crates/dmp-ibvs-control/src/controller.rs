@@ -126,7 +126,8 @@ pub struct Goal {
     /// Z*, metres.
     pub z_star: [f64; POINTS],
     /// T_t^{c*}: the target (the frame its points are given in) seen from c*, the pose-based
-    /// laws' goal (`servo.law`).
+    /// laws' goal (`servo.law`; the paper's IBVS does not read it). Its origin must be in front
+    /// of c*.
     pub goal_from_target: Isometry3<f64>,
 }
 
@@ -342,6 +343,12 @@ impl SwitchedController {
         let goal_ok = goal.s_star.iter().all(|v| v.is_finite())
             && goal.z_star.iter().all(|z| z.is_finite() && *z > 0.0);
         check(goal_ok, "goal", "s* must be finite and every Z* positive")?;
+        let target = goal.goal_from_target.to_homogeneous();
+        check(
+            target.iter().all(|v| v.is_finite()) && goal.goal_from_target.translation.z > 0.0,
+            "goal",
+            "the target must be in front of the goal camera c* (T_t^{c*} finite, z > 0)",
+        )?;
         Ok(Self {
             ibvs: Ibvs::new(&params.ibvs, goal.s_star, goal.z_star),
             pseudo_inverses: PseudoInverses::default(),
@@ -497,8 +504,9 @@ impl SwitchedController {
     }
 
     /// Camera & features: a new frame's features (and the target's pose, if estimated) are
-    /// held, and ė̂_i's filter takes them with the model's rate `L̂_i ξ_c`; a frame without them
-    /// drops the held ones and resets it.
+    /// held, and ė̂_i's filter takes them with the model's rate `L_i(s, Z*) ξ_c` (the paper's
+    /// matrix, whatever `servo.interaction` chooses for the law); a frame without them drops the
+    /// held ones and resets it.
     fn sense(&mut self, t: f64, camera: Camera, xi_c: &Vector6<f64>) {
         let (s, target_pose) = match camera {
             Camera::NoNewFrame => return,
@@ -528,6 +536,12 @@ impl SwitchedController {
             usable: e_i.is_some_and(|e| self.params.supervisor.within_band(&e))
                 && !self.pose_missing(),
         }
+    }
+
+    /// The held features' e_i lies within [ι̲, ῑ].
+    fn in_band(&self) -> bool {
+        let e_i = self.features.map(|s| self.ibvs.error(&s));
+        e_i.is_some_and(|e| self.params.supervisor.within_band(&e))
     }
 
     /// The law needs the target's pose and the held frame gave none.
@@ -561,7 +575,7 @@ impl SwitchedController {
         let switch = decision.switched.then(|| match decision.mode {
             Mode::Ibvs if self.held => SwitchReason::CompensationElapsed,
             Mode::Ibvs => SwitchReason::FeaturesUsable,
-            Mode::Dmp if self.features.is_some() && self.pose_missing() => SwitchReason::PoseLost,
+            Mode::Dmp if self.pose_missing() && self.in_band() => SwitchReason::PoseLost,
             Mode::Dmp if self.features.is_some() => SwitchReason::LeftBand,
             Mode::Dmp => SwitchReason::FeaturesLost,
         });

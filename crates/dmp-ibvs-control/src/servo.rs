@@ -74,15 +74,12 @@ pub fn pose_task(
     Copy,
     PartialEq,
     Eq,
-    Hash,
     Default,
     Deserialize,
     serde::Serialize,
     strum::Display,
-    strum::EnumString,
     strum::IntoStaticStr,
     strum::EnumIter,
-    strum::VariantNames,
 )]
 pub enum ServoLaw {
     /// The paper's image-based law (eq:IBVS_control) on the points' image coordinates.
@@ -103,17 +100,7 @@ pub enum ServoLaw {
 /// Where IBVS's `L̂_i` is evaluated (`servo.interaction`; ViSP's `vpServo::CURRENT`, `DESIRED`,
 /// `MEAN`).
 #[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    Deserialize,
-    serde::Serialize,
-    strum::Display,
-    strum::IntoStaticStr,
-    strum::VariantNames,
+    Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize, strum::Display,
 )]
 #[serde(rename_all = "snake_case")]
 #[strum(serialize_all = "snake_case")]
@@ -129,17 +116,7 @@ pub enum InteractionAt {
 
 /// The depths of the current points in IBVS's `L̂_i` (`servo.depth`).
 #[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    Deserialize,
-    serde::Serialize,
-    strum::Display,
-    strum::IntoStaticStr,
-    strum::VariantNames,
+    Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize, strum::Display,
 )]
 #[serde(rename_all = "snake_case")]
 #[strum(serialize_all = "snake_case")]
@@ -208,21 +185,33 @@ pub struct ServoSpec {
 }
 
 impl ServoSpec {
-    /// The first parameter out of its range, named by its key; the IBVS options with another
-    /// law are refused rather than ignored.
+    /// The first parameter out of its range, named by its key; an option that would be
+    /// ignored (IBVS's with another law, the estimated depth with the desired matrix) is
+    /// refused.
     pub fn check(&self) -> Result<(), Invalid> {
         if let Some(gain) = &self.adaptive_gain {
             gain.check("servo.adaptive_gain")?;
         }
-        let ibvs_options =
-            self.interaction != InteractionAt::Current || self.depth != DepthSource::ZStar;
+        let own_matrix = |key: &str| {
+            check(
+                self.law == ServoLaw::Ibvs,
+                key,
+                format!(
+                    "chooses IBVS's interaction matrix; servo.law = \"{}\" has its own",
+                    self.law
+                ),
+            )
+        };
+        if self.interaction != InteractionAt::Current {
+            own_matrix("servo.interaction")?;
+        }
+        if self.depth != DepthSource::ZStar {
+            own_matrix("servo.depth")?;
+        }
         check(
-            self.law == ServoLaw::Ibvs || !ibvs_options,
-            "servo.interaction",
-            format!(
-                "chooses IBVS's interaction matrix; servo.law = \"{}\" has its own",
-                self.law
-            ),
+            !(self.interaction == InteractionAt::Desired && self.depth == DepthSource::Estimated),
+            "servo.depth",
+            "the desired matrix L_i(s*, Z*) has no current depths to estimate",
         )
     }
 
@@ -332,6 +321,24 @@ mod tests {
         assert_eq!(
             mixed.check().expect_err("PBVS has no L̂_i").key,
             "servo.interaction"
+        );
+        let depth = ServoSpec {
+            law: ServoLaw::TwoHalfD,
+            depth: DepthSource::Estimated,
+            ..ServoSpec::default()
+        };
+        assert_eq!(
+            depth.check().expect_err("2½D has no L̂_i").key,
+            "servo.depth"
+        );
+        let unused = ServoSpec {
+            interaction: InteractionAt::Desired,
+            depth: DepthSource::Estimated,
+            ..ServoSpec::default()
+        };
+        assert_eq!(
+            unused.check().expect_err("no depth to use").key,
+            "servo.depth"
         );
         assert!(ServoSpec::default().papers_law() && ServoSpec::default().check().is_ok());
     }

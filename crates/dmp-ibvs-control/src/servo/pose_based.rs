@@ -39,7 +39,7 @@ impl PoseTask {
     /// `L_e^{-1} e`: the twist that removes the error in one second at unit gain, the quantity
     /// whose infinity norm ViSP's adaptive gain reads. `L_e` is invertible but at θ = 2π (never
     /// reached: θ ≤ π) and for a point at `Z = 0` (refused by [`two_half_d`]); a singular one
-    /// gives its pseudo-inverse's.
+    /// gives its pseudo-inverse's, and a zero twist if even the SVD fails.
     pub fn twist_to_goal(&self) -> Vector6<f64> {
         match self.interaction.try_inverse() {
             Some(inverse) => inverse * self.error,
