@@ -298,6 +298,26 @@ impl Command {
         v_v: None,
         v_v_measured: None,
     };
+
+    /// A servo law's camera-frame acceleration `xi_c_dot` converted to c*, with V_v of the fed
+    /// and of the measured features when the law has one (the paper's IBVS).
+    fn servo(
+        pose: &CameraPose,
+        xi_c: &Vector6<f64>,
+        xi_c_dot: &Vector6<f64>,
+        v_v: Option<(f64, f64)>,
+    ) -> Command {
+        Command {
+            accel: twist::goal_acceleration_from_camera(
+                &pose.goal_from_camera.rotation,
+                xi_c,
+                xi_c_dot,
+            ),
+            v_d: None,
+            v_v: v_v.map(|(fed, _)| fed),
+            v_v_measured: v_v.map(|(_, measured)| measured),
+        }
+    }
 }
 
 /// The image error of the held features.
@@ -660,16 +680,7 @@ impl SwitchedController {
             }
             None => v_v,
         };
-        Command {
-            accel: twist::goal_acceleration_from_camera(
-                &pose.goal_from_camera.rotation,
-                xi_c,
-                &xi_c_dot,
-            ),
-            v_d: None,
-            v_v: Some(v_v),
-            v_v_measured: Some(v_v_measured),
-        }
+        Command::servo(pose, xi_c, &xi_c_dot, Some((v_v, v_v_measured)))
     }
 
     /// `L̂_i^+` at `s` as `servo.interaction` and `servo.depth` choose `L̂_i`: the paper's
@@ -703,16 +714,7 @@ impl SwitchedController {
         let twist_to_goal = task.twist_to_goal();
         let k_p = servo::gain(self.ibvs.k_p, servo.adaptive_gain.as_ref(), &twist_to_goal);
         let xi_c_dot = servo::acceleration(&twist_to_goal, k_p, self.ibvs.k_v, xi_c);
-        Command {
-            accel: twist::goal_acceleration_from_camera(
-                &pose.goal_from_camera.rotation,
-                xi_c,
-                &xi_c_dot,
-            ),
-            v_d: None,
-            v_v: None,
-            v_v_measured: None,
-        }
+        Command::servo(pose, xi_c, &xi_c_dot, None)
     }
 
     /// Advance the canonical systems by `dt`, or hold them while IBVS runs in the `paused`
