@@ -203,7 +203,9 @@ impl Run {
     /// scene's servo law.
     fn theory_messages(&self) -> Vec<Message> {
         let premises = self.monitor.iter().flat_map(Monitor::start_messages);
-        let not_applicable = self.theory_not_applicable().map(|why| (why, true));
+        let not_applicable = self
+            .theory_not_applicable()
+            .map(|why| (format!("Theorems 1–3: n/a, {why}"), true));
         premises
             .chain(not_applicable)
             .map(|(text, holds)| Message {

@@ -128,7 +128,7 @@ pub fn gain_conditions(controller: &SwitchedController) -> Vec<(GainCondition, b
 
 /// Start-up messages: the gain conditions (eq:DMP_gain_cond) and (eq:IBVS_gain_cond), one per
 /// law, each marked as holding or not: the DMP's conditions one by one, IBVS's with the
-/// constants k̲, k̄, l̄ at s*.
+/// constants k̲, k̄, l̄ at s* (n/a, with the reason, for a servo law not the paper's).
 pub fn gain_report(controller: &SwitchedController) -> Vec<Message> {
     let conditions = gain_conditions(controller);
     let dmp: Vec<&(GainCondition, bool)> = conditions.iter().filter(|(c, _)| c.is_dmp()).collect();
@@ -136,16 +136,25 @@ pub fn gain_report(controller: &SwitchedController) -> Vec<Message> {
         .iter()
         .map(|(c, holds)| format!("{} {}", c.statement(), if *holds { "✔" } else { "❌" }))
         .collect();
+    let dmp_message = Message {
+        topic: Topic::Gains,
+        text: format!(
+            "DMP gain condition (eq:DMP_gain_cond): {}",
+            listed.join(", ")
+        ),
+        holds: dmp.iter().all(|(_, holds)| *holds),
+    };
+    if let Some(why) = controller.params().servo.theory_not_applicable() {
+        let ibvs_message = Message {
+            topic: Topic::Gains,
+            text: format!("IBVS gain condition (eq:IBVS_gain_cond): n/a, {why}"),
+            holds: true,
+        };
+        return vec![dmp_message, ibvs_message];
+    }
     let check = ibvs::gain_check(controller.ibvs());
     vec![
-        Message {
-            topic: Topic::Gains,
-            text: format!(
-                "DMP gain condition (eq:DMP_gain_cond): {}",
-                listed.join(", ")
-            ),
-            holds: dmp.iter().all(|(_, holds)| *holds),
-        },
+        dmp_message,
         Message {
             topic: Topic::Gains,
             text: format!(
