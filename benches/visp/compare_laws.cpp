@@ -51,8 +51,11 @@ struct Scene {
   }
 };
 
-void set_gain(vpServo &task, bool adaptive)
+// An eye-in-hand task with the interaction matrix `type` and the constant or the adaptive gain.
+void configure(vpServo &task, vpServo::vpServoIteractionMatrixType type, bool adaptive)
 {
+  task.setServo(vpServo::EYEINHAND_CAMERA);
+  task.setInteractionMatrixType(type);
   if (adaptive) {
     vpAdaptiveGain lambda(4, 0.4, 30);
     task.setLambda(lambda);
@@ -98,9 +101,7 @@ void ibvs(const char *name, vpServo::vpServoIteractionMatrixType type, bool adap
 {
   Scene scene;
   vpServo task;
-  task.setServo(vpServo::EYEINHAND_CAMERA);
-  task.setInteractionMatrixType(type);
-  set_gain(task, adaptive);
+  configure(task, type, adaptive);
   vpFeaturePoint p[4], pd[4];
   for (unsigned int i = 0; i < 4; i++) {
     scene.point[i].track(scene.cdMo);
@@ -121,9 +122,7 @@ void pbvs(bool adaptive)
 {
   Scene scene;
   vpServo task;
-  task.setServo(vpServo::EYEINHAND_CAMERA);
-  task.setInteractionMatrixType(vpServo::CURRENT);
-  set_gain(task, adaptive);
+  configure(task, vpServo::CURRENT, adaptive);
   vpHomogeneousMatrix cdMc = scene.cdMo * scene.cMo.inverse();
   vpFeatureTranslation t(vpFeatureTranslation::cdMc);
   vpFeatureThetaU tu(vpFeatureThetaU::cdRc);
@@ -142,9 +141,7 @@ void two_half_d(bool adaptive)
 {
   Scene scene;
   vpServo task;
-  task.setServo(vpServo::EYEINHAND_CAMERA);
-  task.setInteractionMatrixType(vpServo::CURRENT);
-  set_gain(task, adaptive);
+  configure(task, vpServo::CURRENT, adaptive);
   vpPoint origin_d = scene.origin;
   origin_d.track(scene.cdMo);
   scene.origin.track(scene.cMo);
