@@ -382,6 +382,8 @@ impl Trace {
 pub struct Row {
     /// Which run.
     pub spec: RunSpec,
+    /// The servo law it ran (none for the DMP alone).
+    pub law: Option<ServoLaw>,
     /// Its summary.
     pub summary: Summary,
     /// When ‖e_p‖ settled below the scene's `limits.converged_pose_error`.
@@ -404,13 +406,14 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
         spec.variant.apply(&mut scene);
         let duration = scene.duration;
         let title = format!(
-            "{} — controller: {:?}, features: {:?}{}",
+            "{} — controller: {}, features: {}{}",
             scene.name,
             spec.controller,
             spec.features,
             spec.variant.title()
         );
         let tolerance = scene.limits.converged_pose_error;
+        let law = (spec.controller != Controller::Dmp).then_some(scene.servo.law);
         let run = Run::new(scene, spec.controller)?;
         let mut trace = Trace::default();
         let mut record = |r: &StepRecord| trace.record(r);
@@ -438,6 +441,7 @@ pub fn make(scenes: &Path, out: &Path, recordings: bool) -> Result<Vec<Row>, Rep
         rows.push(Row {
             converged_at,
             spec,
+            law,
             summary,
         });
     }
@@ -541,7 +545,7 @@ pub fn noise_markdown(rows: &[Row]) -> String {
 /// The Markdown table: ours, with the paper's number in parentheses where it reports one.
 pub fn table_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| run | controller | features | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | RMS ξ̇ last IBVS (lin / ang) | status |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | controller | law | features | switches [s] (paper) | ‖x‖ (paper) | ‖ρ‖ (paper) | ‖e_i‖ (paper) | ‖e_p‖ (paper) | ‖e_p‖ < 0.02 from [s] | RMS ξ̇ last IBVS (lin / ang) | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for row in rows {
         let n = &row.summary.final_norms;
@@ -552,9 +556,11 @@ pub fn table_markdown(rows: &[Row]) -> String {
         };
         let table = |k: usize| p.table.map(|t| t[k]);
         out.push_str(&format!(
-            "| {} | {:?} | {:?} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |",
             row.spec.id,
             row.spec.controller,
+            row.law
+                .map_or_else(|| "—".to_owned(), |law| law.to_string()),
             row.spec.features,
             switches(&row.summary),
             p.switches,
@@ -598,6 +604,7 @@ pub fn theory_markdown(rows: &[Row]) -> String {
 struct CsvRow<'a> {
     run: &'a str,
     controller: Controller,
+    law: Option<ServoLaw>,
     features: FeatureSource,
     switches: String,
     paper_switches: &'a str,
@@ -617,9 +624,10 @@ struct CsvRow<'a> {
 
 /// The names of [`CsvRow`]'s fields, in order (the header of `table.csv` before the theory's
 /// columns).
-const CSV_COLUMNS: [&str; 17] = [
+const CSV_COLUMNS: [&str; 18] = [
     "run",
     "controller",
+    "law",
     "features",
     "switches",
     "paper_switches",
@@ -656,6 +664,7 @@ pub fn table_csv(rows: &[Row]) -> Result<String, csv::Error> {
         let fixed = CsvRow {
             run: row.spec.id,
             controller: row.spec.controller,
+            law: row.law,
             features: row.spec.features,
             switches: switches(&row.summary),
             paper_switches: p.switches,
@@ -695,6 +704,7 @@ mod tests {
         let row = CsvRow {
             run: "exp1",
             controller: Controller::Switched,
+            law: Some(ServoLaw::Ibvs),
             features: FeatureSource::Detected,
             switches: "14.90".to_owned(),
             paper_switches: "16.4",

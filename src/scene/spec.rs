@@ -88,8 +88,9 @@ impl Default for TheorySpec {
 }
 
 /// The feature source.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, strum::Display)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum FeatureSource {
     /// Render the camera frame and detect the marker with OpenCV's ArUco module.
     Detected,
