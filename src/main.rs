@@ -293,12 +293,12 @@ fn sweep_with_progress(
             bar.set_length(p.total as u64);
             bar.set_position(p.done as u64);
             bar.set_message(format!(
-                "{}/{} (run, controller) pairs converged",
+                "{}/{} (run, contender) pairs converged",
                 p.converged, p.pairs
             ));
         }
         None if p.done % 10 == 0 || p.done == p.total => println!(
-            "{}/{} runs, {}/{} (run, controller) pairs converged, {:.2} runs/s",
+            "{}/{} runs, {}/{} (run, contender) pairs converged, {:.2} runs/s",
             p.done,
             p.total,
             p.converged,

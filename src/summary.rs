@@ -132,7 +132,7 @@ impl fmt::Display for Stop {
         match self {
             Stop::Halted { t, corners } => write!(
                 f,
-                "IBVS-only: the features are not usable at t = {t:.3} s ({}); the arm was stopped rather than moved blind",
+                "the servo law alone: the features are not usable at t = {t:.3} s ({}); the arm was stopped rather than moved blind",
                 Corners(corners)
             ),
             Stop::Diverged { t, e_p } => write!(
@@ -221,7 +221,7 @@ impl OutcomeKind {
         match self {
             OutcomeKind::Converged => format!("converged: final ‖e_p‖ = {}", range(number)),
             OutcomeKind::Halted => format!(
-                "stopped: IBVS-only: the features are not usable at t = {} s; the arm was stopped rather than moved blind",
+                "stopped: the servo law alone: the features are not usable at t = {} s; the arm was stopped rather than moved blind",
                 range(seconds)
             ),
             OutcomeKind::NonFinite => "a NaN appeared in the state or a command".to_owned(),

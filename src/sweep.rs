@@ -1,13 +1,16 @@
 //! `dmp-ibvs sweep`: Monte-Carlo sweeps over start poses, marker shifts, occlusions, vision
-//! noise and gains, every run with every controller compared, in parallel and deterministic
-//! (run k depends only on the seed and k, whatever `--jobs` and `--shard`).
+//! noise and gains, every run with every controller and servo law compared, in parallel and
+//! deterministic (run k depends only on the seed and k, whatever `--jobs` and `--shard`).
 
+mod contender;
+mod figures;
 mod findings;
 mod journal;
 mod outputs;
 mod rows;
 pub mod spec;
 
+pub use contender::Contender;
 pub use findings::{summary_markdown, wilson};
 pub use outputs::{finish, merge, read_rows, write_rows};
 pub use rows::{Ending, Row};
@@ -64,16 +67,17 @@ pub enum RunError {
 /// Camera positions kept per run for the sweep's recording: one every this many control steps.
 const PATH_STRIDE: u64 = 12;
 
-/// One run with one controller: its row and the camera's path in world.
+/// One run with one contender: its row and the camera's path in world.
 fn run_one(
     scene: &Scene,
     sample: &Sample,
-    controller: Controller,
+    contender: Contender,
     weights: &Weights,
     columns: &[String],
 ) -> (Row, Vec<[f32; 3]>) {
-    let mut row = Row::new(sample, controller, columns);
-    let run = match Run::with_weights(scene.clone(), controller, weights.clone()) {
+    let mut row = Row::new(sample, contender, columns);
+    let scene = contender.scene(scene);
+    let run = match Run::with_weights(scene.clone(), contender.controller, weights.clone()) {
         Ok(run) => run,
         Err(error) => {
             row.set_up_failed(&error);
@@ -121,11 +125,11 @@ fn weights_for(spec: &SweepSpec, scene: &Scene, shared: &Weights) -> Result<Weig
 /// How far a sweep is, after each finished run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
-    /// Runs finished by this start (each with every controller).
+    /// Runs finished by this start (each with every contender).
     pub done: usize,
     /// Runs this start has to run.
     pub total: usize,
-    /// (run, controller) pairs finished.
+    /// (run, contender) pairs finished.
     pub pairs: usize,
     /// Of them, how many converged.
     pub converged: usize,
@@ -152,6 +156,7 @@ pub fn run(
         .weights()
         .clone();
     let columns = spec.columns();
+    let contenders = spec.contenders(&base);
     let (shard, shards) = options.shard.unwrap_or((0, 1));
     let identity = journal::Identity::new(path, spec.seed, spec.runs, (shard, shards))?;
     let header = rows::runs_header(&columns);
@@ -159,7 +164,7 @@ pub fn run(
         &options.out,
         &identity,
         &header,
-        spec.controllers.len(),
+        contenders.len(),
         options.resume,
     )?;
     let done: std::collections::BTreeSet<usize> = finished
@@ -182,13 +187,11 @@ pub fn run(
             .map(|&k| {
                 let (scene, sample) = spec.sample(&base, k);
                 let out: Vec<_> = match weights_for(&spec, &scene, &shared) {
-                    Ok(weights) => spec
-                        .controllers
+                    Ok(weights) => contenders
                         .iter()
                         .map(|&c| run_one(&scene, &sample, c, &weights, &columns))
                         .collect(),
-                    Err(error) => spec
-                        .controllers
+                    Err(error) => contenders
                         .iter()
                         .map(|&c| {
                             let mut row = Row::new(&sample, c, &columns);
@@ -203,7 +206,7 @@ pub fn run(
                 progress(&Progress {
                     done: n,
                     total: indices.len(),
-                    pairs: n * spec.controllers.len(),
+                    pairs: n * contenders.len(),
                     converged: ok,
                     elapsed: started.elapsed().as_secs_f64(),
                 });
@@ -214,11 +217,11 @@ pub fn run(
     });
     let mut runs: Vec<journal::Finished> = finished;
     runs.extend(results?);
-    // Stable: a run's rows stay in the sweep file's controller order.
+    // Stable: a run's rows stay in the sweep file's contender order.
     runs.sort_by_key(|run| run.first().map_or(0, |(row, _)| row.run));
     let (rows, paths): (Vec<Row>, Vec<Vec<[f32; 3]>>) = runs.into_iter().flatten().unzip();
     write_rows(&options.out, &columns, &rows, &paths)?;
-    outputs::write_base_scene(&options.out, &spec.scene)?;
+    outputs::write_base_scene(&options.out, &spec.scene, &spec.set)?;
     record_failures(&spec, &base, &shared, &rows, &options.out)?;
     finish(&options.out, &base)?;
     Ok(rows)
@@ -239,18 +242,19 @@ fn record_failures(
         std::fs::remove_dir_all(&folder).map_err(outputs::io(&folder))?;
     }
     let mut failed: Vec<&Row> = rows.iter().filter(|r| !r.converged()).collect();
-    failed.sort_by_key(|r| (r.controller != Controller::Switched, r.run));
+    failed.sort_by_key(|r| (r.contender.controller != Controller::Switched, r.run));
     for row in failed.into_iter().take(spec.failure_recordings) {
         std::fs::create_dir_all(&folder).map_err(outputs::io(&folder))?;
         let (scene, _) = spec.sample(base, row.run);
         let Ok(weights) = weights_for(spec, &scene, shared) else {
             continue;
         };
-        let Ok(run) = Run::with_weights(scene.clone(), row.controller, weights) else {
+        let scene = row.contender.scene(&scene);
+        let Ok(run) = Run::with_weights(scene.clone(), row.contender.controller, weights) else {
             continue;
         };
-        let file = folder.join(format!("run{}_{}.rrd", row.run, row.controller_name()));
-        let name = format!("sweep run {} ({})", row.run, row.controller_name());
+        let file = folder.join(format!("run{}_{}.rrd", row.run, row.contender.slug()));
+        let name = format!("sweep run {}, {}", row.run, row.contender);
         let sinks = Sinks {
             save: Some(file.clone()),
             ..Sinks::default()

@@ -1,14 +1,13 @@
 //! What a sweep found, from its rows: `summary.md` (success rates with 95 % Wilson intervals,
-//! times to converge, switch counts, stop reasons), one success figure per controller and
+//! times to converge, switch counts, stop reasons, per controller and servo law) and
 //! `sweep.rrd`, the camera paths coloured by outcome beside the marker.
 
+use super::contender::Contender;
 use super::outputs::{OutputError, recording_error};
 use super::rows::{Ending, Row};
 use crate::closed_loop::SetupFailure;
 use crate::scene::Scene;
 use crate::theory::{ConditionKey, Verdict};
-use dmp_ibvs_control::controller::Controller;
-use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -33,22 +32,22 @@ fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
     sorted.get(index).copied()
 }
 
-/// `summary.md`: per controller, the success rate with its 95 % Wilson interval, the median and
+/// `summary.md`: per contender (a controller and its servo law), the success rate with its 95 % Wilson interval, the median and
 /// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons. Runs
 /// that could not be set up ([`Row::is_set_up_failure`]) are counted in their own column with
 /// their reasons, and are not in the rate's n: they say nothing about the controller.
 pub fn summary_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| controller | runs | set-up failures | converged | success rate (95 % Wilson) | time to converge median / p90 [s] | switches min / median / p90 / max |\n|---|---|---|---|---|---|---|\n",
+        "| controller | law | runs | set-up failures | converged | success rate (95 % Wilson) | time to converge median / p90 [s] | switches min / median / p90 / max |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut reasons = String::new();
     let mut set_up = String::new();
-    for controller in controllers_of(rows) {
-        let all: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
+    for contender in contenders_of(rows) {
+        let all: Vec<&Row> = rows.iter().filter(|r| r.contender == contender).collect();
         let (failed, mine): (Vec<&Row>, Vec<&Row>) =
             all.iter().partition(|r| r.is_set_up_failure());
         for line in ending_lines(&failed) {
-            set_up.push_str(&format!("- {controller}: {line}\n"));
+            set_up.push_str(&format!("- {contender}: {line}\n"));
         }
         let n = mine.len();
         let k = mine.iter().filter(|r| r.converged()).count();
@@ -60,7 +59,11 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         let show = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.2}"));
         let count = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.0}"));
         out.push_str(&format!(
-            "| {controller} | {n} | {} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
+            "| {} | {} | {n} | {} | {k} | {:.1} % [{:.1}, {:.1}] | {} / {} | {} / {} / {} / {} |\n",
+            contender.controller,
+            contender
+                .law
+                .map_or_else(|| "—".to_owned(), |law| law.to_string()),
             failed.len(),
             100.0 * k as f64 / n.max(1) as f64,
             100.0 * low,
@@ -74,7 +77,7 @@ pub fn summary_markdown(rows: &[Row]) -> String {
         ));
         let unconverged: Vec<&Row> = mine.iter().copied().filter(|r| !r.converged()).collect();
         for line in ending_lines(&unconverged) {
-            reasons.push_str(&format!("- {controller}: {line}\n"));
+            reasons.push_str(&format!("- {contender}: {line}\n"));
         }
     }
     if !reasons.is_empty() {
@@ -89,39 +92,43 @@ pub fn summary_markdown(rows: &[Row]) -> String {
     out
 }
 
-/// The controllers the rows hold, in the summary's order.
-fn controllers_of(rows: &[Row]) -> Vec<Controller> {
-    <Controller as strum::IntoEnumIterator>::iter()
-        .filter(|c| rows.iter().any(|r| r.controller == *c))
-        .collect()
+/// The contenders the rows hold, in the order of their first row (the sweep file's).
+pub(super) fn contenders_of(rows: &[Row]) -> Vec<Contender> {
+    let mut out: Vec<Contender> = Vec::new();
+    for row in rows {
+        if !out.contains(&row.contender) {
+            out.push(row.contender);
+        }
+    }
+    out
 }
 
-/// Per condition of the paper's theorems and per controller: in how many runs it failed, and
+/// Per condition of the paper's theorems and per contender: in how many runs it failed, and
 /// how many of those converged all the same.
 fn theory_markdown(rows: &[Row]) -> String {
-    let controllers: Vec<Controller> = controllers_of(rows)
+    let contenders: Vec<Contender> = contenders_of(rows)
         .into_iter()
         .filter(|c| {
             rows.iter()
-                .any(|r| r.controller == *c && !r.theory.is_empty())
+                .any(|r| r.contender == *c && !r.theory.is_empty())
         })
         .collect();
-    if controllers.is_empty() {
+    if contenders.is_empty() {
         return String::new();
     }
     let mut out = String::from(
         "\nThe paper's conditions: runs in which each failed (of them, how many converged); n/a = its premise was false or it never applied.\n\n| condition |",
     );
-    for c in &controllers {
+    for c in &contenders {
         out.push_str(&format!(" {c} |"));
     }
-    out.push_str(&format!("\n|---|{}\n", "---|".repeat(controllers.len())));
+    out.push_str(&format!("\n|---|{}\n", "---|".repeat(contenders.len())));
     for (k, key) in ConditionKey::all().enumerate() {
         out.push_str(&format!("| `{key}` |"));
-        for c in &controllers {
+        for c in &contenders {
             let runs: Vec<&Row> = rows
                 .iter()
-                .filter(|r| r.controller == *c && r.theory.len() > k)
+                .filter(|r| r.contender == *c && r.theory.len() > k)
                 .collect();
             let verdict = |v: Verdict| runs.iter().filter(move |r| r.theory[k].verdict == v);
             let failed = verdict(Verdict::Fails).count();
@@ -192,81 +199,6 @@ fn others(count: usize) -> String {
     }
 }
 
-/// The two columns that vary most (largest spread relative to their mean magnitude), if any.
-fn most_varied(columns: &[String], rows: &[Row]) -> Vec<usize> {
-    let mut spread: Vec<(usize, f64)> = (0..columns.len())
-        .map(|c| {
-            let v: Vec<f64> = rows.iter().map(|r| r.values[c]).collect();
-            let n = v.len().max(1) as f64;
-            let mean = v.iter().sum::<f64>() / n;
-            let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
-            let scale = v.iter().map(|x| x.abs()).sum::<f64>() / n;
-            (c, std / scale.max(1e-12))
-        })
-        .collect();
-    spread.sort_by(|a, b| b.1.total_cmp(&a.1));
-    spread.into_iter().take(2).map(|(c, _)| c).collect()
-}
-
-/// One SVG per controller: each run a dot over the two most varied dimensions (the run index
-/// when only one varies), green when it converged, red when not.
-pub(super) fn figures(out: &Path, columns: &[String], rows: &[Row]) -> Result<(), OutputError> {
-    let dims = most_varied(columns, rows);
-    let axis = |r: &Row, k: usize| dims.get(k).map_or(r.run as f64, |&c| r.values[c]);
-    let name = |k: usize| dims.get(k).map_or("run", |&c| columns[c].as_str());
-    for controller in controllers_of(rows) {
-        let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-        if dims.is_empty() {
-            continue;
-        }
-        let file = out.join(format!("success_{controller}.svg"));
-        let bounds = |k: usize| {
-            let v: Vec<f64> = mine.iter().map(|r| axis(r, k)).collect();
-            let (lo, hi) = v
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                    (a.min(*x), b.max(*x))
-                });
-            let pad = ((hi - lo) * 0.05).max(1e-6);
-            (lo - pad)..(hi + pad)
-        };
-        let draw = || -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-            let root = SVGBackend::new(&file, (640, 480)).into_drawing_area();
-            root.fill(&WHITE)?;
-            let k = mine.iter().filter(|r| r.converged()).count();
-            let mut chart = ChartBuilder::on(&root)
-                .caption(
-                    format!("{controller}: {k} of {} converged (green)", mine.len()),
-                    ("sans-serif", 18),
-                )
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(56)
-                .build_cartesian_2d(bounds(0), bounds(1))?;
-            chart
-                .configure_mesh()
-                .x_desc(name(0))
-                .y_desc(name(1))
-                .draw()?;
-            chart.draw_series(mine.iter().map(|r| {
-                let colour = if r.converged() {
-                    RGBColor(30, 160, 60)
-                } else {
-                    RGBColor(220, 40, 40)
-                };
-                Circle::new((axis(r, 0), axis(r, 1)), 4, colour.filled())
-            }))?;
-            root.present()?;
-            Ok(())
-        };
-        draw().map_err(|source| OutputError::Recording {
-            file: file.clone(),
-            source,
-        })?;
-    }
-    Ok(())
-}
-
 /// `sweep.rrd`: every run's camera path as a 3D line, green when it converged, red when not,
 /// beside the marker and the goal camera: the region of attraction, to look at.
 pub(super) fn recording(
@@ -298,7 +230,7 @@ pub(super) fn recording(
         } else {
             [220, 40, 40]
         };
-        let entity = format!("world/runs/{}/run{}", row.controller_name(), row.run);
+        let entity = format!("world/runs/{}/run{}", row.contender.slug(), row.run);
         rec.log_static(
             entity,
             &rerun::LineStrips3D::new([path.clone()])
@@ -322,6 +254,8 @@ mod tests {
     use crate::summary::OutcomeKind;
     use crate::sweep::Sample;
     use crate::theory::Cell;
+    use dmp_ibvs_control::controller::Controller;
+    use dmp_ibvs_control::servo::ServoLaw;
 
     fn row(run: usize, kind: OutcomeKind, value: f64) -> Row {
         let mut row = Row::new(
@@ -329,7 +263,10 @@ mod tests {
                 run,
                 values: Vec::new(),
             },
-            Controller::Switched,
+            Contender {
+                controller: Controller::Switched,
+                law: Some(ServoLaw::Ibvs),
+            },
             &[],
         );
         row.ending = Ending::Ran(kind);
@@ -359,7 +296,7 @@ mod tests {
         ];
         let summary = summary_markdown(&rows);
         assert!(
-            summary.contains("| switched | 2 | 1 | 1 | 50.0 % ["),
+            summary.contains("| switched | ibvs | 2 | 1 | 1 | 50.0 % ["),
             "{summary}"
         );
         assert!(summary.contains("could not be set up"), "{summary}");
@@ -382,12 +319,12 @@ mod tests {
         ];
         let summary = summary_markdown(&rows);
         assert!(
-            summary.contains("- switched: 2 × stopped: IBVS-only: the features are not usable at t = 0.000–14.930 s;"),
+            summary.contains("- switched (ibvs): 2 × stopped: the servo law alone: the features are not usable at t = 0.000–14.930 s;"),
             "{summary}"
         );
         assert!(
             summary.contains(
-                "- switched: 2 × final ‖e_p‖ = 0.0213–0.3470 > limits.converged_pose_error"
+                "- switched (ibvs): 2 × final ‖e_p‖ = 0.0213–0.3470 > limits.converged_pose_error"
             ),
             "{summary}"
         );

@@ -107,7 +107,7 @@ pub struct Journal {
     writer: Mutex<std::fs::File>,
 }
 
-/// A finished run: its rows (one per controller) and their camera paths.
+/// A finished run: its rows (one per contender) and their camera paths.
 pub type Finished = Vec<(Row, Vec<[f32; 3]>)>;
 
 /// Open the journal in `out` for the sweep `identity` whose `runs.csv` has `header`. With
@@ -117,7 +117,7 @@ pub fn open(
     out: &Path,
     identity: &Identity,
     header: &[String],
-    controllers: usize,
+    contenders: usize,
     resume: bool,
 ) -> Result<(Journal, Vec<Finished>), OutputError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
@@ -132,7 +132,7 @@ pub fn open(
                 message: format!("--resume: the folder holds another sweep ({difference})"),
             });
         }
-        finished = read(&file, header, controllers)?;
+        finished = read(&file, header, contenders)?;
     }
     outputs::write_whole(
         &out.join(IDENTITY),
@@ -176,7 +176,7 @@ fn block(run: &Finished) -> Result<String, csv::Error> {
 }
 
 /// The whole blocks of a journal; a torn last block is dropped.
-fn read(file: &Path, header: &[String], controllers: usize) -> Result<Vec<Finished>, OutputError> {
+fn read(file: &Path, header: &[String], contenders: usize) -> Result<Vec<Finished>, OutputError> {
     let Ok(text) = std::fs::read_to_string(file) else {
         return Ok(Vec::new());
     };
@@ -215,10 +215,10 @@ fn read(file: &Path, header: &[String], controllers: usize) -> Result<Vec<Finish
                 let row = rows
                     .get(paths.len())
                     .ok_or_else(|| bad(n, "a path before its row".into()))?;
-                paths.push(parse_path(&rest, row).map_err(|m| bad(n, m))?);
+                paths.push(parse_path(&rest, None, row).map_err(|m| bad(n, m))?);
             }
             Some("E") => {
-                if rows.len() != controllers || paths.len() != controllers {
+                if rows.len() != contenders || paths.len() != contenders {
                     return Err(bad(
                         n,
                         format!("a run with {} rows and {} paths", rows.len(), paths.len()),

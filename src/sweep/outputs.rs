@@ -1,11 +1,14 @@
-//! What a sweep writes: `runs.csv` (a row per run and controller), `paths.csv` (the camera's
+//! What a sweep writes: `runs.csv` (a row per run and contender), `paths.csv` (the camera's
 //! path of each), and from those the findings ([`super::findings`]). `sweep-merge` reads the
 //! CSVs of several shards back and writes the same outputs. Both files are read and written
 //! with the `csv` crate and serde, by their header's column names.
 
-use super::findings::{figures, recording, summary_markdown};
-use super::rows::{Layout, Row, line_of, parse_path, path_record, row_record, runs_header};
-use crate::scene::{self, Scene};
+use super::figures;
+use super::findings::{recording, summary_markdown};
+use super::rows::{
+    Layout, Row, line_of, parse_path, path_record, paths_header, row_record, runs_header,
+};
+use crate::scene::{self, KeyOverride, Scene};
 use std::path::{Path, PathBuf};
 
 /// An output that could not be written or read.
@@ -102,9 +105,8 @@ pub fn write_rows(
     };
     let runs = csv_text(&runs_header(columns), rows.iter().map(row_record))
         .map_err(csv_error("runs.csv"))?;
-    let path_header = ["run", "controller", "points"].map(str::to_owned);
     let path_text = csv_text(
-        &path_header,
+        &paths_header(),
         rows.iter()
             .zip(paths)
             .map(|(row, path)| path_record(row, path)),
@@ -169,7 +171,12 @@ fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputErro
         line,
         message,
     };
-    let records = reader(&text)
+    let mut csv = reader(&text);
+    let header = csv
+        .headers()
+        .map_err(|e| bad(line_of(e.position()), e.to_string()))?
+        .clone();
+    let records = csv
         .into_records()
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| bad(line_of(e.position()), e.to_string()))?;
@@ -187,7 +194,7 @@ fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputErro
         .iter()
         .zip(rows)
         .map(|(record, row)| {
-            parse_path(record, row).map_err(|m| bad(line_of(record.position()), m))
+            parse_path(record, Some(&header), row).map_err(|m| bad(line_of(record.position()), m))
         })
         .collect()
 }
@@ -196,17 +203,42 @@ fn read_paths(dir: &Path, rows: &[Row]) -> Result<Vec<Vec<[f32; 3]>>, OutputErro
 pub fn finish(out: &Path, base: &Scene) -> Result<(), OutputError> {
     let (columns, rows, paths) = read_rows(out)?;
     write_whole(&out.join("summary.md"), &summary_markdown(&rows))?;
-    figures(out, &columns, &rows)?;
+    figures::success(out, &columns, &rows)?;
+    figures::paths(out, base, &rows, &paths)?;
     recording(out, base, &rows, &paths)
 }
 
 /// The file naming the sweep's base scene, for `sweep-merge`.
 const BASE_SCENE: &str = "scene.txt";
 
-/// Remember the sweep's base scene in `out`.
-pub fn write_base_scene(out: &Path, scene: &Path) -> Result<(), OutputError> {
+/// Remember the sweep's base scene in `out`: its path, then a line per key the sweep sets in it.
+pub fn write_base_scene(out: &Path, scene: &Path, set: &[KeyOverride]) -> Result<(), OutputError> {
     let absolute = std::fs::canonicalize(scene).map_err(io(scene))?;
-    write_whole(&out.join(BASE_SCENE), &absolute.display().to_string())
+    let mut text = absolute.display().to_string();
+    for key in set {
+        text.push_str(&format!("\n{}={}", key.key, key.value));
+    }
+    write_whole(&out.join(BASE_SCENE), &text)
+}
+
+/// The base scene `out`'s [`write_base_scene`] named: its path and the keys set in it.
+fn read_base_scene(out: &Path) -> Result<(PathBuf, Vec<KeyOverride>), OutputError> {
+    let file = out.join(BASE_SCENE);
+    let text = std::fs::read_to_string(&file).map_err(io(&file))?;
+    let mut lines = text.lines();
+    let scene = PathBuf::from(lines.next().unwrap_or_default().trim());
+    let set = lines
+        .enumerate()
+        .map(|(k, line)| {
+            line.parse()
+                .map_err(|e: scene::BadOverride| OutputError::Format {
+                    file: file.clone(),
+                    line: k + 2,
+                    message: e.to_string(),
+                })
+        })
+        .collect::<Result<_, _>>()?;
+    Ok((scene, set))
 }
 
 /// `sweep-merge`: concatenate the shards' rows (in run order) into `out` and write the same
@@ -215,8 +247,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<Row>, OutputError> {
     let Some(first) = dirs.first() else {
         return Ok(Vec::new());
     };
-    let file = first.join(BASE_SCENE);
-    let base = PathBuf::from(std::fs::read_to_string(&file).map_err(io(&file))?.trim());
+    let (base, set) = read_base_scene(first)?;
     let identity = super::journal::Identity::read(first)?;
     let mut all: Vec<(Row, Vec<[f32; 3]>)> = Vec::new();
     let mut header: Option<Vec<String>> = None;
@@ -252,13 +283,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<Row>, OutputError> {
             }
         }
     }
-    // Stable: a run's rows stay in the sweep file's controller order.
+    // Stable: a run's rows stay in the sweep file's contender order.
     all.sort_by_key(|(r, _)| r.run);
     let (rows, paths): (Vec<Row>, Vec<Vec<[f32; 3]>>) = all.into_iter().unzip();
     std::fs::create_dir_all(out).map_err(io(out))?;
     write_rows(out, &header.unwrap_or_default(), &rows, &paths)?;
-    write_base_scene(out, &base)?;
-    let scene = scene::load(&base)?;
+    write_base_scene(out, &base, &set)?;
+    let scene = scene::load_with(&base, &set)?;
     finish(out, &scene)?;
     Ok(rows)
 }

@@ -1,11 +1,14 @@
-//! One run with one controller as `runs.csv` and `paths.csv` hold it: the row, how its run
-//! ended, and its columns, read and written with the `csv` crate and serde by their names.
+//! One run with one contender (a controller and its servo law) as `runs.csv` and `paths.csv`
+//! hold it: the row, how its run ended, and its columns, read and written with the `csv` crate
+//! and serde by their names.
 
+use super::contender::Contender;
 use crate::closed_loop::{SetupError, SetupFailure};
 use crate::summary::{OutcomeKind, Summary};
 use crate::sweep::spec::Sample;
 use crate::theory::{Cell, ConditionKey};
 use dmp_ibvs_control::controller::Controller;
+use dmp_ibvs_control::servo::ServoLaw;
 use std::fmt;
 
 /// How a row's run ended: its outcome, or why it did not run to one.
@@ -20,13 +23,13 @@ pub enum Ending {
     Failed,
 }
 
-/// One run with one controller.
+/// One run with one contender.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
     /// Run index.
     pub run: usize,
-    /// Controller.
-    pub controller: Controller,
+    /// The controller and its servo law.
+    pub contender: Contender,
     /// The varied values (columns of the sweep).
     pub values: Vec<f64>,
     /// How it ended.
@@ -48,11 +51,11 @@ pub struct Row {
 
 impl Row {
     /// An empty row for a run (filled by [`Row::fill`], or left with a set-up failure).
-    pub fn new(sample: &Sample, controller: Controller, columns: &[String]) -> Self {
+    pub fn new(sample: &Sample, contender: Contender, columns: &[String]) -> Self {
         debug_assert_eq!(sample.values.len(), columns.len());
         Self {
             run: sample.run,
-            controller,
+            contender,
             values: sample.values.clone(),
             ending: Ending::Failed,
             value: None,
@@ -100,16 +103,12 @@ impl Row {
         matches!(self.ending, Ending::SetUpFailed(_))
     }
 
-    /// The controller as the sweep file names it.
-    pub fn controller_name(&self) -> &'static str {
-        self.controller.into()
-    }
-
     /// The row's key columns.
     fn key(&self) -> Key {
         Key {
             run: self.run,
-            controller: self.controller,
+            controller: self.contender.controller,
+            law: self.contender.law,
         }
     }
 
@@ -136,12 +135,31 @@ impl Row {
     }
 }
 
-/// The columns that name a row.
+/// The columns that name a row (`law` empty for the DMP alone).
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Key {
     run: usize,
     controller: Controller,
+    law: Option<ServoLaw>,
 }
+
+impl Key {
+    /// The contender; a file written before the laws (no `law` column) ran the paper's IBVS.
+    fn contender(&self, has_law: bool) -> Contender {
+        let law = match self.controller {
+            Controller::Dmp => None,
+            Controller::Switched | Controller::Ibvs if !has_law => Some(ServoLaw::Ibvs),
+            Controller::Switched | Controller::Ibvs => self.law,
+        };
+        Contender {
+            controller: self.controller,
+            law,
+        }
+    }
+}
+
+/// The key's column names, in order.
+const KEY_COLUMNS: [&str; 3] = ["run", "controller", "law"];
 
 /// The columns after the varied ones.
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
@@ -239,13 +257,24 @@ impl<'de> serde::Deserialize<'de> for Path3 {
 struct PathLine {
     run: usize,
     controller: Controller,
+    law: Option<ServoLaw>,
     points: Path3,
 }
 
-/// The header of `runs.csv` for the sweep's varied columns: run and controller, the varied
-/// values, the outcomes, then a `theory_<key>` column per condition of [`ConditionKey`].
+/// The header of `paths.csv`.
+pub fn paths_header() -> Vec<String> {
+    KEY_COLUMNS
+        .iter()
+        .chain(&["points"])
+        .map(|c| (*c).to_owned())
+        .collect()
+}
+
+/// The header of `runs.csv` for the sweep's varied columns: run, controller and law, the
+/// varied values, the outcomes, then a `theory_<key>` column per condition of
+/// [`ConditionKey`].
 pub fn runs_header(columns: &[String]) -> Vec<String> {
-    ["run", "controller"]
+    KEY_COLUMNS
         .iter()
         .map(|c| (*c).to_owned())
         .chain(columns.iter().cloned())
@@ -267,7 +296,8 @@ pub fn row_record(row: &Row) -> impl serde::Serialize + use<> {
 pub fn path_record(row: &Row, path: &[[f32; 3]]) -> impl serde::Serialize + use<> {
     PathLine {
         run: row.run,
-        controller: row.controller,
+        controller: row.contender.controller,
+        law: row.contender.law,
         points: Path3(path.to_vec()),
     }
 }
@@ -276,6 +306,8 @@ pub fn path_record(row: &Row, path: &[[f32; 3]]) -> impl serde::Serialize + use<
 #[derive(Debug, Clone)]
 pub struct Layout {
     header: csv::StringRecord,
+    /// Whether the header has a `law` column (a file written before the laws has none).
+    has_law: bool,
     /// The varied columns' names.
     pub columns: Vec<String>,
     theory: Vec<Option<usize>>,
@@ -289,6 +321,8 @@ impl Layout {
         let (Some(["run", "controller"]), Some(end)) = (names.get(..2), first_outcome) else {
             return Err("not a sweep's runs.csv header".into());
         };
+        let has_law = names.get(2) == Some(&"law");
+        let start = if has_law { 3 } else { 2 };
         if !OUTCOME_COLUMNS
             .iter()
             .all(|c| names.get(end..).is_some_and(|rest| rest.contains(c)))
@@ -296,7 +330,8 @@ impl Layout {
             return Err("not a sweep's runs.csv header".into());
         }
         Ok(Self {
-            columns: names[2..end].iter().map(|n| (*n).to_owned()).collect(),
+            has_law,
+            columns: names[start..end].iter().map(|n| (*n).to_owned()).collect(),
             // A `runs.csv` written before the theory's columns has none.
             theory: ConditionKey::all()
                 .map(|k| {
@@ -323,11 +358,12 @@ impl Layout {
         let outcomes: Outcomes = record
             .deserialize(Some(&self.header))
             .map_err(|e| e.to_string())?;
-        let values = (2..2 + self.columns.len())
+        let start = if self.has_law { 3 } else { 2 };
+        let values = (start..start + self.columns.len())
             .map(|k| {
                 let text = &record[k];
                 text.parse::<f64>()
-                    .map_err(|_| format!("`{text}` is not a number ({})", self.columns[k - 2]))
+                    .map_err(|_| format!("`{text}` is not a number ({})", self.columns[k - start]))
             })
             .collect::<Result<Vec<f64>, _>>()?;
         // Every condition's cell, or none (a run that did not run; a `runs.csv` written before
@@ -352,9 +388,18 @@ impl Layout {
                 .map(|cell| cell.parse::<Cell>().map_err(|e| e.to_string()))
                 .collect::<Result<_, _>>()?
         };
+        if self.has_law && key.controller == Controller::Dmp && key.law.is_some() {
+            return Err("the DMP alone runs no servo law: its `law` must be empty".into());
+        }
+        if self.has_law && key.controller != Controller::Dmp && key.law.is_none() {
+            return Err(format!(
+                "`{}` runs a servo law: `law` is empty",
+                key.controller
+            ));
+        }
         Ok(Row {
             run: key.run,
-            controller: key.controller,
+            contender: key.contender(self.has_law),
             values,
             ending: outcomes.ending()?,
             value: outcomes.value,
@@ -367,13 +412,28 @@ impl Layout {
     }
 }
 
-/// The points of a `paths.csv` record, checked to belong to `row`.
-pub fn parse_path(record: &csv::StringRecord, row: &Row) -> Result<Vec<[f32; 3]>, String> {
-    let line: PathLine = record.deserialize(None).map_err(|e| e.to_string())?;
-    if line.run != row.run || line.controller != row.controller {
+/// The points of a `paths.csv` record (of the columns `header` names, or [`paths_header`]'s),
+/// checked to belong to `row`.
+pub fn parse_path(
+    record: &csv::StringRecord,
+    header: Option<&csv::StringRecord>,
+    row: &Row,
+) -> Result<Vec<[f32; 3]>, String> {
+    let default = csv::StringRecord::from(paths_header());
+    let header = header.unwrap_or(&default);
+    let line: PathLine = record
+        .deserialize(Some(header))
+        .map_err(|e| e.to_string())?;
+    let key = Key {
+        run: line.run,
+        controller: line.controller,
+        law: line.law,
+    };
+    let contender = key.contender(header.iter().any(|c| c == "law"));
+    if key.run != row.run || contender != row.contender {
         return Err(format!(
-            "run {} {} does not match runs.csv's row",
-            line.run, line.controller
+            "run {} {contender} does not match runs.csv's row",
+            key.run
         ));
     }
     Ok(line.points.0)
@@ -398,7 +458,10 @@ mod tests {
     fn row(reason: &str) -> Row {
         Row {
             run: 3,
-            controller: Controller::Dmp,
+            contender: Contender {
+                controller: Controller::Dmp,
+                law: None,
+            },
             values: vec![0.25, -1e-3],
             ending: Ending::Ran(OutcomeKind::Far),
             value: Some(0.3),
@@ -423,6 +486,35 @@ mod tests {
         let written = row("final ‖e_p‖ = 0.3, \"far\"\nsee run 3");
         let text = csv_text(&runs_header(&columns), [row_record(&written)]).expect("csv");
         let mut csv = reader(&text);
+        let layout = Layout::of(&csv.headers().expect("header").clone()).expect("layout");
+        assert_eq!(layout.columns, columns);
+        let record = csv.records().next().expect("a record").expect("parsed");
+        assert_eq!(layout.row(&record), Ok(written));
+    }
+
+    /// A `runs.csv` written before the laws (no `law` column) reads as the paper's IBVS.
+    #[test]
+    fn a_runs_csv_without_the_law_column_reads_as_the_papers_ibvs() {
+        let columns = vec!["dq0".to_owned(), "k_p".to_owned()];
+        let mut written = row("r");
+        written.contender = Contender {
+            controller: Controller::Switched,
+            law: Some(ServoLaw::Ibvs),
+        };
+        let text = csv_text(&runs_header(&columns), [row_record(&written)]).expect("csv");
+        // Every record without its third field, as the files before the laws had them.
+        let mut old = csv::Writer::from_writer(Vec::new());
+        let mut new = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        for record in new.records() {
+            let record = record.expect("parsed");
+            let fields = record.iter().enumerate().filter(|(k, _)| *k != 2);
+            old.write_record(fields.map(|(_, f)| f)).expect("written");
+        }
+        let old = String::from_utf8(old.into_inner().expect("flushed")).expect("UTF-8");
+        assert!(old.starts_with("run,controller,dq0,"), "{old}");
+        let mut csv = reader(&old);
         let layout = Layout::of(&csv.headers().expect("header").clone()).expect("layout");
         assert_eq!(layout.columns, columns);
         let record = csv.records().next().expect("a record").expect("parsed");

@@ -1,9 +1,11 @@
 //! Sweep files (`sweeps/*.toml`): a base scene, the controllers to compare, a seed, and what
 //! varies and how. Errors name the file, the key and the line, as scene files do.
 
-use crate::scene::{self, FeatureSource, Invalid, Occluder, Scene, SceneError};
+use super::contender::Contender;
+use crate::scene::{self, FeatureSource, Invalid, KeyOverride, Occluder, Scene, SceneError};
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::rng::Rng;
+use dmp_ibvs_control::servo::ServoLaw;
 use dmp_ibvs_control::supervisor::SupervisorReading;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -14,8 +16,14 @@ use std::path::{Path, PathBuf};
 pub struct SweepSpec {
     /// The base scene (relative to the sweep file).
     pub scene: PathBuf,
+    /// Keys set in the base scene, each `KEY=VALUE` as `run --set` takes it.
+    #[serde(default, deserialize_with = "key_overrides")]
+    pub set: Vec<KeyOverride>,
     /// The controllers each run is repeated with.
     pub controllers: Vec<Controller>,
+    /// The visual-servo laws each controller that runs one (`switched`, `ibvs`) is repeated
+    /// with (default: the base scene's `servo.law`).
+    pub laws: Option<Vec<ServoLaw>>,
     /// Seed of the sampler: run k's scene depends only on it and k.
     #[serde(default = "d_seed")]
     pub seed: u64,
@@ -38,6 +46,13 @@ pub struct SweepSpec {
     /// What varies.
     #[serde(default)]
     pub vary: Vary,
+}
+
+fn key_overrides<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<KeyOverride>, D::Error> {
+    Vec::<String>::deserialize(d)?
+        .iter()
+        .map(|text| text.parse().map_err(serde::de::Error::custom))
+        .collect()
 }
 
 fn d_seed() -> u64 {
@@ -107,7 +122,7 @@ pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
     if spec.scene.is_relative() {
         spec.scene = folder.join(&spec.scene);
     }
-    let scene = scene::load(&spec.scene).map_err(SweepError::Scene)?;
+    let scene = scene::load_with(&spec.scene, &spec.set).map_err(SweepError::Scene)?;
     scene::load_toml(path, |s: &SweepSpec| s.validate_ends(&scene)).map_err(SweepError::File)?;
     Ok((spec, scene))
 }
@@ -153,6 +168,23 @@ impl SweepSpec {
     fn validate(&self) -> Result<(), Invalid> {
         if self.controllers.is_empty() {
             return Err(invalid("controllers", "name at least one controller"));
+        }
+        if let Some(twice) = repeated(&self.controllers) {
+            return Err(invalid("controllers", format!("names `{twice}` twice")));
+        }
+        match &self.laws {
+            Some(laws) if laws.is_empty() => {
+                return Err(invalid(
+                    "laws",
+                    "name at least one law, or leave the key out for the scene's",
+                ));
+            }
+            Some(laws) => {
+                if let Some(twice) = repeated(laws) {
+                    return Err(invalid("laws", format!("names `{twice}` twice")));
+                }
+            }
+            None => {}
         }
         if !(1..=MAX_RUNS).contains(&self.runs) {
             return Err(invalid("runs", format!("must lie in 1..={MAX_RUNS}")));
@@ -230,6 +262,16 @@ impl SweepSpec {
                 ),
             ));
         }
+        for law in self.laws.iter().flatten() {
+            let mut scene = base.clone();
+            scene.servo.law = *law;
+            scene.validate().map_err(|e| {
+                invalid(
+                    "laws",
+                    format!("with `{law}` the scene's `{}` {}", e.key, e.message),
+                )
+            })?;
+        }
         for (end, pick) in [("low", 0), ("high", 1)] {
             let (scene, _) = self.vary_scene(base, |r| r[pick]);
             scene.validate().map_err(|e| {
@@ -240,6 +282,13 @@ impl SweepSpec {
             })?;
         }
         Ok(())
+    }
+
+    /// What each run is repeated with: every controller with every law (the base scene's
+    /// when the sweep names none), the DMP alone once.
+    pub fn contenders(&self, base: &Scene) -> Vec<Contender> {
+        let laws = self.laws.clone().unwrap_or_else(|| vec![base.servo.law]);
+        Contender::all(&self.controllers, &laws)
     }
 
     /// The names of the varied values, in the order of [`Sample::values`].
@@ -364,6 +413,15 @@ impl SweepSpec {
     }
 }
 
+/// The first value that `values` holds twice.
+fn repeated<T: PartialEq + std::fmt::Display>(values: &[T]) -> Option<&T> {
+    values
+        .iter()
+        .enumerate()
+        .find(|(k, v)| values[..*k].contains(v))
+        .map(|(_, v)| v)
+}
+
 /// Total length of the union of `[start, end)` windows (overlaps counted once).
 fn union_length(windows: &[[f64; 2]]) -> f64 {
     let mut sorted = windows.to_vec();
@@ -413,6 +471,18 @@ mod tests {
                 5,
             ),
             (
+                "laws.toml",
+                "controllers = [\"switched\"]\nruns = 2\nlaws = [\"pbvs\", \"ibvs\", \"pbvs\"]\n",
+                "laws",
+                4,
+            ),
+            (
+                "controllers.toml",
+                "controllers = [\"switched\", \"dmp\", \"switched\"]\nruns = 2\n",
+                "controllers",
+                2,
+            ),
+            (
                 "start.toml",
                 "controllers = [\"dmp\"]\nruns = 2\n[vary.occlusions]\ncount = [0, 1]\nstart = [-1.0, 2.0]\nlength = [0.1, 0.2]\n",
                 "vary.occlusions.start",
@@ -427,6 +497,33 @@ mod tests {
                 }
                 other => panic!("{name}: {other:?}"),
             }
+        }
+    }
+
+    /// `set` sets keys in the base scene as `run --set` does; one that is not `KEY=VALUE` is
+    /// refused with the sweep file's line.
+    #[test]
+    fn set_keys_reach_the_base_scene_and_a_bad_one_is_refused_with_its_line() {
+        let folder = tempfile::tempdir().expect("temp folder");
+        let path = folder.path().join("set.toml");
+        let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/exp2.toml");
+        let text = format!(
+            "scene = \"{scene}\"\ncontrollers = [\"switched\"]\nruns = 2\nset = [\"ibvs.k_v=12.5\", \"servo.law=pbvs\"]\n"
+        );
+        std::fs::write(&path, &text).expect("write");
+        let (_, base) = load(&path).expect("a sweep with set keys");
+        assert_eq!(base.ibvs.k_v, 12.5);
+        assert_eq!(base.servo.law.to_string(), "pbvs");
+        std::fs::write(&path, text.replace("servo.law=pbvs", "servo law")).expect("write");
+        match load(&path) {
+            Err(SweepError::File(SceneError::Syntax { line, message, .. })) => {
+                assert_eq!(line, 4, "{message}");
+                assert!(
+                    message.contains("`servo law` is not KEY=VALUE"),
+                    "{message}"
+                );
+            }
+            other => panic!("{other:?}"),
         }
     }
 

@@ -204,7 +204,7 @@ fn fuzz_sweeps(cases: usize) {
     let scratch = tempfile::tempdir().expect("temp folder");
     let folder = scratch.path();
     let scenes = std::fs::canonicalize("scenes").expect("scenes");
-    let names = ["exp1_starts", "exp2_occlusions", "exp3_walls"];
+    let names = ["exp1_starts", "exp1_laws", "exp2_occlusions", "exp3_walls"];
     let mut rng = Rng::new(17);
     let mut accepted = 0;
     for k in 0..cases {
@@ -220,10 +220,12 @@ fn fuzz_sweeps(cases: usize) {
             Ok((spec, base)) => {
                 accepted += 1;
                 let (scene, _) = spec.sample(&base, 0);
-                assert!(
-                    scene.validate().is_ok(),
-                    "a sampled scene is invalid\n{text}"
-                );
+                for contender in spec.contenders(&base) {
+                    assert!(
+                        contender.scene(&scene).validate().is_ok(),
+                        "a sampled scene is invalid with {contender}\n{text}"
+                    );
+                }
             }
             // A mutated base-scene path names the scene file; everything else the sweep file.
             Err(sweep::SweepError::Scene(error)) => {

@@ -46,7 +46,7 @@ fn final_e_p(row: &Row) -> Option<f64> {
 fn assert_promise(rows: &[Row], name: &str) {
     let mut by_run: BTreeMap<usize, [Option<&Row>; 2]> = BTreeMap::new();
     for row in rows {
-        let slot = match row.controller {
+        let slot = match row.contender.controller {
             Controller::Switched => 0,
             Controller::Dmp => 1,
             Controller::Ibvs => unreachable!("the sweep has no IBVS runs"),

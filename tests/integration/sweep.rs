@@ -78,7 +78,8 @@ fn a_sweep_gives_the_same_runs_with_one_or_two_jobs_and_its_shards_merge_to_it()
     assert_eq!(merged, one);
     for name in [
         "summary.md",
-        "success_switched.svg",
+        "success_switched_ibvs.svg",
+        "paths.svg",
         "sweep.rrd",
         "paths.csv",
     ] {
@@ -99,14 +100,21 @@ fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
     );
     sweep(&file, &dir.path().join("out"), &[]);
     let summary = std::fs::read_to_string(dir.path().join("out/summary.md")).expect("summary");
-    assert!(summary.contains("| ibvs | 4 | 0 | 0 | 0.0 %"), "{summary}");
+    assert!(
+        summary.contains("| ibvs | ibvs | 4 | 0 | 0 | 0.0 %"),
+        "{summary}"
+    );
     let (_, rows, _) = dmp_ibvs::sweep::read_rows(&dir.path().join("out")).expect("rows");
     assert_eq!(rows.len(), 4);
     for row in &rows {
         assert_eq!(row.ending, Ending::Ran(OutcomeKind::Halted), "{row:?}");
         assert_eq!(row.value, Some(0.0), "stopped at the first step: {row:?}");
     }
-    assert!(dir.path().join("out/failures/run0_ibvs.rrd").is_file());
+    assert!(
+        dir.path()
+            .join("out/failures/run0_ibvs_alone.rrd")
+            .is_file()
+    );
     // A second sweep into the same folder keeps only its own recordings.
     let file = sweep_file(
         dir.path(),
@@ -120,7 +128,7 @@ fn ibvs_alone_from_starts_without_the_marker_never_converges_and_says_why() {
         .collect();
     assert_eq!(
         kept,
-        ["run0_ibvs.rrd"],
+        ["run0_ibvs_alone.rrd"],
         "the switched run converges; only IBVS fails"
     );
 }
@@ -185,5 +193,95 @@ fn runs_draw_unrelated_values() {
                 );
             }
         }
+    }
+}
+
+/// Issue 29: a sweep over the servo laws runs each law stitched to the DMP and alone, and the
+/// DMP alone once; each row is the run `Run` gives for that controller with `servo.law` set
+/// as `run --set` sets it, and the summary and the paths figure have a row and a panel each.
+#[test]
+fn a_sweep_over_the_laws_runs_each_law_switched_and_alone_as_a_run_of_it_does() {
+    use dmp_ibvs::scene::{self, KeyOverride};
+    use dmp_ibvs_control::controller::Controller;
+    let dir = scratch("laws");
+    let file = sweep_file(dir.path(), "\"switched\", \"dmp\", \"ibvs\"", "");
+    let text = std::fs::read_to_string(&file).expect("sweep file");
+    let text = text.replace(
+        "seed = 5",
+        "laws = [\"ibvs\", \"pbvs\", \"2.5d\"]\nseed = 5",
+    );
+    std::fs::write(&file, text).expect("sweep file");
+    let out = dir.path().join("out");
+    sweep(&file, &out, &["--runs", "1"]);
+    let (_, rows, _) = dmp_ibvs::sweep::read_rows(&out).expect("rows");
+    let names: Vec<String> = rows.iter().map(|r| r.contender.slug()).collect();
+    assert_eq!(
+        names,
+        [
+            "switched_ibvs",
+            "switched_pbvs",
+            "switched_2.5d",
+            "dmp_alone",
+            "ibvs_alone",
+            "pbvs_alone",
+            "2.5d_alone"
+        ]
+    );
+    // The same run outside the sweep: the scene with only the law set (a sweep without `vary`
+    // runs the base scene; with projected features its vision seed does not matter).
+    for row in &rows {
+        let law = row.contender.law.map(|law| format!("servo.law={law}"));
+        let set: Vec<KeyOverride> = [
+            "features=\"projected\"".to_owned(),
+            "duration=25.0".to_owned(),
+        ]
+        .into_iter()
+        .chain(law)
+        .map(|k| k.parse().expect("KEY=VALUE"))
+        .collect();
+        let scene = scene::load_with(Path::new("scenes/exp1.toml"), &set).expect("exp1");
+        let alone = crate::common::run_observed(scene, row.contender.controller, &mut |_| {});
+        let e_p = row.norms[3].expect("final ‖e_p‖");
+        println!(
+            "{}: final ‖e_p‖ {e_p:.3e}, outside the sweep {:.3e}",
+            row.contender, alone.final_norms.e_p
+        );
+        assert!(
+            (e_p - alone.final_norms.e_p).abs() <= 1e-12 * e_p.abs().max(1e-3),
+            "{}: the sweep's final ‖e_p‖ {e_p} against {} outside it",
+            row.contender,
+            alone.final_norms.e_p
+        );
+        assert_eq!(row.switches, alone.switches.len(), "{}", row.contender);
+        // Stitched, each law converges; alone, none can start blind.
+        match row.contender.controller {
+            Controller::Switched => assert!(row.converged(), "{}: {}", row.contender, row.reason),
+            Controller::Ibvs => assert_eq!(row.ending, Ending::Ran(OutcomeKind::Halted)),
+            Controller::Dmp => {}
+        }
+    }
+    // The laws differ: PBVS and 2½D end elsewhere than IBVS.
+    let e_p = |k: usize| rows[k].norms[3].expect("final ‖e_p‖");
+    assert!(e_p(0) != e_p(1) && e_p(0) != e_p(2) && e_p(1) != e_p(2));
+    let summary = std::fs::read_to_string(out.join("summary.md")).expect("summary");
+    for line in [
+        "| switched | pbvs | 1 | 0 | 1 | 100.0 %",
+        "| ibvs | 2.5d | 1 | 0 | 0 | 0.0 %",
+        "| dmp | — | 1 |",
+        "- pbvs alone: 1 × stopped",
+    ] {
+        assert!(summary.contains(line), "{line} missing from\n{summary}");
+    }
+    let figure = std::fs::read_to_string(out.join("paths.svg")).expect("paths.svg");
+    for row in &rows {
+        let caption = format!(
+            "{}: {} of 1 converged",
+            row.contender,
+            u8::from(row.converged())
+        );
+        assert!(
+            figure.contains(&caption),
+            "{caption} missing from paths.svg"
+        );
     }
 }

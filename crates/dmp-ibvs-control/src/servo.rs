@@ -74,6 +74,7 @@ pub fn pose_task(
     Copy,
     PartialEq,
     Eq,
+    Hash,
     Default,
     Deserialize,
     serde::Serialize,
