@@ -98,7 +98,37 @@ impl Basis {
         let sum = shifted.sum();
         shifted * (z / sum)
     }
+
+    /// Each `(i, [Ψ(z) z]_i)`, the values [`Basis::weighted`] returns bit for bit, handed to
+    /// `each` in order; without a heap allocation for up to [`STACK_BASIS`] functions where the
+    /// sum of the `ψ_i` is normal (the control loop's case: a step of the DMP).
+    pub fn for_each_weighted(&self, z: f64, mut each: impl FnMut(usize, f64)) {
+        let n = self.centers.len();
+        let mut psi = [0.0; STACK_BASIS];
+        if n <= STACK_BASIS {
+            for (p, (c, h)) in psi.iter_mut().zip(self.centers.iter().zip(&self.widths)) {
+                *p = (-(h * (z - c).powi(2))).exp();
+            }
+            let sum: f64 = psi[..n].iter().sum();
+            if sum.is_normal() {
+                let scale = z / sum;
+                psi[..n]
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, p)| each(i, p * scale));
+                return;
+            }
+        }
+        self.weighted(z)
+            .iter()
+            .enumerate()
+            .for_each(|(i, w)| each(i, *w));
+    }
 }
+
+/// Up to this many basis functions, [`Basis::for_each_weighted`] keeps the activations on the
+/// stack (the paper uses 30).
+pub const STACK_BASIS: usize = 64;
 
 /// DMP gains: `Γ = diag(α_v β_v I₃, α_ω β_ω I₃)`, `Λ = diag(α_v I₃, α_ω I₃)`, `τ`, `α_z`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -208,18 +238,19 @@ impl Weights {
 
     /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn).
     pub fn forcing(&self, z_p: f64, z_o: f64) -> Vector6<f64> {
-        let psi_p = self.basis_p.weighted(z_p);
-        let psi_o = self.basis_o.weighted(z_o);
         let mut f = Vector6::zeros();
-        for (psi, row) in psi_p.iter().zip(&self.theta_p) {
-            for k in 0..3 {
-                f[k] += psi * row[k];
-            }
-        }
-        for (psi, row) in psi_o.iter().zip(&self.theta_o) {
-            for k in 0..3 {
-                f[3 + k] += psi * row[k];
-            }
+        let parts = [
+            (0, &self.basis_p, z_p, &self.theta_p),
+            (3, &self.basis_o, z_o, &self.theta_o),
+        ];
+        for (offset, basis, z, theta) in parts {
+            basis.for_each_weighted(z, |i, psi| {
+                if let Some(row) = theta.get(i) {
+                    for k in 0..3 {
+                        f[offset + k] += psi * row[k];
+                    }
+                }
+            });
         }
         f
     }
@@ -392,7 +423,7 @@ pub fn rollout(
 
 #[cfg(test)]
 mod tests {
-    use super::Basis;
+    use super::{Basis, STACK_BASIS};
 
     /// The centres `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`,
     /// `h_N = h_{N−1}`, evaluated by hand for N = 3, α_z = 2; the paper asks c_i, h_i > 0.
@@ -437,6 +468,27 @@ mod tests {
                 "z = {z}"
             );
             z *= 0.97;
+        }
+    }
+
+    /// The control loop's allocation-free basis hands on exactly [`Basis::weighted`]'s values,
+    /// where the ψ_i underflow too, and for more functions than it keeps on the stack.
+    #[test]
+    fn each_weighted_value_is_the_weighted_vectors_bit_for_bit() {
+        for basis in [Basis::new(30, 1.0), Basis::new(STACK_BASIS + 6, 1.0)] {
+            let mut z = 1.0;
+            while z > 1e-12 {
+                let mut each = Vec::new();
+                basis.for_each_weighted(z, |i, w| each.push((i, w.to_bits())));
+                let whole: Vec<(usize, u64)> = basis
+                    .weighted(z)
+                    .iter()
+                    .enumerate()
+                    .map(|(i, w)| (i, w.to_bits()))
+                    .collect();
+                assert_eq!(each, whole, "z = {z}, N = {}", basis.centers.len());
+                z *= 0.97;
+            }
         }
     }
 }
