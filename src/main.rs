@@ -114,7 +114,7 @@ enum Command {
         without_recordings: bool,
     },
     /// Monte-Carlo sweep: many runs of a scene with varied starts, marker shifts, occlusions,
-    /// noise and gains, each with every controller named in the sweep file.
+    /// noise and gains, each with every controller and servo law named in the sweep file.
     Sweep {
         /// Sweep file (sweeps/*.toml).
         sweep: PathBuf,
