@@ -122,7 +122,20 @@ pub fn load(path: &Path) -> Result<(SweepSpec, Scene), SweepError> {
     if spec.scene.is_relative() {
         spec.scene = folder.join(&spec.scene);
     }
-    let scene = scene::load_with(&spec.scene, &spec.set).map_err(SweepError::Scene)?;
+    // A `set` key the base scene refuses is the sweep file's error, at its `set` line.
+    let scene = scene::load_with(&spec.scene, &spec.set).map_err(|error| match &error {
+        SceneError::Override { message, .. } => {
+            let message = format!(
+                "the base scene {} refuses it: {message}",
+                spec.scene.display()
+            );
+            let refused = |_: &SweepSpec| Err(invalid("set", message.clone()));
+            scene::load_toml(path, refused)
+                .err()
+                .map_or(SweepError::Scene(error), SweepError::File)
+        }
+        _ => SweepError::Scene(error),
+    })?;
     scene::load_toml(path, |s: &SweepSpec| s.validate_ends(&scene)).map_err(SweepError::File)?;
     Ok((spec, scene))
 }
@@ -522,6 +535,17 @@ mod tests {
                     message.contains("`servo law` is not KEY=VALUE"),
                     "{message}"
                 );
+            }
+            other => panic!("{other:?}"),
+        }
+        // A value the base scene refuses is the sweep file's error too, at `set`'s line.
+        std::fs::write(&path, text.replace("servo.law=pbvs", "servo.law=foo")).expect("write");
+        match load(&path) {
+            Err(SweepError::File(SceneError::Invalid {
+                key, line, message, ..
+            })) => {
+                assert_eq!((key.as_str(), line), ("set", 4), "{message}");
+                assert!(message.contains("unknown variant `foo`"), "{message}");
             }
             other => panic!("{other:?}"),
         }
