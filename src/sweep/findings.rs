@@ -104,21 +104,40 @@ pub(super) fn contenders_of(rows: &[Row]) -> Vec<Contender> {
 }
 
 /// Per condition of the paper's theorems and per contender: in how many runs it failed, and
-/// how many of those converged all the same.
+/// how many of those converged all the same. A contender for which every condition is n/a in
+/// every run (a servo law the theorems are not derived for) is named in a line, not a column.
 fn theory_markdown(rows: &[Row]) -> String {
-    let contenders: Vec<Contender> = contenders_of(rows)
+    let checked: Vec<Contender> = contenders_of(rows)
         .into_iter()
         .filter(|c| {
             rows.iter()
                 .any(|r| r.contender == *c && !r.theory.is_empty())
         })
         .collect();
-    if contenders.is_empty() {
+    if checked.is_empty() {
         return String::new();
     }
+    let (contenders, never): (Vec<Contender>, Vec<Contender>) =
+        checked.into_iter().partition(|c| {
+            rows.iter()
+                .filter(|r| r.contender == *c)
+                .flat_map(|r| &r.theory)
+                .any(|cell| cell.verdict != Verdict::NotApplicable)
+        });
     let mut out = String::from(
-        "\nThe paper's conditions: runs in which each failed (of them, how many converged); n/a = its premise was false or it never applied.\n\n| condition |",
+        "\nThe paper's conditions: runs in which each failed (of them, how many converged); n/a = its premise was false or it never applied.\n",
     );
+    if !never.is_empty() {
+        let names: Vec<String> = never.iter().map(ToString::to_string).collect();
+        out.push_str(&format!(
+            "\nEvery condition is n/a in every run of {}.\n",
+            names.join(", ")
+        ));
+    }
+    if contenders.is_empty() {
+        return out;
+    }
+    out.push_str("\n| condition |");
     for c in &contenders {
         out.push_str(&format!(" {c} |"));
     }
@@ -362,6 +381,35 @@ mod tests {
         );
         assert!(
             summary.contains("| `vd_soln` | 0 of 2 (0 converged); n/a 0 |"),
+            "{summary}"
+        );
+    }
+
+    /// A contender whose every condition is n/a in every run (a law the theorems are not
+    /// derived for) is named in a line instead of a column of n/a cells.
+    #[test]
+    fn a_contender_the_theorems_never_apply_to_is_named_not_tabulated() {
+        let mut paper = row(0, OutcomeKind::Converged, 0.001);
+        paper.theory = vec![
+            Cell {
+                verdict: Verdict::Holds,
+                value: Some(1.0)
+            };
+            ConditionKey::COUNT
+        ];
+        let mut pbvs = paper.clone();
+        pbvs.contender.law = Some(ServoLaw::Pbvs);
+        pbvs.theory = vec![
+            Cell {
+                verdict: Verdict::NotApplicable,
+                value: None
+            };
+            ConditionKey::COUNT
+        ];
+        let summary = summary_markdown(&[paper, pbvs]);
+        assert!(
+            summary.contains("Every condition is n/a in every run of switched (pbvs).")
+                && summary.contains("| condition | switched (ibvs) |\n"),
             "{summary}"
         );
     }
