@@ -74,8 +74,11 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
         .collect();
     rec.log_static(
         "world/marker/corners",
+        // Labelled, the labels hidden: from any distance but close they piled up on each
+        // other over the marker (hovering a corner shows its number).
         &rerun::Points3D::new(corners)
             .with_labels(["1", "2", "3", "4"])
+            .with_show_labels(false)
             .with_colors([[20, 20, 20]])
             .with_radii([0.004]),
     )?;

@@ -124,4 +124,12 @@ fn a_saved_recording_reads_back_with_the_documented_entities() {
             "{expected} missing from {paths:#?}"
         );
     }
+    // The marker's corners keep their numbers, hidden: drawn, the four labels piled up on each
+    // other over the marker in the 3D view at any distance but close.
+    let show = common::first_value::<rerun::components::ShowLabels>(
+        &file,
+        "world/marker/corners",
+        rerun::Points3D::descriptor_show_labels().component,
+    );
+    assert_eq!(show.map(|s| s.0.0), Some(false));
 }

@@ -131,6 +131,27 @@ fn rows_where(
     rows
 }
 
+/// The first value of `component` that `entity` (without the leading `/`) holds in a
+/// recording, if it holds one.
+pub fn first_value<C: rerun::Component>(
+    file: &Path,
+    entity: &str,
+    component: rerun::ComponentIdentifier,
+) -> Option<C> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    DecoderApp::decode_lazy(reader).find_map(|message| {
+        let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") else {
+            return None;
+        };
+        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+        if chunk.entity_path().to_string().trim_start_matches('/') != entity {
+            return None;
+        }
+        chunk.component_mono::<C>(component, 0)?.ok()
+    })
+}
+
 /// Every entity path a recording holds, and every `entity:component` pair.
 pub fn entity_paths(
     file: &Path,
