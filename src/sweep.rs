@@ -76,15 +76,16 @@ fn run_one(
     columns: &[String],
 ) -> (Row, Vec<[f32; 3]>) {
     let mut row = Row::new(sample, contender, columns);
-    let scene = contender.scene(scene);
-    let run = match Run::with_weights(scene.clone(), contender.controller, weights.clone()) {
+    let (tolerance, duration) = (scene.limits.converged_pose_error, scene.duration);
+    let mut scene = scene.clone();
+    contender.apply(&mut scene);
+    let run = match Run::with_weights(scene, contender.controller, weights.clone()) {
         Ok(run) => run,
         Err(error) => {
             row.set_up_failed(&error);
             return (row, Vec::new());
         }
     };
-    let tolerance = scene.limits.converged_pose_error;
     let mut path = Vec::new();
     let mut inside_since: Option<f64> = None;
     let mut watch = |r: &StepRecord| {
@@ -98,7 +99,7 @@ fn run_one(
             path.push([p.x as f32, p.y as f32, p.z as f32]);
         }
     };
-    let ended = run.run(scene.duration, &AtomicBool::new(false), &mut [&mut watch]);
+    let ended = run.run(duration, &AtomicBool::new(false), &mut [&mut watch]);
     match ended {
         Ok(ended) => row.fill(&ended.summary, inside_since),
         Err(error) => row.failed(&error),
@@ -245,12 +246,13 @@ fn record_failures(
     failed.sort_by_key(|r| (r.contender.controller != Controller::Switched, r.run));
     for row in failed.into_iter().take(spec.failure_recordings) {
         std::fs::create_dir_all(&folder).map_err(outputs::io(&folder))?;
-        let (scene, _) = spec.sample(base, row.run);
+        let (mut scene, _) = spec.sample(base, row.run);
         let Ok(weights) = weights_for(spec, &scene, shared) else {
             continue;
         };
-        let scene = row.contender.scene(&scene);
-        let Ok(run) = Run::with_weights(scene.clone(), row.contender.controller, weights) else {
+        row.contender.apply(&mut scene);
+        let duration = scene.duration;
+        let Ok(run) = Run::with_weights(scene, row.contender.controller, weights) else {
             continue;
         };
         let file = folder.join(format!("run{}_{}.rrd", row.run, row.contender.slug()));
@@ -263,7 +265,7 @@ fn record_failures(
             Telemetry::open(&name, &sinks).map_err(outputs::recording_error(&file))?;
         // The run's own outcome is already in the row; only the recording matters here.
         let taps: &mut [&mut dyn Tap] = &mut [&mut telemetry];
-        run.run(scene.duration, &AtomicBool::new(false), taps)
+        run.run(duration, &AtomicBool::new(false), taps)
             .map_err(outputs::recording_error(&file))?;
     }
     Ok(())

@@ -43,13 +43,11 @@ impl Contender {
         }
     }
 
-    /// `scene` with the contender's law.
-    pub fn scene(&self, scene: &Scene) -> Scene {
-        let mut scene = scene.clone();
+    /// Set the contender's law in `scene` (as the report's `Variant::apply` sets a variant).
+    pub fn apply(&self, scene: &mut Scene) {
         if let Some(law) = self.law {
             scene.servo.law = law;
         }
-        scene
     }
 }
 

@@ -11,8 +11,8 @@ use std::path::Path;
 
 type Drawn = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
-/// Green for a run that converged, red for one that did not.
-fn outcome_colour(row: &Row) -> RGBColor {
+/// Green for a run that converged, red for one that did not (in the figures and `sweep.rrd`).
+pub(super) fn outcome_colour(row: &Row) -> RGBColor {
     if row.converged() {
         RGBColor(30, 160, 60)
     } else {

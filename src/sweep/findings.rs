@@ -8,6 +8,7 @@ use super::rows::{Ending, Row};
 use crate::closed_loop::SetupFailure;
 use crate::scene::Scene;
 use crate::theory::{ConditionKey, Verdict};
+use plotters::style::RGBColor;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -32,8 +33,9 @@ fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
     sorted.get(index).copied()
 }
 
-/// `summary.md`: per contender (a controller and its servo law), the success rate with its 95 % Wilson interval, the median and
-/// 90th percentile of the time to converge, switch-count quantiles, and the stop reasons. Runs
+/// `summary.md`: per contender (a controller and its servo law), the success rate with its
+/// 95 % Wilson interval, the median and 90th percentile of the time to converge, switch-count
+/// quantiles, and the stop reasons. Runs
 /// that could not be set up ([`Row::is_set_up_failure`]) are counted in their own column with
 /// their reasons, and are not in the rate's n: they say nothing about the controller.
 pub fn summary_markdown(rows: &[Row]) -> String {
@@ -244,11 +246,8 @@ pub(super) fn recording(
     rec.log_static("world/marker", &rerun::LineStrips3D::new([outline]))
         .map_err(fail)?;
     for (row, path) in rows.iter().zip(paths) {
-        let colour = if row.converged() {
-            [30, 160, 60]
-        } else {
-            [220, 40, 40]
-        };
+        let RGBColor(r, g, b) = super::figures::outcome_colour(row);
+        let colour = [r, g, b];
         let entity = format!("world/runs/{}/run{}", row.contender.slug(), row.run);
         rec.log_static(
             entity,

@@ -161,6 +161,16 @@ impl Key {
 /// The key's column names, in order.
 const KEY_COLUMNS: [&str; 3] = ["run", "controller", "law"];
 
+/// The index of a `runs.csv`'s first varied column: after the key, whose `law` a file written
+/// before the laws lacks.
+fn first_varied(has_law: bool) -> usize {
+    if has_law {
+        KEY_COLUMNS.len()
+    } else {
+        KEY_COLUMNS.len() - 1
+    }
+}
+
 /// The columns after the varied ones.
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Outcomes {
@@ -322,7 +332,7 @@ impl Layout {
             return Err("not a sweep's runs.csv header".into());
         };
         let has_law = names.get(2) == Some(&"law");
-        let start = if has_law { 3 } else { 2 };
+        let start = first_varied(has_law);
         if !OUTCOME_COLUMNS
             .iter()
             .all(|c| names.get(end..).is_some_and(|rest| rest.contains(c)))
@@ -358,7 +368,7 @@ impl Layout {
         let outcomes: Outcomes = record
             .deserialize(Some(&self.header))
             .map_err(|e| e.to_string())?;
-        let start = if self.has_law { 3 } else { 2 };
+        let start = first_varied(self.has_law);
         let values = (start..start + self.columns.len())
             .map(|k| {
                 let text = &record[k];

@@ -221,8 +221,10 @@ fn fuzz_sweeps(cases: usize) {
                 accepted += 1;
                 let (scene, _) = spec.sample(&base, 0);
                 for contender in spec.contenders(&base) {
+                    let mut scene = scene.clone();
+                    contender.apply(&mut scene);
                     assert!(
-                        contender.scene(&scene).validate().is_ok(),
+                        scene.validate().is_ok(),
                         "a sampled scene is invalid with {contender}\n{text}"
                     );
                 }
