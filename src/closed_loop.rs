@@ -20,6 +20,7 @@ mod plant;
 mod record;
 mod sense;
 mod setup;
+mod snapshot;
 mod target;
 mod tuning;
 mod watchdog;
@@ -28,6 +29,7 @@ pub use record::{CameraFrame, FixtureState, RejectedCorners, StepRecord, Timings
 pub use setup::{
     SetupError, SetupFailure, demonstration_for, world_from_dmp_goal, world_from_goal,
 };
+pub use snapshot::Snapshot;
 pub use tuning::{Change, ChangeError, Gain, HAND_SHEET, with_hand_sheet};
 pub use watchdog::{Quantity, Tripped};
 
@@ -58,6 +60,11 @@ impl Simulation {
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
         self.plant.world().time
+    }
+
+    /// Control steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
     }
 
     /// Control period, seconds.

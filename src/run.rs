@@ -5,8 +5,10 @@
 //! reaches into the simulation.
 
 mod gains;
+mod history;
 
 pub use gains::{GainCondition, gain_conditions, gain_report};
+pub use history::{History, RewindError, Rewound, RunSnapshot};
 
 use crate::closed_loop::{
     Change, ChangeError, SetupError, Simulation, StepError, StepRecord, Timings,

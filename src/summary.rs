@@ -347,7 +347,7 @@ struct Sample {
 }
 
 /// Accumulates step records into a [`Summary`].
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct SummaryBuilder {
     steps: u64,
     last_t: f64,

@@ -12,6 +12,7 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector6};
 use std::time::Duration;
 
 /// What carries the camera (`robot.kind`).
+#[derive(Clone)]
 enum Carrier {
     /// The arm of the world's multibody.
     Arm,
@@ -32,6 +33,7 @@ pub(super) struct Actuation {
 }
 
 /// The world and what carries the camera in it.
+#[derive(Clone)]
 pub(super) struct Plant {
     world: World,
     carrier: Carrier,

@@ -45,6 +45,19 @@ pub(super) struct Sensed {
     pub(super) truth: Measurement,
 }
 
+/// What the camera stage carries from one step to the next, for a snapshot (issue 30): the
+/// OpenCV objects carry nothing between frames but the renderer's noise stream, so they stay
+/// in the stage.
+#[derive(Clone)]
+pub(super) struct SensingState {
+    measurement: Measurement,
+    frames_taken: u64,
+    frames_missing: usize,
+    faults: Faults,
+    track: Option<Track>,
+    noise: Option<dmp_ibvs_control::rng::Rng>,
+}
+
 /// The camera and the feature pipeline behind it.
 pub(super) struct Sensing {
     pub(super) pinhole: Pinhole,
@@ -94,6 +107,35 @@ impl Sensing {
     /// The detector's track of the marker (detected features with `vision.search = "track"`).
     pub(super) fn track(&self) -> Option<&Track> {
         self.vision.as_ref()?.track.as_ref()
+    }
+
+    /// Its state between steps.
+    pub(super) fn state(&self) -> SensingState {
+        SensingState {
+            measurement: self.measurement.clone(),
+            frames_taken: self.frames_taken,
+            frames_missing: self.frames_missing,
+            faults: self.faults.clone(),
+            track: self.vision.as_ref().and_then(|v| v.track.clone()),
+            noise: self
+                .vision
+                .as_ref()
+                .map(|v| v.renderer.noise_stream().clone()),
+        }
+    }
+
+    /// Put back the state a snapshot took of this stage.
+    pub(super) fn restore(&mut self, state: &SensingState) {
+        self.measurement = state.measurement.clone();
+        self.frames_taken = state.frames_taken;
+        self.frames_missing = state.frames_missing;
+        self.faults = state.faults.clone();
+        if let Some(vision) = &mut self.vision {
+            vision.track = state.track.clone();
+            if let Some(noise) = &state.noise {
+                vision.renderer.restore_noise_stream(noise.clone());
+            }
+        }
     }
 
     /// The features held from the latest camera frame.

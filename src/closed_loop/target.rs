@@ -16,6 +16,7 @@ pub(super) struct Frames {
 }
 
 /// The marker and the goal frames.
+#[derive(Clone)]
 pub(super) struct Target {
     pub(super) marker: Marker,
     /// The goal camera frame c* in the marker frame (the scene's `goal`).

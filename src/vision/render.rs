@@ -119,6 +119,17 @@ impl Renderer {
             .pixel_from_normalized(&Pinhole::normalized(point_in_camera))
     }
 
+    /// The noise's random stream as it stands: all the renderer carries from frame to frame
+    /// (a snapshot's share of it).
+    pub fn noise_stream(&self) -> &Rng {
+        &self.rng
+    }
+
+    /// Put the noise's random stream back where a snapshot took it.
+    pub fn restore_noise_stream(&mut self, rng: Rng) {
+        self.rng = rng;
+    }
+
     /// Whether [`Renderer::render_into`] renders a region as the whole frame has it there:
     /// only without degradations (noise is drawn pixel by pixel over the whole frame, blur and
     /// distortion move pixels across the region's edge).

@@ -79,6 +79,38 @@ pub struct World {
     physics_hz: f64,
 }
 
+/// The physics' state copied whole (a snapshot of the world, issue 30): the bodies, colliders,
+/// joints, islands and both collision phases with their contact caches; the pipelines and the
+/// CCD solver, rapier's workspaces that hold no state between steps, start fresh (a fresh
+/// pipeline also drops the joint set's selection memo, which points into the old one's buffer).
+impl Clone for World {
+    fn clone(&self) -> Self {
+        let p = &self.physics;
+        Self {
+            physics: PhysicsWorld {
+                gravity: p.gravity,
+                integration_parameters: p.integration_parameters,
+                islands: p.islands.clone(),
+                broad_phase: p.broad_phase.clone(),
+                narrow_phase: p.narrow_phase.clone(),
+                bodies: p.bodies.clone(),
+                colliders: p.colliders.clone(),
+                impulse_joints: p.impulse_joints.clone(),
+                multibody_joints: p.multibody_joints.clone(),
+                soft_bodies: p.soft_bodies.clone(),
+                ..PhysicsWorld::default()
+            },
+            arm: self.arm.clone(),
+            arm_present: self.arm_present,
+            fixtures: self.fixtures.clone(),
+            time: self.time,
+            physics_steps: self.physics_steps,
+            world_from_base: self.world_from_base,
+            physics_hz: self.physics_hz,
+        }
+    }
+}
+
 /// Where the arm stands in a configuration: read from the multibody.
 #[derive(Debug, Clone)]
 pub struct ArmState {

@@ -5,6 +5,7 @@
 mod common;
 mod corrected;
 
+mod branch;
 mod cli;
 mod command_noise;
 mod dmp_reproduction;
