@@ -88,6 +88,11 @@ enum Command {
         /// `--set ibvs.k_v=12` (repeatable; a bare word is a string).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<scene::KeyOverride>,
+        /// Run to T seconds, on to the end, then again from T with the `--set` gains changed
+        /// there: the recording holds both futures (branch 1 under `branches/1/`), and a
+        /// summary of each is printed. With it, every `--set` is the branch's change.
+        #[arg(long, value_name = "T")]
+        branch_at: Option<f64>,
     },
     /// Fit DMP weights (eq:Optimization) to a demonstration CSV and write them as JSON.
     Train {
@@ -203,10 +208,11 @@ fn main() -> Result<()> {
             controller,
             theory,
             set,
-        } => run(
-            scene,
-            &set,
-            Sinks {
+            branch_at,
+        } => run(RunJob {
+            path: scene,
+            set,
+            sinks: Sinks {
                 save,
                 spawn,
                 connect,
@@ -215,8 +221,9 @@ fn main() -> Result<()> {
             duration,
             summary_json,
             controller,
-            theory.map(|t| t == OnOff::On),
-        ),
+            theory: theory.map(|t| t == OnOff::On),
+            branch_at,
+        }),
         Command::Train {
             demonstration,
             output,
@@ -342,20 +349,38 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-fn run(
+/// What `dmp-ibvs run` was asked.
+struct RunJob {
     path: PathBuf,
-    set: &[scene::KeyOverride],
+    set: Vec<scene::KeyOverride>,
     sinks: Sinks,
     duration: Option<f64>,
     summary_json: Option<PathBuf>,
     controller: Controller,
     theory: Option<bool>,
-) -> Result<()> {
+    branch_at: Option<f64>,
+}
+
+fn run(job: RunJob) -> Result<()> {
+    let RunJob {
+        path,
+        set,
+        sinks,
+        duration,
+        summary_json,
+        controller,
+        theory,
+        branch_at,
+    } = job;
     let stop = Arc::new(AtomicBool::new(false));
     let handler_flag = stop.clone();
     ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let mut scene = scene::load_with(&path, set)?;
+    let (scene_keys, changes) = match branch_at {
+        Some(_) => (Vec::new(), dmp_ibvs::run::branch::changes(&set)?),
+        None => (set, Vec::new()),
+    };
+    let mut scene = scene::load_with(&path, &scene_keys)?;
     if let Some(enabled) = theory {
         scene.theory.enabled = enabled;
     }
@@ -365,6 +390,18 @@ fn run(
         bail!("--duration must be a positive number of seconds, got {d}");
     }
     let duration = duration.unwrap_or(scene.duration);
+    if let Some(at) = branch_at {
+        return branched(
+            &path,
+            scene,
+            controller,
+            (at, changes),
+            duration,
+            &sinks,
+            summary_json,
+            &stop,
+        );
+    }
     let name = scene.name.clone();
     let run =
         Run::new(scene, controller).with_context(|| format!("setting up {}", path.display()))?;
@@ -429,6 +466,57 @@ fn run(
     }
     if !matches!(summary.outcome, Outcome::Converged { .. }) {
         bail!("did not converge: {}", summary.outcome);
+    }
+    Ok(())
+}
+
+/// `run --branch-at`: both futures into one recording, a summary of each.
+#[allow(clippy::too_many_arguments)]
+fn branched(
+    path: &std::path::Path,
+    scene: scene::Scene,
+    controller: Controller,
+    (at, changes): (f64, Vec<dmp_ibvs::closed_loop::Change>),
+    duration: f64,
+    sinks: &Sinks,
+    summary_json: Option<PathBuf>,
+    stop: &AtomicBool,
+) -> Result<()> {
+    let mut telemetry = Telemetry::open(&scene.name, sinks)?;
+    if let Some(url) = telemetry.web_url() {
+        println!("serving the web viewer: open {url}");
+    }
+    println!(
+        "running {} for {duration} s, branching at {at} s",
+        path.display()
+    );
+    let mut telemetry_tap: [&mut dyn Tap; 1] = [&mut telemetry];
+    let taps: &mut [&mut dyn Tap] = if sinks.any() {
+        &mut telemetry_tap
+    } else {
+        &mut []
+    };
+    let both = dmp_ibvs::run::branch::run(scene, controller, at, changes, duration, stop, taps)?;
+    drop(telemetry);
+    println!("original:");
+    print!("{}", both.original.summary);
+    println!("{}:", both.branch);
+    print!("{}", both.branched.summary);
+    if let Some(file) = summary_json {
+        let json = serde_json::json!({
+            "original": both.original.summary,
+            "branch": {
+                "index": both.branch.index,
+                "t": both.branch.t,
+                "changes": both.branch.changes.iter().map(ToString::to_string).collect::<Vec<_>>(),
+                "summary": both.branched.summary,
+            },
+        });
+        let text = serde_json::to_string_pretty(&json)?;
+        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+    }
+    if stop.load(Ordering::Relaxed) {
+        bail!("interrupted; the recording holds everything up to then");
     }
     Ok(())
 }

@@ -4,9 +4,11 @@
 //! figure trace, a sweep's camera path). Taps receive what a step produced; none of them
 //! reaches into the simulation.
 
+pub mod branch;
 mod gains;
 mod history;
 
+pub use branch::{Branch, BranchError, Branched};
 pub use gains::{GainCondition, gain_conditions, gain_report};
 pub use history::{History, RewindError, Rewound, RunSnapshot};
 
@@ -103,6 +105,12 @@ pub trait Tap {
         _world_from_marker: &Isometry3<f64>,
         _world_from_goal: &Isometry3<f64>,
     ) -> Result<(), TelemetryError> {
+        Ok(())
+    }
+
+    /// A branch begins (see [`branch`]): the steps from now on are its future, not the one
+    /// handed so far, and they start again at an earlier instant.
+    fn branch(&mut self, _branch: &Branch) -> Result<(), TelemetryError> {
         Ok(())
     }
 

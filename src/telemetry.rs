@@ -4,6 +4,7 @@
 //! their documentation and must stay in step with this file.
 
 mod blueprint;
+mod camera_path;
 mod coalesce;
 mod columns;
 mod robot;
@@ -17,12 +18,13 @@ pub use sinks::{
 
 use crate::closed_loop::{Simulation, StepRecord};
 use crate::features::CornerStatus;
-use crate::run::{Event, Message, Step, Tap, Topic};
+use crate::run::{Branch, Event, Message, Step, Tap, Topic};
 use crate::summary::Summary;
 use crate::world::Fixture;
 use dmp_ibvs_control::supervisor::Mode;
 use nalgebra::{Isometry3, Point2};
 use rerun::RecordingStream;
+use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 /// Timeline of simulated time.
@@ -67,6 +69,31 @@ pub struct Telemetry {
     scene: SceneLayout,
     present: Vec<bool>,
     columns: columns::Columns,
+    /// The branch whose future the steps are now (none: the original's).
+    branch: Option<u32>,
+    /// The mode lane's state is due at the next step (a branch's first).
+    mode_due: bool,
+    /// The camera's path of the future running.
+    path: camera_path::CameraPath,
+}
+
+/// Where branch `n` logs what the original logs at `path`.
+pub fn branch_path(path: &str, n: u32) -> String {
+    format!("{path}/branches/{n}")
+}
+
+/// The colour of the original's camera path, and of each branch's in turn (a branch's
+/// series are drawn in it too).
+const PATH_COLOURS: [[u8; 3]; 4] = [
+    [90, 200, 255],
+    [255, 120, 200],
+    [255, 200, 80],
+    [150, 255, 120],
+];
+
+/// The colour of future `n` (0: the original).
+fn future_colour(n: u32) -> [u8; 3] {
+    PATH_COLOURS[n as usize % PATH_COLOURS.len()]
 }
 
 /// What telemetry keeps of the static scene to log the steps: the names behind the indices of
@@ -77,6 +104,8 @@ struct SceneLayout {
     link_paths: Vec<String>,
     /// The world's fixtures, in its order.
     fixtures: Vec<Fixture>,
+    /// The arm's joints (a branch's series are named after them).
+    joints: Vec<crate::world::arm::Joint>,
     /// Whether the marker moves (its pose is then logged every step).
     marker_moves: bool,
 }
@@ -93,6 +122,7 @@ impl SceneLayout {
                 .map(|link| format!("world/robot/{}", link.name))
                 .collect(),
             fixtures: sim.world().fixtures.clone(),
+            joints: sim.world().arm.joints.clone(),
             marker_moves: sim.marker().moves(),
         }
     }
@@ -266,6 +296,19 @@ impl Telemetry {
             scene: SceneLayout::default(),
             present: Vec::new(),
             columns: columns::Columns::default(),
+            branch: None,
+            mode_due: false,
+            path: camera_path::CameraPath::new("original", future_colour(0)),
+        }
+    }
+
+    /// Where a signal or an event of the future running goes: `path` for the original's,
+    /// `path/branches/<n>` for a branch's, so that the views of `path/**` overlay them (the
+    /// world and the camera image are the present: a branch's take the original's place).
+    fn named<'a>(&self, path: &'a str) -> Cow<'a, str> {
+        match self.branch {
+            Some(n) => Cow::Owned(branch_path(path, n)),
+            None => Cow::Borrowed(path),
         }
     }
 
@@ -375,7 +418,8 @@ impl Telemetry {
                 if fixture.is_occluder() {
                     let state = if present { "covering" } else { "away" };
                     rec.log(
-                        format!("events/occluders/{}", fixture.name),
+                        self.named(&format!("events/occluders/{}", fixture.name))
+                            .as_ref(),
                         &rerun::StateChange::single(state),
                     )?;
                 }
@@ -388,6 +432,8 @@ impl Telemetry {
         self.log_frame_verdict(r)?;
         let rec = &self.rec;
         if r.frame.is_some() {
+            let (translation, _) = translation_rotation(&r.arm.world_from_camera);
+            self.path.push(rec, translation)?;
             let m = &r.measurement;
             let (found, missing): (Vec<_>, Vec<_>) = (0..m.pixels.len())
                 .filter(|&j| m.status[j] != CornerStatus::Behind)
@@ -428,7 +474,7 @@ impl Telemetry {
                         .with_colors([[255, 60, 60]]),
                 )?;
                 rec.log(
-                    "events/vision",
+                    self.named("events/vision").as_ref(),
                     &rerun::TextLog::new(format!("t = {:.3} s: detection rejected: {reason}", r.t))
                         .with_level("WARN"),
                 )?;
@@ -437,7 +483,7 @@ impl Telemetry {
         }
         if let Some(fault) = &r.fault {
             rec.log(
-                "events/faults",
+                self.named("events/faults").as_ref(),
                 &rerun::TextLog::new(format!("t = {:.3} s: injected {fault:?}", r.t))
                     .with_level("DEBUG"),
             )?;
@@ -518,7 +564,7 @@ impl Telemetry {
     }
 
     /// Log a step's events on the event log, and the mode lane at a switch and at the start.
-    fn log_events(&self, r: &StepRecord, events: &[Event]) -> Result<(), TelemetryError> {
+    fn log_events(&mut self, r: &StepRecord, events: &[Event]) -> Result<(), TelemetryError> {
         for event in events {
             let (text, level) = match event {
                 Event::Start => ("start".to_owned(), "DEBUG"),
@@ -532,24 +578,26 @@ impl Telemetry {
                 Event::Stop(stop) => (stop.to_string(), "WARN"),
             };
             self.rec.log(
-                "events/switch",
+                self.named("events/switch").as_ref(),
                 &rerun::TextLog::new(format!("t = {:.3} s: {text}", r.t)).with_level(level),
             )?;
         }
         let switched = events.iter().any(|e| matches!(e, Event::Switch(_)));
         if switched && let Some(v_sigma) = r.control.v_d.or(r.control.v_v) {
             self.rec.log(
-                "signals/log10_V_switch",
+                self.named("signals/log10_V_switch").as_ref(),
                 &rerun::Scalars::single(log10(v_sigma)),
             )?;
         }
-        if switched || r.step == 0 {
+        if switched || r.step == 0 || std::mem::take(&mut self.mode_due) {
             let state = match r.control.mode {
                 Mode::Dmp => "DMP",
                 Mode::Ibvs => "IBVS",
             };
-            self.rec
-                .log("events/mode", &rerun::StateChange::single(state))?;
+            self.rec.log(
+                self.named("events/mode").as_ref(),
+                &rerun::StateChange::single(state),
+            )?;
         }
         Ok(())
     }
@@ -576,20 +624,24 @@ impl Telemetry {
     ) -> Result<(), TelemetryError> {
         self.rec.set_duration_secs(SIM_TIME, t);
         self.rec.log(
-            "events/ui",
+            self.named("events/ui").as_ref(),
             &rerun::TextLog::new(format!("t = {t:.3} s: {text}")).with_level("INFO"),
         )?;
         if let Some((key, value)) = value {
-            self.rec
-                .log(format!("signals/ui/{key}"), &rerun::Scalars::single(value))?;
+            self.rec.log(
+                self.named(&format!("signals/ui/{key}")).as_ref(),
+                &rerun::Scalars::single(value),
+            )?;
         }
         Ok(())
     }
 
     /// Log a free-form message (start-up checks, the final summary).
     pub fn log_text(&self, path: &str, text: &str, level: &str) -> Result<(), TelemetryError> {
-        self.rec
-            .log(path, &rerun::TextLog::new(text).with_level(level))?;
+        self.rec.log(
+            self.named(path).as_ref(),
+            &rerun::TextLog::new(text).with_level(level),
+        )?;
         Ok(())
     }
 
@@ -645,7 +697,31 @@ impl Tap for Telemetry {
         self.log_marker_moved(world_from_marker, world_from_goal)
     }
 
+    fn branch(&mut self, branch: &Branch) -> Result<(), TelemetryError> {
+        self.columns.flush(&self.rec)?;
+        self.path.send(&self.rec)?;
+        let n = branch.index;
+        self.branch = Some(n);
+        self.columns.set_suffix(format!("/branches/{n}"));
+        self.path = camera_path::CameraPath::new(&format!("branch_{n}"), future_colour(n));
+        self.mode_due = true;
+        static_scene::log_series(
+            &static_scene::Future {
+                rec: &self.rec,
+                branch: Some(n),
+            },
+            &self.scene.joints,
+        )?;
+        self.rec.set_duration_secs(SIM_TIME, branch.t);
+        self.rec.log(
+            "events/branches",
+            &rerun::TextLog::new(format!("t = {:.3} s: {branch}", branch.t)).with_level("INFO"),
+        )?;
+        self.send_now()
+    }
+
     fn finish(&mut self, summary: &Summary) -> Result<(), TelemetryError> {
+        self.path.send(&self.rec)?;
         for b in &summary.corrected_tail_envelope {
             let step = b.step as i64;
             self.columns

@@ -140,6 +140,21 @@ pub enum Change {
     },
 }
 
+impl std::fmt::Display for Change {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Change::Gain(gain, value) => write!(f, "{} = {value}", gain.symbol()),
+            Change::Cover(true) => f.write_str("sheet held over the marker"),
+            Change::Cover(false) => f.write_str("sheet taken away"),
+            Change::NudgeMarker { dx, dy, yaw } => write!(
+                f,
+                "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°)",
+                yaw.to_degrees()
+            ),
+        }
+    }
+}
+
 /// A change that could not be applied; nothing changed.
 #[derive(Debug, thiserror::Error)]
 pub enum ChangeError {

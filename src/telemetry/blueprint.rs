@@ -13,14 +13,24 @@ use rerun::blueprint::{
 };
 use rerun::external::arrow::array::{Array as _, StringArray};
 use rerun::external::re_log_types::BlueprintActivationCommand;
-use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
+use rerun::external::re_sdk_types::blueprint::archetypes::{PlotLegend, TimeAxis, ViewBlueprint};
 use rerun::log::{Chunk, LogMsg, RowId};
 use rerun::{RecordingStreamBuilder, StoreKind};
 
+/// A time series view of `contents`, each with its branches (`<path>/branches/<n>`, issue 30):
+/// a branch's future is drawn over the original's without another blueprint.
 fn series(name: &str, contents: &[&str]) -> ContainerLike {
     TimeSeriesView::new(name)
-        .with_contents(contents.iter().map(|c| c.to_string()))
+        .with_contents(contents.iter().map(|c| with_branches(c)))
         .into()
+}
+
+/// `path` and everything under it (its branches), unless it already says so.
+fn with_branches(path: &str) -> String {
+    match path.ends_with("/**") {
+        true => path.to_owned(),
+        false => format!("{path}/**"),
+    }
 }
 
 /// The blueprint as messages for `RecordingStream::send_blueprint`, made the recording's
@@ -50,30 +60,56 @@ pub fn default_blueprint_messages()
         }
     }
     let command = command.ok_or(TelemetryError::NoBlueprintActivation)?;
-    if let Some(lane) = messages.iter().find_map(state_timeline_path) {
-        let time_axis = TimeAxis::new().with_link(LinkAxis::LinkToGlobal);
-        let timepoint = [(rerun::Timeline::new_sequence("blueprint"), 0)];
-        let chunk = Chunk::builder(format!("{lane}/TimeAxis"))
-            .with_archetype(RowId::new(), timepoint, &time_axis)
-            .build()
-            .and_then(|chunk| chunk.to_arrow_msg())
-            .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
-        messages.push(LogMsg::ArrowMsg(command.blueprint_id.clone(), chunk));
+    let views: Vec<(String, String, String)> = messages.iter().filter_map(view_of).collect();
+    let mut properties = Vec::new();
+    for (path, class, name) in views {
+        if class == "StateTimeline" {
+            let time_axis = TimeAxis::new().with_link(LinkAxis::LinkToGlobal);
+            properties.push(property(&command, &format!("{path}/TimeAxis"), &time_axis)?);
+        }
+        if class == "TimeSeries" && FIGURES.iter().any(|f| name.starts_with(f)) {
+            let legend = PlotLegend::new().with_visible(false);
+            properties.push(property(&command, &format!("{path}/PlotLegend"), &legend)?);
+        }
     }
+    messages.extend(properties);
     Ok((messages, command))
 }
 
-/// The blueprint path of the state timeline view, if `message` logs it.
-fn state_timeline_path(message: &LogMsg) -> Option<String> {
+/// The figure panels, whose legends are hidden: at 1600×1000 each is about 190 px tall, and
+/// a legend of three rows (eight in (d)) covered the curves in any corner (issue 30, item 6).
+/// A curve's name shows on hovering it; the view's selection panel turns the legend back on.
+const FIGURES: [&str; 4] = ["(a)", "(b)", "(c)", "(d)"];
+
+/// A view property of the blueprint as a message: `archetype` at `path`.
+fn property(
+    command: &BlueprintActivationCommand,
+    path: &str,
+    archetype: &impl rerun::AsComponents,
+) -> Result<LogMsg, TelemetryError> {
+    let timepoint = [(rerun::Timeline::new_sequence("blueprint"), 0)];
+    let chunk = Chunk::builder(path)
+        .with_archetype(RowId::new(), timepoint, archetype)
+        .build()
+        .and_then(|chunk| chunk.to_arrow_msg())
+        .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
+    Ok(LogMsg::ArrowMsg(command.blueprint_id.clone(), chunk))
+}
+
+/// The blueprint path, class and display name of the view `message` logs, if it logs one.
+fn view_of(message: &LogMsg) -> Option<(String, String, String)> {
     let LogMsg::ArrowMsg(_, arrow) = message else {
         return None;
     };
     let chunk = Chunk::from_arrow_msg(arrow).ok()?;
-    let class =
-        chunk.raw_component_array(ViewBlueprint::descriptor_class_identifier().component)?;
-    let names = class.as_any().downcast_ref::<StringArray>()?;
-    let is_lane = (0..names.len()).any(|i| names.value(i) == "StateTimeline");
-    is_lane.then(|| chunk.entity_path().to_string())
+    let text = |component| {
+        let array = chunk.raw_component_array(component)?;
+        let strings = array.as_any().downcast_ref::<StringArray>()?;
+        (!strings.is_empty()).then(|| strings.value(0).to_owned())
+    };
+    let class = text(ViewBlueprint::descriptor_class_identifier().component)?;
+    let name = text(ViewBlueprint::descriptor_display_name().component).unwrap_or_default();
+    Some((chunk.entity_path().to_string(), class, name))
 }
 
 /// The blueprint sent with every recording.
@@ -103,8 +139,10 @@ pub fn default_blueprint() -> Blueprint {
             ],
         ),
     ]);
-    let lane = StateTimelineView::new("mode σ and occluders")
-        .with_contents(["events/mode".to_owned(), "events/occluders/**".to_owned()]);
+    let lane = StateTimelineView::new("mode σ and occluders").with_contents([
+        with_branches("events/mode"),
+        "events/occluders/**".to_owned(),
+    ]);
     let more = Tabs::new([
         TextLogView::new("switching events")
             .with_origin("events")
@@ -184,17 +222,58 @@ pub fn default_blueprint() -> Blueprint {
 mod tests {
     use super::*;
 
+    /// The entity paths of the blueprint's messages.
+    fn paths(messages: &[LogMsg]) -> Vec<String> {
+        messages
+            .iter()
+            .filter_map(|message| match message {
+                LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow)
+                    .ok()
+                    .map(|c| c.entity_path().to_string()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The paths of the views of `class` whose name starts with one of `names` (all if empty).
+    fn views(messages: &[LogMsg], class: &str, names: &[&str]) -> Vec<String> {
+        messages
+            .iter()
+            .filter_map(view_of)
+            .filter(|(_, c, n)| {
+                c == class && (names.is_empty() || names.iter().any(|f| n.starts_with(f)))
+            })
+            .map(|(path, _, _)| path)
+            .collect()
+    }
+
     #[test]
     fn the_blueprint_links_the_mode_lane_to_the_global_time_axis() {
         let (messages, activation) = default_blueprint_messages().expect("blueprint");
         assert!(activation.make_active && activation.make_default);
-        let lanes: Vec<String> = messages.iter().filter_map(state_timeline_path).collect();
+        let lanes = views(&messages, "StateTimeline", &[]);
         assert_eq!(lanes.len(), 1, "one state timeline view");
-        let linked = messages.iter().any(|message| match message {
-            LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow)
-                .is_ok_and(|c| c.entity_path().to_string() == format!("{}/TimeAxis", lanes[0])),
-            _ => false,
-        });
-        assert!(linked, "the lane {} has its TimeAxis property", lanes[0]);
+        let paths = paths(&messages);
+        assert!(
+            paths.contains(&format!("{}/TimeAxis", lanes[0])),
+            "the lane {} has its TimeAxis property",
+            lanes[0]
+        );
+    }
+
+    #[test]
+    fn the_four_figure_panels_and_only_they_hide_their_legends() {
+        let (messages, _) = default_blueprint_messages().expect("blueprint");
+        let figures = views(&messages, "TimeSeries", &FIGURES);
+        assert_eq!(figures.len(), 4, "(a)-(d)");
+        let legends: Vec<String> = paths(&messages)
+            .into_iter()
+            .filter_map(|p| p.strip_suffix("/PlotLegend").map(str::to_owned))
+            .collect();
+        let mut expected = figures;
+        expected.sort();
+        let mut legends = legends;
+        legends.sort();
+        assert_eq!(legends, expected);
     }
 }

@@ -50,6 +50,8 @@ pub struct Columns {
     scalars: BTreeMap<String, ScalarSeries>,
     transforms: BTreeMap<String, TransformSeries>,
     rows: usize,
+    /// After every scalar entity path when it is sent (a branch's `/branches/<n>`).
+    suffix: String,
 }
 
 impl Columns {
@@ -89,6 +91,11 @@ impl Columns {
         series.index.push(t, step);
     }
 
+    /// Send the scalars under `<path><suffix>` from now on (flush first what went before).
+    pub fn set_suffix(&mut self, suffix: String) {
+        self.suffix = suffix;
+    }
+
     /// Count a finished step; true when [`FLUSH_ROWS`] steps are buffered.
     pub fn end_row(&mut self) -> bool {
         self.rows += 1;
@@ -107,6 +114,7 @@ impl Columns {
             let columns = rerun::Scalars::new(values)
                 .columns(std::iter::repeat_n(series.width, rows))
                 .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
+            let path = format!("{path}{}", self.suffix);
             rec.send_columns(path.as_str(), series.index.take(), columns)?;
         }
         for (path, series) in &mut self.transforms {

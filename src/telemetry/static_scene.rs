@@ -17,12 +17,51 @@ pub(super) fn center(iso: &Isometry3<f64>) -> [f32; 3] {
     [t.x as f32, t.y as f32, t.z as f32]
 }
 
-fn named_series(rec: &RecordingStream, path: &str, names: &[&str]) -> Result<(), TelemetryError> {
-    rec.log_static(
-        path,
-        &rerun::SeriesLines::new().with_names(names.iter().copied()),
-    )?;
-    Ok(())
+/// Where one future's series go and how their legends name them (issue 30): the original's
+/// where they are, branch n's at `<path>/branches/<n>` with " · branch <n>" after each name.
+pub(super) struct Future<'a> {
+    pub(super) rec: &'a RecordingStream,
+    /// The branch (none: the original).
+    pub(super) branch: Option<u32>,
+}
+
+impl Future<'_> {
+    fn path(&self, path: &str) -> String {
+        match self.branch {
+            Some(n) => super::branch_path(path, n),
+            None => path.to_owned(),
+        }
+    }
+
+    fn name(&self, name: &str) -> String {
+        match self.branch {
+            Some(n) => format!("{name} · branch {n}"),
+            None => name.to_owned(),
+        }
+    }
+
+    fn lines(
+        &self,
+        path: &str,
+        names: &[&str],
+        colors: Option<&[[u8; 3]]>,
+    ) -> Result<(), TelemetryError> {
+        let mut lines = rerun::SeriesLines::new().with_names(names.iter().map(|n| self.name(n)));
+        // A branch is one colour throughout, its camera path's: the other future at a glance.
+        let colors = match self.branch {
+            Some(n) => Some(vec![super::future_colour(n); names.len()]),
+            None => colors.map(<[[u8; 3]]>::to_vec),
+        };
+        if let Some(colors) = colors {
+            lines = lines.with_colors(colors);
+        }
+        self.rec.log_static(self.path(path), &lines)?;
+        Ok(())
+    }
+}
+
+fn named_series(future: &Future<'_>, path: &str, names: &[&str]) -> Result<(), TelemetryError> {
+    future.lines(path, names, None)
 }
 
 /// The joints' URDF names without the prefix they all share up to an underscore (Baxter's
@@ -131,7 +170,16 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
             log_fixture(rec, fixture, pose.as_ref(), true)?;
         }
     }
-    let names = series_names(&world.arm.joints);
+    log_series(&Future { rec, branch: None }, &world.arm.joints)
+}
+
+/// The names and colours of one future's series, for `joints`.
+pub(super) fn log_series(
+    future: &Future<'_>,
+    joints: &[crate::world::arm::Joint],
+) -> Result<(), TelemetryError> {
+    let rec = future;
+    let names = series_names(joints);
     let joints: Vec<&str> = names.iter().map(String::as_str).collect();
     named_series(rec, "signals/q", &joints)?;
     named_series(rec, "signals/qdot", &joints)?;
@@ -153,11 +201,11 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
     named_series(rec, "signals/phase", &["z_p", "z_o"])?;
     named_series(rec, "signals/log10_V_d", &["log10 V_d"])?;
     named_series(rec, "signals/log10_V_v", &["log10 V_v"])?;
-    log_theory_series(rec)?;
-    rec.log_static(
-        "signals/log10_V_switch",
+    log_theory_series(future)?;
+    future.rec.log_static(
+        future.path("signals/log10_V_switch"),
         &rerun::SeriesPoints::new()
-            .with_names(["switch"])
+            .with_names([future.name("switch")])
             .with_markers([rerun::components::MarkerShape::Diamond])
             .with_marker_sizes([8.0])
             .with_colors([[255, 255, 255]]),
@@ -166,7 +214,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
 }
 
 /// Names and colours of the theory's series: each bound in a paler shade of its value.
-fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
+fn log_theory_series(future: &Future<'_>) -> Result<(), TelemetryError> {
     let bound: [u8; 3] = [170, 170, 170];
     let corrected: [u8; 3] = [90, 210, 200];
     let lines: [(&str, &str, [u8; 3]); 22] = [
@@ -250,20 +298,13 @@ fn log_theory_series(rec: &RecordingStream) -> Result<(), TelemetryError> {
         ),
     ];
     for (path, name, color) in lines {
-        rec.log_static(
-            path,
-            &rerun::SeriesLines::new()
-                .with_names([name])
-                .with_colors([color]),
-        )?;
+        future.lines(path, &[name], Some(&[color]))?;
     }
-    rec.log_static(
+    future.lines(
         "signals/theory/forcing",
-        &rerun::SeriesLines::new()
-            .with_names(["‖ΘᵀΨ‖", "Θ̄Ψ̄e^(−α̲(t−t₀)) (Assumption 4)"])
-            .with_colors([[200, 120, 255], bound]),
-    )?;
-    Ok(())
+        &["‖ΘᵀΨ‖", "Θ̄Ψ̄e^(−α̲(t−t₀)) (Assumption 4)"],
+        Some(&[[200, 120, 255], bound]),
+    )
 }
 
 /// Log a fixture's box, or clear it when it is absent (occluders outside their windows).

@@ -143,3 +143,90 @@ fn a_rewind_past_what_the_run_holds_says_so_and_changes_nothing() {
     assert!(matches!(nan, RewindError::NotATime(_)), "{nan:?}");
     assert!((run.simulation().time() - 1.0).abs() < 1e-9);
 }
+
+#[test]
+fn run_branch_at_writes_both_futures_into_one_recording_and_a_summary_of_each() {
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let (rrd, json) = (scratch.path().join("b.rrd"), scratch.path().join("b.json"));
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+        .args([
+            "run",
+            "scenes/exp1.toml",
+            "--branch-at",
+            "14.9",
+            "--set",
+            "ibvs.k_v=12",
+        ])
+        .args(["--duration", "20", "--save"])
+        .arg(&rrd)
+        .arg("--summary-json")
+        .arg(&json)
+        .output()
+        .expect("the binary");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("branch 1 from t = 14.900 s: k_v = 12:"),
+        "{stdout}"
+    );
+    let original = common::sim_times(&rrd, "signals/e_p");
+    let branch = common::sim_times(&rrd, "signals/e_p/branches/1");
+    // 120 Hz: the original's 2400 steps from 0 s, the branch's 612 from 14.9 s on.
+    assert_eq!(original.len(), 2400);
+    let from = original.iter().filter(|&&t| t + 1e-9 >= BRANCH_AT).count();
+    assert_eq!(
+        branch.len(),
+        from,
+        "the branch has every step from {BRANCH_AT} s on"
+    );
+    assert!(
+        (branch[0] - BRANCH_AT).abs() < 1e-6,
+        "it begins at {} s",
+        branch[0]
+    );
+    assert_eq!(branch.last(), original.last());
+    for entity in [
+        "events/branches",
+        "events/mode/branches/1",
+        "world/paths/branch_1/0",
+    ] {
+        assert!(
+            !common::sim_times(&rrd, entity).is_empty(),
+            "{entity} is logged"
+        );
+    }
+    let summaries: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
+    let e_p = |s: &serde_json::Value| s["final_norms"]["e_p"].as_f64().expect("e_p");
+    let (original_e_p, branch_e_p) = (
+        e_p(&summaries["original"]),
+        e_p(&summaries["branch"]["summary"]),
+    );
+    assert_ne!(original_e_p, branch_e_p, "k_v = 12 ends elsewhere");
+    assert_eq!(summaries["branch"]["changes"][0], "k_v = 12");
+}
+
+#[test]
+fn a_branch_that_would_change_the_scene_itself_is_refused_with_its_reason() {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+        .args([
+            "run",
+            "scenes/exp1.toml",
+            "--branch-at",
+            "5",
+            "--set",
+            "marker.id=3",
+        ])
+        .output()
+        .expect("the binary");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("--set marker.id: a branch changes what can change while the loop runs"),
+        "{stderr}"
+    );
+}

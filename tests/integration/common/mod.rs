@@ -283,3 +283,23 @@ impl Watched {
         (status, self.seen.join("\n"), stderr)
     }
 }
+
+/// The `sim_time` of every row `entity` (without the leading `/`) holds in a recording, seconds,
+/// in the order the file holds them.
+pub fn sim_times(file: &Path, entity: &str) -> Vec<f64> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let mut times = Vec::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+            if chunk.entity_path().to_string().trim_start_matches('/') != entity {
+                continue;
+            }
+            if let Some(column) = chunk.timelines().get(&"sim_time".into()) {
+                times.extend(column.times_raw().iter().map(|ns| *ns as f64 * 1e-9));
+            }
+        }
+    }
+    times
+}
