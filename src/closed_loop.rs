@@ -67,6 +67,20 @@ impl Simulation {
         self.step
     }
 
+    /// Camera frames taken.
+    pub fn camera_frames(&self) -> u64 {
+        self.sensing.frames_taken()
+    }
+
+    /// Whether the hand-held sheet covers the marker now (see [`Change::Cover`]).
+    pub fn covered(&self) -> bool {
+        let world = self.plant.world();
+        world
+            .fixtures
+            .iter()
+            .any(|f| f.name == HAND_SHEET && f.is_present(world.time))
+    }
+
     /// Control period, seconds.
     pub fn control_dt(&self) -> f64 {
         1.0 / self.scene.rates.control_hz

@@ -253,6 +253,11 @@ impl Run {
             .unwrap_or_default()
     }
 
+    /// The last switch so far.
+    pub fn last_switch(&self) -> Option<Switch> {
+        self.summary.last_switch()
+    }
+
     /// Why the run stopped before its duration, once it has.
     pub fn stopped(&self) -> Option<Stop> {
         self.stop

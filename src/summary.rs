@@ -365,6 +365,11 @@ pub struct SummaryBuilder {
 }
 
 impl SummaryBuilder {
+    /// The last switch so far.
+    pub fn last_switch(&self) -> Option<Switch> {
+        self.switches.last().copied()
+    }
+
     /// Take one step's record.
     pub fn record(&mut self, r: &StepRecord) {
         let c = &r.control;

@@ -12,7 +12,9 @@ use dmp_ibvs::workbench::{
 use re_viewer::external::re_log_channel::{self, LogSender, LogSource};
 use re_viewer::external::{eframe, egui};
 use rerun::sink::{LogSink, SinkFlushError};
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -152,6 +154,40 @@ enum Shot {
     Requested { file: PathBuf },
 }
 
+/// The viewer's time cursor on `sim_time`, from its `TimeUpdate` and `TimelineChange` events
+/// (re_viewer reports them to its host through `StartupOptions::on_event`, on this thread).
+#[derive(Default)]
+struct Cursor {
+    /// Seconds on the timeline shown.
+    time: Cell<Option<f64>>,
+    /// Whether the timeline shown is another than `sim_time`.
+    elsewhere: Cell<bool>,
+}
+
+impl Cursor {
+    fn on_event(&self, event: re_viewer::ViewerEvent) {
+        match event.kind {
+            re_viewer::ViewerEventKind::TimeUpdate { time } => {
+                self.time.set(Some(time.as_secs_f64()));
+            }
+            re_viewer::ViewerEventKind::TimelineChange {
+                timeline_name,
+                time,
+            } => {
+                self.elsewhere
+                    .set(timeline_name.as_str() != dmp_ibvs::telemetry::SIM_TIME);
+                self.time.set(Some(time.as_secs_f64()));
+            }
+            _ => {}
+        }
+    }
+
+    /// The cursor's simulated time, seconds, when the viewer shows `sim_time`.
+    fn sim_time(&self) -> Option<f64> {
+        self.time.get().filter(|_| !self.elsewhere.get())
+    }
+}
+
 struct App {
     viewer: re_viewer::App,
     panel: Panel,
@@ -159,6 +195,8 @@ struct App {
     shot: Option<Shot>,
     /// The viewer's end of the recording stream, to learn when it has taken in everything.
     viewer_sender: LogSender,
+    /// Where the viewer's time cursor is, as its events tell (see [`Cursor`]).
+    cursor: Rc<Cursor>,
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
 }
 
@@ -290,6 +328,7 @@ impl eframe::App for App {
         egui::Panel::left("dmp-ibvs panel")
             .default_size(330.0)
             .show(ui, |ui| {
+                self.panel.set_cursor(self.cursor.sim_time());
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     self.panel.ui(ui, &status, &mut |command| {
                         // The thread ends only when the window does; its status says why.
@@ -402,9 +441,12 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
     let interrupted = Arc::clone(&stop);
     let closed = Arc::new(AtomicBool::new(false));
     let window_closed = Arc::clone(&closed);
+    let cursor = Rc::new(Cursor::default());
+    let events = Rc::clone(&cursor);
     let startup = re_viewer::StartupOptions {
         persist_state: false,
         hide_welcome_screen: true,
+        on_event: Some(Rc::new(move |event| events.on_event(event))),
         ..Default::default()
     };
     let shown = eframe::run_native(
@@ -429,6 +471,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
                 workbench: handle,
                 shot,
                 viewer_sender,
+                cursor,
                 outcome: app_outcome,
             }))
         }),

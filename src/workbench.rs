@@ -79,6 +79,12 @@ pub enum Command {
     ServoLaw(ServoLaw),
     /// Change the running simulation now: a gain, the hand-held sheet, a nudge of the marker.
     Change(Change),
+    /// Pause, and take the run back to this simulated time, seconds (the viewer's time cursor,
+    /// or a time typed in): restored from the run's snapshots and replayed to that frame. The
+    /// next action (a change, or Run or Step) starts a branch from there; its telemetry goes
+    /// to `<path>/branches/<n>` beside the original's (see `docs/telemetry.md`). A time the
+    /// run has not reached, or before its start, is refused in the status' `error`.
+    Rewind(f64),
     /// Load another scene file and start it; on an error the running scene goes on.
     Scene(PathBuf),
     /// Finish the run (its summary and recording) and end the thread.
@@ -161,6 +167,12 @@ pub struct Status {
     pub covered: bool,
     /// Where the marker is, world, metres.
     pub marker: [f64; 3],
+    /// The branch running (none: the run's original future).
+    pub branch: Option<crate::run::Branch>,
+    /// Paused at this rewound time, seconds: the next action starts a branch from it.
+    pub rewound: Option<f64>,
+    /// The earliest time a rewind reaches, seconds.
+    pub earliest: f64,
     /// The last command that could not be carried out, and why (e.g. a scene file's error).
     pub error: Option<String>,
 }

@@ -109,6 +109,11 @@ impl Sensing {
         self.vision.as_ref()?.track.as_ref()
     }
 
+    /// Camera frames taken.
+    pub(super) fn frames_taken(&self) -> u64 {
+        self.frames_taken
+    }
+
     /// Its state between steps.
     pub(super) fn state(&self) -> SensingState {
         SensingState {

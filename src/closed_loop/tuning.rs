@@ -200,6 +200,22 @@ pub enum ChangeError {
     NoSheet,
 }
 
+/// A value scene validation takes for `gain` in `scene` ([`Gain::validate`]), then one within
+/// the slider's range.
+fn check_gain(gain: Gain, value: f64, scene: &Scene) -> Result<(), ChangeError> {
+    gain.validate(value, scene)?;
+    let range = gain.range();
+    if !range.contains(&value) {
+        return Err(ChangeError::OutOfRange {
+            symbol: gain.symbol(),
+            value,
+            lower: *range.start(),
+            upper: *range.end(),
+        });
+    }
+    Ok(())
+}
+
 /// The scene with the hand-held sheet added, absent until [`Simulation::cover_marker`]: an A4
 /// sheet over the marker, as Experiment 2's.
 pub fn with_hand_sheet(mut scene: Scene) -> Scene {
@@ -242,6 +258,18 @@ impl Simulation {
         }
     }
 
+    /// The checks [`Simulation::apply`] makes of `change` before it changes anything (a DMP
+    /// gain's refit can still fail, when the demonstration cannot be read again).
+    pub fn check(&self, change: Change) -> Result<(), ChangeError> {
+        match change {
+            Change::Gain(gain, value) => check_gain(gain, value, &self.scene),
+            Change::Cover(_) if !self.plant.world().has_occluder(HAND_SHEET) => {
+                Err(ChangeError::NoSheet)
+            }
+            Change::Cover(_) | Change::NudgeMarker { .. } => Ok(()),
+        }
+    }
+
     /// Apply what a person changes, from the next step on; on an error nothing changed.
     pub fn apply(&mut self, change: Change) -> Result<(), ChangeError> {
         match change {
@@ -259,16 +287,7 @@ impl Simulation {
     /// value a scene file may not hold is refused with scene validation's message
     /// ([`Gain::validate`]), then one outside the slider's range.
     fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), ChangeError> {
-        gain.validate(value, &self.scene)?;
-        let range = gain.range();
-        if !range.contains(&value) {
-            return Err(ChangeError::OutOfRange {
-                symbol: gain.symbol(),
-                value,
-                lower: *range.start(),
-                upper: *range.end(),
-            });
-        }
+        check_gain(gain, value, &self.scene)?;
         // The scene is the record of the current values: it changes once the controller took
         // the value.
         let mut scene = self.scene.clone();

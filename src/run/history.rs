@@ -3,7 +3,7 @@
 //! between (the loop is deterministic, so the replay lands on the very state the run had).
 
 use super::{Run, RunError};
-use crate::closed_loop::Snapshot;
+use crate::closed_loop::{Snapshot, StepRecord};
 use crate::summary::{Stop, SummaryBuilder};
 use crate::theory::Monitor;
 
@@ -76,7 +76,7 @@ pub enum RewindError {
 }
 
 /// Where a rewind landed.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Rewound {
     /// Simulated time of the next step, seconds.
     pub t: f64,
@@ -84,6 +84,8 @@ pub struct Rewound {
     pub from: f64,
     /// Steps replayed from the snapshot.
     pub replayed: u64,
+    /// The record of the last step replayed: the frame the run is at (none at the start).
+    pub last: Option<StepRecord>,
 }
 
 /// A snapshot and whether it may be dropped to make room.
@@ -170,8 +172,8 @@ impl History {
         }
     }
 
-    /// Take `run` back to time `t`: the latest snapshot at or before it, then the steps up to
-    /// it replayed without taps. The snapshots after `t` go: the run's future from there is
+    /// Take `run` back to time `t`: the latest snapshot before it (at it, for the start), then
+    /// the steps up to it replayed without taps, the last of which is the frame it lands on. The snapshots after `t` go: the run's future from there is
     /// the one it takes next.
     pub fn rewind(&mut self, run: &mut Run, t: f64) -> Result<Rewound, RewindError> {
         let now = run.simulation().time();
@@ -187,15 +189,17 @@ impl History {
         let index = self
             .kept
             .iter()
-            .rposition(|k| k.snapshot.time() <= t + SAME_STEP)
+            .rposition(|k| k.snapshot.time() < t - SAME_STEP)
             .unwrap_or(0);
         self.kept.truncate(index + 1);
         let from = self.kept[index].snapshot.time();
         run.restore(&self.kept[index].snapshot);
-        let mut replayed = 0;
+        let (mut replayed, mut last) = (0, None);
         while run.simulation().time() + SAME_STEP < t && run.stopped().is_none() {
-            run.step(&mut [])
+            let record = run
+                .step(&mut [])
                 .map_err(|source| RewindError::Replay { t, source })?;
+            last = Some(record);
             replayed += 1;
             self.stepped(run);
         }
@@ -203,6 +207,7 @@ impl History {
             t: run.simulation().time(),
             from,
             replayed,
+            last,
         })
     }
 }

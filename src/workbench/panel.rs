@@ -17,12 +17,22 @@ const NUDGE_DEGREES: f64 = 5.0;
 /// The label of the press-and-hold button.
 pub const COVER_LABEL: &str = "hold to cover the marker";
 
+/// The label of the button that rewinds to the time typed beside it.
+pub const REWIND_LABEL: &str = "rewind to";
+
+/// The start of the label of the button that rewinds to the viewer's time cursor.
+pub const REWIND_TO_CURSOR_LABEL: &str = "rewind to the cursor";
+
 /// The panel's own state: slider values between the user's change and the thread's answer.
 #[derive(Debug, Default)]
 pub struct Panel {
     values: Vec<(Gain, f64)>,
     generation: Option<u64>,
     covering: bool,
+    /// The time typed to rewind to, seconds.
+    rewind_to: f64,
+    /// Where the viewer's time cursor is on `sim_time`, seconds (the window tells).
+    cursor: Option<f64>,
 }
 
 fn file_name(path: &Path) -> String {
@@ -33,6 +43,12 @@ fn file_name(path: &Path) -> String {
 }
 
 impl Panel {
+    /// Where the viewer's time cursor is on `sim_time`, seconds: "rewind to the cursor" goes
+    /// there (none: the viewer shows another timeline, or has not said).
+    pub fn set_cursor(&mut self, cursor: Option<f64>) {
+        self.cursor = cursor;
+    }
+
     /// Draw the panel for `status`; every action goes to `send`.
     pub fn ui(&mut self, ui: &mut Ui, status: &Status, send: &mut dyn FnMut(Command)) {
         if self.generation != Some(status.generation) || self.values.len() != status.gains.len() {
@@ -43,6 +59,8 @@ impl Panel {
         self.scene_ui(ui, status, send);
         ui.separator();
         status_ui(ui, status);
+        ui.separator();
+        self.rewind_ui(ui, status, send);
         ui.separator();
         self.marker_ui(ui, status, send);
         ui.separator();
@@ -157,6 +175,44 @@ impl Panel {
             ui.colored_label(color, format!("{mark} {condition}"));
         }
         theory_ui(ui, status);
+    }
+
+    /// Rewind to the cursor or a typed time; what the next action will branch, or which branch
+    /// runs.
+    fn rewind_ui(&mut self, ui: &mut Ui, status: &Status, send: &mut dyn FnMut(Command)) {
+        ui.strong("rewind and branch");
+        ui.horizontal(|ui| {
+            if ui.button(REWIND_LABEL).clicked() {
+                send(Command::Rewind(self.rewind_to));
+            }
+            let range = status.earliest..=status.t.max(status.earliest);
+            ui.add(
+                egui::DragValue::new(&mut self.rewind_to)
+                    .range(range)
+                    .speed(0.01)
+                    .fixed_decimals(3)
+                    .suffix(" s"),
+            );
+        });
+        let cursor = self.cursor.filter(|t| *t < status.t);
+        let label = match cursor {
+            Some(t) => format!("{REWIND_TO_CURSOR_LABEL} ({t:.3} s)"),
+            None => format!("{REWIND_TO_CURSOR_LABEL} (move it back first)"),
+        };
+        if ui
+            .add_enabled(cursor.is_some(), egui::Button::new(label))
+            .clicked()
+            && let Some(t) = cursor
+        {
+            send(Command::Rewind(t));
+        }
+        if let Some(t) = status.rewound {
+            ui.label(format!(
+                "at {t:.3} s: the next action (a change, run or step) starts a branch"
+            ));
+        } else if let Some(branch) = &status.branch {
+            ui.label(branch.to_string());
+        }
     }
 
     fn marker_ui(&mut self, ui: &mut Ui, status: &Status, send: &mut dyn FnMut(Command)) {

@@ -2,7 +2,7 @@
 
 use super::{Command, Options, RunState, Shared, Speed, Status, WorkbenchError, sibling_scenes};
 use crate::closed_loop::{Change, Gain, StepRecord};
-use crate::run::{self, GainCondition, Run, RunError, Tap};
+use crate::run::{self, Branch, GainCondition, History, Run, RunError, Tap};
 use crate::scene::{self, FeatureSource};
 use crate::summary::Switch;
 use crate::telemetry::Telemetry;
@@ -19,6 +19,14 @@ const IDLE: Duration = Duration::from_millis(20);
 /// How often a running thread publishes its status.
 const PUBLISH: Duration = Duration::from_millis(10);
 
+/// Simulated seconds between two snapshots of the run, for a rewind (a rewind replays at most
+/// this much, about 50 ms at Experiment 1's speed).
+const SNAPSHOT_EVERY: f64 = 1.0;
+
+/// Snapshots kept, beside those after a change: beyond them the spacing doubles (see
+/// [`History`]), so that a long run's snapshots stay bounded (`docs/performance.md`).
+const SNAPSHOTS: usize = 128;
+
 /// The run in progress.
 struct Active {
     run: Run,
@@ -27,6 +35,14 @@ struct Active {
     last_switch: Option<Switch>,
     frames: u64,
     covered: bool,
+    /// The snapshots a rewind goes back to.
+    history: History,
+    /// Branches begun in this run.
+    branches: u32,
+    /// The branch running (none: the original future).
+    branch: Option<Branch>,
+    /// Paused at a rewind to this time: the next action starts a branch from it.
+    rewound: Option<f64>,
 }
 
 /// Every message of an error and of its sources, for the panel.
@@ -98,21 +114,52 @@ fn start_run(
         .collect();
     let mut telemetry = Telemetry::with_sinks(&name, sinks)?;
     run.start(&mut [&mut telemetry])?;
+    let every = (SNAPSHOT_EVERY * run.simulation().scene().rates.control_hz).round() as u64;
     Ok(Active {
+        history: History::new(&run, every, SNAPSHOTS),
         run,
         telemetry,
         last: None,
         last_switch: None,
         frames: 0,
         covered: false,
+        branches: 0,
+        branch: None,
+        rewound: None,
     })
 }
 
 impl Active {
     /// Apply a person's change to the run, the taps told; the change's own error, if any.
+    /// At a rewind, the change starts a branch.
     fn apply(&mut self, change: Change) -> Result<Result<(), String>, RunError> {
+        if let Err(e) = self.run.simulation().check(change) {
+            return Ok(Err(chain(&e)));
+        }
+        self.branch_if_rewound(Some(change))?;
         let taps: &mut [&mut dyn Tap] = &mut [&mut self.telemetry];
-        Ok(self.run.apply(change, taps)?.map_err(|e| chain(&e)))
+        let applied = self.run.apply(change, taps)?.map_err(|e| chain(&e));
+        if applied.is_ok() {
+            self.history.changed(&self.run);
+        }
+        Ok(applied)
+    }
+
+    /// Begin a branch when paused at a rewind, with the `change` that starts it (none: time
+    /// runs on without one): from now on the telemetry logs the branch's future.
+    fn branch_if_rewound(&mut self, change: Option<Change>) -> Result<(), RunError> {
+        let Some(t) = self.rewound.take() else {
+            return Ok(());
+        };
+        self.branches += 1;
+        let branch = Branch {
+            index: self.branches,
+            t,
+            changes: change.into_iter().collect(),
+        };
+        self.telemetry.branch(&branch)?;
+        self.branch = Some(branch);
+        Ok(())
     }
 }
 
@@ -233,6 +280,7 @@ impl Session {
             Command::Change(Change::Gain(gain, value)) => self.set_gain(*gain, *value),
             Command::Change(Change::Cover(covered)) => self.cover(*covered),
             Command::Change(Change::NudgeMarker { dx, dy, yaw }) => self.nudge(*dx, *dy, *yaw),
+            Command::Rewind(t) => self.rewind(*t),
             Command::Scene(path) => self.restart(path.clone()),
             Command::Quit => Ok(()),
         };
@@ -264,6 +312,37 @@ impl Session {
             ),
             None,
         )
+    }
+
+    /// Pause and go back to `t`; a time the snapshots do not reach is refused in `error`.
+    fn rewind(&mut self, t: f64) -> Result<(), RunError> {
+        self.pause()?;
+        let from = self.time();
+        let a = &mut self.active;
+        let rewound = match a.history.rewind(&mut a.run, t) {
+            Ok(rewound) => rewound,
+            Err(e) => {
+                self.error = Some(chain(&e));
+                return Ok(());
+            }
+        };
+        let sim = a.run.simulation();
+        a.frames = sim.camera_frames();
+        a.covered = sim.covered();
+        a.last_switch = a.run.last_switch();
+        a.last = rewound.last;
+        a.rewound = Some(rewound.t);
+        self.state = RunState::Paused;
+        self.until = None;
+        self.conditions = run::gain_conditions(a.run.simulation().controller());
+        let text = format!(
+            "rewound to t = {:.3} s from {from:.3} s (replayed {} steps from the snapshot at {:.3} s); the next action starts branch {}",
+            rewound.t,
+            rewound.replayed,
+            rewound.from,
+            a.branches + 1
+        );
+        self.log_ui(rewound.t, &text, None)
     }
 
     fn resume(&mut self) -> Result<(), RunError> {
@@ -406,7 +485,9 @@ impl Session {
             return Ok(());
         }
         let a = &mut self.active;
+        a.branch_if_rewound(None)?;
         let record = a.run.step(&mut [&mut a.telemetry])?;
+        a.history.stepped(&a.run);
         if record.frame.is_some() {
             a.frames += 1;
         }
@@ -473,6 +554,9 @@ impl Session {
                 let p = sim.marker_position();
                 [p.x, p.y, p.z]
             },
+            branch: a.branch.clone(),
+            rewound: a.rewound,
+            earliest: a.history.earliest(),
             error: self.error.clone(),
             ..Status::default()
         };

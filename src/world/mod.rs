@@ -220,6 +220,13 @@ impl World {
         self.time = self.physics_steps as f64 / self.physics_hz;
     }
 
+    /// Whether the world has an occluder of that name.
+    pub fn has_occluder(&self, name: &str) -> bool {
+        self.fixtures
+            .iter()
+            .any(|f| f.name == name && matches!(f.role, Role::Occluder { .. }))
+    }
+
     /// From now on, an occluder held at `world_from_box` (`present`), or taken away: a sheet
     /// held over the marker by hand. Returns whether the scene has an occluder of that name.
     pub fn hold_occluder(

@@ -476,3 +476,97 @@ fn a_broken_scene_picked_in_the_panel_shows_its_error_there() {
     panel.get_by_label_contains("broken.toml:");
     panel.get_by_label_contains("urdf_typo");
 }
+
+#[test]
+fn rewinding_to_14_9_s_and_changing_k_v_keeps_both_futures_in_the_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("branch.rrd");
+    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
+    let w = start(Options {
+        sinks: vec![Arc::new(sink)],
+        ..fastest()
+    });
+    send(&w, Command::RunUntil(16.0));
+    let at_16 = wait(&w, "ran to 16 s", |s| paused(s) && s.t >= 16.0 - 1e-6);
+    let switch = at_16.last_switch.expect("Experiment 1 switched by 16 s");
+
+    send(&w, Command::Rewind(20.0));
+    let refused = wait(&w, "a rewind ahead refused", |s| s.error.is_some());
+    assert!(
+        refused
+            .error
+            .as_deref()
+            .is_some_and(|e| e.contains("has only reached 16.000 s")),
+        "{:?}",
+        refused.error
+    );
+    assert!(
+        (refused.t - at_16.t).abs() < 1e-9,
+        "a refused rewind moves nothing"
+    );
+
+    send(&w, Command::Rewind(14.9));
+    let rewound = wait(&w, "rewound", |s| s.rewound.is_some());
+    assert!((rewound.t - 14.9).abs() < 1e-6, "at {} s", rewound.t);
+    assert_eq!(rewound.state, RunState::Paused);
+    assert!(rewound.t < at_16.t && rewound.steps < at_16.steps);
+    assert_eq!(rewound.branch, None, "no branch before an action");
+    assert!((switch.t - 14.9).abs() < 1e-6, "{switch:?}");
+    assert_eq!(
+        rewound.last_switch, None,
+        "back before the switch step at 14.9 s"
+    );
+
+    send(&w, Command::Change(Change::Gain(Gain::KV, 12.0)));
+    send(&w, Command::RunUntil(18.0));
+    let on = wait(&w, "ran on to 18 s", |s| paused(s) && s.t >= 18.0 - 1e-6);
+    let branch = on.branch.clone().expect("the change started a branch");
+    assert_eq!((branch.index, branch.changes.len()), (1, 1), "{branch}");
+    assert!((branch.t - 14.9).abs() < 1e-6, "{branch}");
+    assert_eq!(branch.to_string(), "branch 1 from t = 14.900 s: k_v = 12");
+    assert_eq!(on.rewound, None);
+    assert_eq!(
+        on.last_switch.map(|s| s.t),
+        Some(switch.t),
+        "the switch at 14.9 s again"
+    );
+    w.shutdown().expect("shutdown");
+
+    let original = common::sim_times(&file, "signals/e_p");
+    let branched = common::sim_times(&file, "signals/e_p/branches/1");
+    let hz = 120.0;
+    let step = |t: f64| (t * hz).round() as i64;
+    // The original to 16 s (the replay to 14.9 s logs nothing); the branch from 14.9 s to 18 s.
+    assert_eq!(original.len() as i64, step(16.0));
+    assert_eq!(branched.len() as i64, step(18.0) - step(14.9));
+    assert!(
+        (branched[0] - 14.9).abs() < 1e-6,
+        "the branch begins at {} s",
+        branched[0]
+    );
+    let gains = common::sim_times(&file, "signals/ui/k_v/branches/1");
+    assert_eq!(gains.len(), 1, "k_v's change is the branch's");
+    assert!(!common::sim_times(&file, "events/branches").is_empty());
+}
+
+#[test]
+fn the_panel_rewinds_to_the_viewer_s_cursor_and_names_the_branch_a_change_starts() {
+    let w = start(fastest());
+    let mut panel = harness(&w);
+    send(&w, Command::RunUntil(16.0));
+    wait(&w, "at 16 s", |s| s.t >= 16.0 && paused(s));
+    panel.run_steps(2);
+    panel.get_by_label_contains("rewind to the cursor (move it back first)");
+    // The window hands the panel the cursor's time from the viewer's TimeUpdate events.
+    panel.state_mut().set_cursor(Some(14.9));
+    panel.run_steps(2);
+    click(&mut panel, "rewind to the cursor (14.900 s)");
+    let rewound = wait(&w, "rewound", |s| s.rewound.is_some());
+    assert!((rewound.t - 14.9).abs() < 1e-6, "at {} s", rewound.t);
+    panel.run_steps(2);
+    panel.get_by_label_contains("at 14.900 s: the next action");
+    send(&w, Command::Change(Change::Gain(Gain::KV, 12.0)));
+    wait(&w, "branched", |s| s.branch.is_some());
+    panel.run_steps(2);
+    panel.get_by_label("branch 1 from t = 14.900 s: k_v = 12");
+}
