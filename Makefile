@@ -92,6 +92,7 @@ bench: build
 	cargo bench --locked --bench accel_noise
 	cargo bench --locked --bench sweep
 	cargo bench --locked --bench controllers
+	cargo bench --locked --bench snapshots
 	$(MAKE) bench-speed
 
 ## Issue 28's figures beside their goals and beside the commit before the work (BASE=rev):

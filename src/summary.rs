@@ -355,7 +355,9 @@ pub struct SummaryBuilder {
     initial_e_p: Option<f64>,
     switches: Vec<Switch>,
     intervals: Vec<Interval>,
-    samples: Vec<Sample>,
+    /// The last [`FINAL_SAMPLES`] camera-frame samples (all the summary reads of them, and a
+    /// snapshot of the run copies no more).
+    samples: std::collections::VecDeque<Sample>,
     nan: bool,
     stop: Option<Stop>,
     rejected_frames: u64,
@@ -385,7 +387,10 @@ impl SummaryBuilder {
                 .e_i
                 .zip(c.e_i_rate)
                 .map(|(e, rate)| (e.norm_squared() + rate.norm_squared()).sqrt());
-            self.samples.push(Sample {
+            if self.samples.len() == FINAL_SAMPLES {
+                self.samples.pop_front();
+            }
+            self.samples.push_back(Sample {
                 x: c.x.norm(),
                 rho,
                 e_i: c.e_i.map(|e| e.norm()),
@@ -446,7 +451,7 @@ impl SummaryBuilder {
         converged_pose_error: f64,
         conditions: Vec<Condition>,
     ) -> Summary {
-        let tail = &self.samples[self.samples.len().saturating_sub(FINAL_SAMPLES)..];
+        let tail = &self.samples;
         let mean = |f: &dyn Fn(&Sample) -> Option<f64>| {
             let values: Option<Vec<f64>> = tail.iter().map(f).collect();
             values

@@ -15,6 +15,7 @@ use nalgebra::{SMatrix, Vector6};
 mod conditions;
 mod corrected;
 mod corrected_conditions;
+mod shared_log;
 mod tail;
 
 pub use corrected::CorrectedValues;

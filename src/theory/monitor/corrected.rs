@@ -97,7 +97,7 @@ pub(super) struct CorrectedCheck {
     /// μ between V_c and V_d where the features are usable.
     pub mu: MeasuredMu,
     /// Every completed IBVS sample, for the tail.
-    pub history: Vec<Sampled>,
+    pub history: super::shared_log::SharedLog<Sampled>,
     /// The largest V_c at the start of an IBVS interval (0 before one).
     pub start_v_max: f64,
 }
@@ -123,7 +123,7 @@ impl CorrectedCheck {
             derivative: Excess::default(),
             envelope: Worst::default(),
             mu: MeasuredMu::default(),
-            history: Vec::new(),
+            history: Default::default(),
             start_v_max: 0.0,
         }
     }

@@ -47,7 +47,7 @@ impl CorrectedCheck {
             }
         });
         Some(Tail {
-            t: self.history[first].t,
+            t: self.history.get(first)?.t,
             constants,
             envelope,
         })
@@ -76,7 +76,8 @@ impl CorrectedCheck {
     fn tail_start(&self) -> Option<(usize, CorrectedConstants)> {
         let mut constants = CorrectedConstants::new(self.constants.lyapunov);
         let mut first = None;
-        for (i, sampled) in self.history.iter().enumerate().rev() {
+        let count = self.history.len();
+        for (i, sampled) in (0..count).rev().zip(self.history.iter_from(0).rev()) {
             constants.observe(&sampled.measures);
             if constants.lambda_c.is_nan() || constants.lambda_c <= 0.0 {
                 break;
@@ -95,7 +96,7 @@ impl CorrectedCheck {
         mut visit: impl FnMut(&Sampled, f64, bool),
     ) {
         let mut start: Option<(u64, Start)> = None;
-        for s in &self.history[first..] {
+        for s in self.history.iter_from(first) {
             let interval = match start {
                 Some((step, interval)) if step + 1 == s.step => interval,
                 _ => Start { t: s.t, v: s.v },
