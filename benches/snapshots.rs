@@ -74,10 +74,18 @@ fn main() -> anyhow::Result<()> {
         drop(snapshot);
     }
 
+    let mut plain = Run::new(scene.clone(), Controller::Switched)?;
+    let steps = (duration * hz).round() as u64;
+    let started = Instant::now();
+    for _ in 0..steps {
+        plain.step(&mut [])?;
+    }
+    let without_history = started.elapsed();
+    drop(plain);
+
     let mut run = Run::new(scene, Controller::Switched)?;
     let before = live();
     let mut history = History::new(&run, hz.round() as u64, 128);
-    let steps = (duration * hz).round() as u64;
     let started = Instant::now();
     for _ in 0..steps {
         run.step(&mut [])?;
@@ -86,11 +94,12 @@ fn main() -> anyhow::Result<()> {
     let with_history = started.elapsed();
     let held = live() - before;
     println!(
-        "the workbench's history over the run: {} snapshots, {:.1} KiB with the run's own growth ({:.1} KiB per simulated second); the run with it took {:.3} s",
+        "the workbench's history over the run: {} snapshots, {:.1} KiB with the run's own growth ({:.1} KiB per simulated second); the run took {:.3} s with it, {:.3} s without",
         history.len(),
         kib(held),
         kib(held) / duration,
-        with_history.as_secs_f64()
+        with_history.as_secs_f64(),
+        without_history.as_secs_f64()
     );
     let before = live();
     drop(history);

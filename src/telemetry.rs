@@ -86,7 +86,7 @@ pub fn branch_path(path: &str, n: u32) -> String {
 /// series are drawn in it too).
 const PATH_COLOURS: [[u8; 3]; 4] = [
     [90, 200, 255],
-    [255, 120, 200],
+    [255, 255, 255],
     [255, 200, 80],
     [150, 255, 120],
 ];
