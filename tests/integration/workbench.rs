@@ -570,3 +570,26 @@ fn the_panel_rewinds_to_the_viewer_s_cursor_and_names_the_branch_a_change_starts
     panel.run_steps(2);
     panel.get_by_label("branch 1 from t = 14.900 s: k_v = 12");
 }
+
+#[test]
+fn running_on_after_a_rewind_without_a_change_is_a_branch_of_no_change() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("replay.rrd");
+    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
+    let w = start(Options {
+        sinks: vec![Arc::new(sink)],
+        ..fastest()
+    });
+    send(&w, Command::RunUntil(2.0));
+    wait(&w, "ran to 2 s", |s| paused(s) && s.t >= 2.0 - 1e-6);
+    send(&w, Command::Rewind(1.0));
+    wait(&w, "rewound", |s| s.rewound.is_some());
+    send(&w, Command::RunUntil(1.5));
+    let on = wait(&w, "ran on", |s| paused(s) && s.t >= 1.5 - 1e-6);
+    let branch = on.branch.expect("time ran on from the rewind: a branch");
+    assert_eq!(branch.to_string(), "branch 1 from t = 1.000 s: no change");
+    w.shutdown().expect("shutdown");
+    // The original's rows stay the original's: the replayed future went to the branch.
+    assert_eq!(common::sim_times(&file, "signals/e_p").len(), 240);
+    assert_eq!(common::sim_times(&file, "signals/e_p/branches/1").len(), 60);
+}
