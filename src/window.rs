@@ -197,6 +197,8 @@ struct App {
     viewer_sender: LogSender,
     /// Where the viewer's time cursor is, as its events tell (see [`Cursor`]).
     cursor: Rc<Cursor>,
+    /// The rewound time the viewer's cursor was last moved to.
+    shown_rewind: Option<f64>,
     outcome: Arc<std::sync::Mutex<Option<WindowError>>>,
 }
 
@@ -317,6 +319,35 @@ impl App {
     }
 }
 
+impl App {
+    /// After a rewind, pause the viewer's time and put its cursor on the rewound frame, so that
+    /// what it shows is that frame (a rewind to the cursor is there already; a typed time is
+    /// not).
+    fn show_rewind(&mut self, status: &Status) {
+        if status.rewound == self.shown_rewind {
+            return;
+        }
+        self.shown_rewind = status.rewound;
+        let (Some(t), Some(store_id)) = (status.rewound, self.viewer.active_recording_id()) else {
+            return;
+        };
+        use re_viewer::external::re_viewer_context::{
+            SystemCommand, SystemCommandSender as _, TimeControlCommand,
+        };
+        self.viewer
+            .command_sender
+            .send_system(SystemCommand::TimeControlCommands {
+                store_id: store_id.clone(),
+                time_commands: vec![
+                    TimeControlCommand::Pause,
+                    TimeControlCommand::SetTime(
+                        re_viewer::external::re_log_types::TimeReal::from_secs(t),
+                    ),
+                ],
+            });
+    }
+}
+
 impl eframe::App for App {
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         self.viewer.save(storage);
@@ -336,6 +367,7 @@ impl eframe::App for App {
                     });
                 });
             });
+        self.show_rewind(&status);
         self.viewer.ui(ui, frame);
         self.advance_shot(ui.ctx(), &status);
         ui.ctx().request_repaint_after(Duration::from_millis(50));
@@ -472,6 +504,7 @@ pub fn run(options: WindowOptions, stop: Arc<AtomicBool>) -> Result<(), WindowEr
                 shot,
                 viewer_sender,
                 cursor,
+                shown_rewind: None,
                 outcome: app_outcome,
             }))
         }),

@@ -20,7 +20,7 @@ const IDLE: Duration = Duration::from_millis(20);
 const PUBLISH: Duration = Duration::from_millis(10);
 
 /// Simulated seconds between two snapshots of the run, for a rewind (a rewind replays at most
-/// this much, about 50 ms at Experiment 1's speed).
+/// this much: under 20 ms on Experiment 1, `cargo bench --bench snapshots`).
 const SNAPSHOT_EVERY: f64 = 1.0;
 
 /// Snapshots kept, beside those after a change: beyond them the spacing doubles (see
@@ -316,6 +316,12 @@ impl Session {
 
     /// Pause and go back to `t`; a time the snapshots do not reach is refused in `error`.
     fn rewind(&mut self, t: f64) -> Result<(), RunError> {
+        if let RunState::Failed(why) = &self.state {
+            self.error = Some(format!(
+                "cannot rewind a failed run ({why}); Reset starts again"
+            ));
+            return Ok(());
+        }
         self.pause()?;
         let from = self.time();
         let a = &mut self.active;
