@@ -51,6 +51,22 @@ fn kib(bytes: isize) -> f64 {
     bytes as f64 / 1024.0
 }
 
+/// `steps` of `scene` with the workbench's history (a snapshot a simulated second, 128 kept),
+/// and the wall time they took.
+fn run_with_history(
+    scene: &dmp_ibvs::scene::Scene,
+    steps: u64,
+) -> anyhow::Result<(Run, History, std::time::Duration)> {
+    let mut run = Run::new(scene.clone(), Controller::Switched)?;
+    let mut history = History::new(&run, scene.rates.control_hz.round() as u64, 128);
+    let started = Instant::now();
+    for _ in 0..steps {
+        run.step(&mut [])?;
+        history.stepped(&run);
+    }
+    Ok((run, history, started.elapsed()))
+}
+
 fn main() -> anyhow::Result<()> {
     let scene = dmp_ibvs::scene::load(Path::new("scenes/exp1.toml"))?;
     let hz = scene.rates.control_hz;
@@ -83,15 +99,8 @@ fn main() -> anyhow::Result<()> {
     let without_history = started.elapsed();
     drop(plain);
 
-    let mut run = Run::new(scene, Controller::Switched)?;
     let before = live();
-    let mut history = History::new(&run, hz.round() as u64, 128);
-    let started = Instant::now();
-    for _ in 0..steps {
-        run.step(&mut [])?;
-        history.stepped(&run);
-    }
-    let with_history = started.elapsed();
+    let (run, history, with_history) = run_with_history(&scene, steps)?;
     let held = live() - before;
     println!(
         "the workbench's history over the run: {} snapshots, {:.1} KiB with the run's own growth ({:.1} KiB per simulated second); the run took {:.3} s with it, {:.3} s without",
@@ -111,17 +120,8 @@ fn main() -> anyhow::Result<()> {
         kib(history_bytes) / (duration + 1.0)
     );
 
-    let mut run = Run::new(
-        dmp_ibvs::scene::load(Path::new("scenes/exp1.toml"))?,
-        Controller::Switched,
-    )?;
-    let mut history = History::new(&run, hz.round() as u64, 128);
-    let started = Instant::now();
-    for _ in 0..steps {
-        run.step(&mut [])?;
-        history.stepped(&run);
-    }
-    let ran = started.elapsed();
+    drop(run);
+    let (mut run, mut history, ran) = run_with_history(&scene, steps)?;
     let mut worst = 0.0_f64;
     for target in [30.5, 14.9, 5.99, 1.0] {
         let started = Instant::now();

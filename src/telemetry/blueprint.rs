@@ -76,10 +76,19 @@ pub fn default_blueprint_messages()
     Ok((messages, command))
 }
 
-/// The figure panels, whose legends are hidden: at 1600×1000 each is about 190 px tall, and
-/// a legend of three rows (eight in (d)) covered the curves in any corner (issue 30, item 6).
-/// A curve's name shows on hovering it; the view's selection panel turns the legend back on.
-const FIGURES: [&str; 4] = ["(a)", "(b)", "(c)", "(d)"];
+/// The views always on screen, whose legends are hidden: the figure panels (a)-(d) and the two
+/// theory plots beside the tabs. At 1600×1000 each is 150-190 px tall, and a legend of two or
+/// three rows (eight in (d)) covered the curves in any corner (issue 30, item 6). A curve's
+/// name shows on hovering it; the view's selection panel turns the legend back on. The tabs,
+/// opened to read their signals, keep theirs.
+const FIGURES: [&str; 6] = [
+    "(a)",
+    "(b)",
+    "(c)",
+    "(d)",
+    "χ = ",
+    "corrected Theorem 1: V̇_c",
+];
 
 /// A view property of the blueprint as a message: `archetype` at `path`.
 fn property(
@@ -262,10 +271,14 @@ mod tests {
     }
 
     #[test]
-    fn the_four_figure_panels_and_only_they_hide_their_legends() {
+    fn the_views_always_on_screen_and_only_they_hide_their_legends() {
         let (messages, _) = default_blueprint_messages().expect("blueprint");
         let figures = views(&messages, "TimeSeries", &FIGURES);
-        assert_eq!(figures.len(), 4, "(a)-(d)");
+        assert_eq!(figures.len(), 6, "(a)-(d), χ and V̇_c");
+        assert!(
+            views(&messages, "TimeSeries", &[]).len() > 6,
+            "the tabs keep theirs"
+        );
         let legends: Vec<String> = paths(&messages)
             .into_iter()
             .filter_map(|p| p.strip_suffix("/PlotLegend").map(str::to_owned))
