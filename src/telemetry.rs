@@ -702,6 +702,8 @@ impl Tap for Telemetry {
         self.path.send(&self.rec)?;
         let n = branch.index;
         self.branch = Some(n);
+        // A nudge before the branch's first step is logged at its instant, not the old future's.
+        self.last_step = Some((branch.t, branch.step as i64));
         self.columns.set_suffix(format!("/branches/{n}"));
         self.path = camera_path::CameraPath::new(&format!("branch_{n}"), future_colour(n));
         self.mode_due = true;

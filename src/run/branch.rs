@@ -16,6 +16,8 @@ pub struct Branch {
     pub index: u32,
     /// Simulated time it began at, seconds.
     pub t: f64,
+    /// The index of its first step.
+    pub step: u64,
     /// What was changed there, in order (none: a replay of the original's future).
     pub changes: Vec<Change>,
 }
@@ -176,6 +178,7 @@ pub fn run(
     let branch = Branch {
         index: 1,
         t: run.simulation().time(),
+        step: run.simulation().steps(),
         changes,
     };
     for tap in taps.iter_mut() {

@@ -155,6 +155,7 @@ impl Active {
         let branch = Branch {
             index: self.branches,
             t,
+            step: self.run.simulation().steps(),
             changes: change.into_iter().collect(),
         };
         self.telemetry.branch(&branch)?;

@@ -593,3 +593,35 @@ fn running_on_after_a_rewind_without_a_change_is_a_branch_of_no_change() {
     assert_eq!(common::sim_times(&file, "signals/e_p").len(), 240);
     assert_eq!(common::sim_times(&file, "signals/e_p/branches/1").len(), 60);
 }
+
+#[test]
+fn a_nudge_that_starts_a_branch_moves_the_marker_at_the_rewound_instant() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("nudge.rrd");
+    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
+    let w = start(Options {
+        sinks: vec![Arc::new(sink)],
+        ..fastest()
+    });
+    send(&w, Command::RunUntil(2.0));
+    wait(&w, "ran to 2 s", |s| paused(s) && s.t >= 2.0 - 1e-6);
+    send(&w, Command::Rewind(1.0));
+    wait(&w, "rewound", |s| s.rewound.is_some());
+    let nudge = Change::NudgeMarker {
+        dx: 0.01,
+        dy: 0.0,
+        yaw: 0.0,
+    };
+    send(&w, Command::Change(nudge));
+    wait(&w, "branched", |s| s.branch.is_some());
+    w.shutdown().expect("shutdown");
+    // The workbench's marker is movable, so its pose goes out every step: 240 rows to 2 s,
+    // then the nudge's, at the branch's first instant.
+    let moved = common::sim_times(&file, "world/marker");
+    assert_eq!(moved.len(), 241);
+    let nudged = moved[240];
+    assert!(
+        (nudged - 1.0).abs() < 1e-6,
+        "the nudge went out at {nudged} s; the branch began at 1 s"
+    );
+}
