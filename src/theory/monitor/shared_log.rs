@@ -85,7 +85,11 @@ mod tests {
             log.iter_from(from).copied().collect::<Vec<_>>(),
             vec[from..]
         );
-        assert_eq!(log.iter_from(from).rev().next(), vec.last());
+        let backwards: Vec<usize> = vec[from..].iter().rev().copied().collect();
+        assert_eq!(
+            log.iter_from(from).rev().copied().collect::<Vec<_>>(),
+            backwards
+        );
         assert_eq!(log.get(CHUNK + 5), Some(&(CHUNK + 5)));
         assert_eq!(log.get(3 * CHUNK + 16), Some(&(3 * CHUNK + 16)));
         assert_eq!(log.get(3 * CHUNK + 17), None);
