@@ -158,6 +158,16 @@ pub fn run(
     let hz = scene.rates.control_hz;
     let mut original = Run::new(scene.clone(), controller)?;
     let weights = original.simulation().controller().weights().clone();
+    // A change the branch would refuse is refused before anything runs.
+    for change in &changes {
+        original
+            .simulation()
+            .check(*change)
+            .map_err(|source| BranchError::Change {
+                change: *change,
+                source,
+            })?;
+    }
     original.start(taps)?;
     let end = (duration * hz).round() as u64;
     let branch_step = (at * hz).round() as u64;

@@ -230,3 +230,33 @@ fn a_branch_that_would_change_the_scene_itself_is_refused_with_its_reason() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_branch_gain_out_of_its_range_is_refused_before_anything_runs() {
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let rrd = scratch.path().join("refused.rrd");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+        .args([
+            "run",
+            "scenes/exp1.toml",
+            "--branch-at",
+            "5",
+            "--set",
+            "ibvs.k_v=500",
+        ])
+        .arg("--save")
+        .arg(&rrd)
+        .output()
+        .expect("the binary");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("the branch's change k_v = 500 is refused")
+            && stderr.contains("k_v = 500 is outside [0, 20]"),
+        "{stderr}"
+    );
+    assert!(
+        !rrd.exists() || common::sim_times(&rrd, "signals/e_p").is_empty(),
+        "nothing ran"
+    );
+}
