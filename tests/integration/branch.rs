@@ -144,25 +144,32 @@ fn a_rewind_past_what_the_run_holds_says_so_and_changes_nothing() {
     assert!((run.simulation().time() - 1.0).abs() < 1e-9);
 }
 
+/// `dmp-ibvs run scenes/exp1.toml` with `args`.
+fn run_exp1(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
+        .args(["run", "scenes/exp1.toml"])
+        .args(args)
+        .output()
+        .expect("the binary")
+}
+
 #[test]
 fn run_branch_at_writes_both_futures_into_one_recording_and_a_summary_of_each() {
     let scratch = tempfile::tempdir().expect("temp dir");
     let (rrd, json) = (scratch.path().join("b.rrd"), scratch.path().join("b.json"));
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
-        .args([
-            "run",
-            "scenes/exp1.toml",
-            "--branch-at",
-            "14.9",
-            "--set",
-            "ibvs.k_v=12",
-        ])
-        .args(["--duration", "20", "--save"])
-        .arg(&rrd)
-        .arg("--summary-json")
-        .arg(&json)
-        .output()
-        .expect("the binary");
+    let (rrd_arg, json_arg) = (rrd.to_string_lossy(), json.to_string_lossy());
+    let output = run_exp1(&[
+        "--branch-at",
+        "14.9",
+        "--set",
+        "ibvs.k_v=12",
+        "--duration",
+        "20",
+        "--save",
+        &rrd_arg,
+        "--summary-json",
+        &json_arg,
+    ]);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         output.status.success(),
@@ -212,17 +219,7 @@ fn run_branch_at_writes_both_futures_into_one_recording_and_a_summary_of_each() 
 
 #[test]
 fn a_branch_that_would_change_the_scene_itself_is_refused_with_its_reason() {
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
-        .args([
-            "run",
-            "scenes/exp1.toml",
-            "--branch-at",
-            "5",
-            "--set",
-            "marker.id=3",
-        ])
-        .output()
-        .expect("the binary");
+    let output = run_exp1(&["--branch-at", "5", "--set", "marker.id=3"]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success());
     assert!(
@@ -235,19 +232,15 @@ fn a_branch_that_would_change_the_scene_itself_is_refused_with_its_reason() {
 fn a_branch_gain_out_of_its_range_is_refused_before_anything_runs() {
     let scratch = tempfile::tempdir().expect("temp dir");
     let rrd = scratch.path().join("refused.rrd");
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_dmp-ibvs"))
-        .args([
-            "run",
-            "scenes/exp1.toml",
-            "--branch-at",
-            "5",
-            "--set",
-            "ibvs.k_v=500",
-        ])
-        .arg("--save")
-        .arg(&rrd)
-        .output()
-        .expect("the binary");
+    let rrd_arg = rrd.to_string_lossy();
+    let output = run_exp1(&[
+        "--branch-at",
+        "5",
+        "--set",
+        "ibvs.k_v=500",
+        "--save",
+        &rrd_arg,
+    ]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success());
     assert!(

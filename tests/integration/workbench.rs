@@ -477,15 +477,29 @@ fn a_broken_scene_picked_in_the_panel_shows_its_error_there() {
     panel.get_by_label_contains("urdf_typo");
 }
 
-#[test]
-fn rewinding_to_14_9_s_and_changing_k_v_keeps_both_futures_in_the_recording() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let file = dir.path().join("branch.rrd");
+/// A workbench at the fastest pace recording into `name` in `dir`.
+fn recording(dir: &tempfile::TempDir, name: &str) -> (PathBuf, Workbench) {
+    let file = dir.path().join(name);
     let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
     let w = start(Options {
         sinks: vec![Arc::new(sink)],
         ..fastest()
     });
+    (file, w)
+}
+
+/// Run `w` to `to` seconds, then rewind it to `back`.
+fn run_then_rewind(w: &Workbench, to: f64, back: f64) -> Status {
+    send(w, Command::RunUntil(to));
+    wait(w, "ran on", |s| paused(s) && s.t >= to - 1e-6);
+    send(w, Command::Rewind(back));
+    wait(w, "rewound", |s| s.rewound.is_some())
+}
+
+#[test]
+fn rewinding_to_14_9_s_and_changing_k_v_keeps_both_futures_in_the_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (file, w) = recording(&dir, "branch.rrd");
     send(&w, Command::RunUntil(16.0));
     let at_16 = wait(&w, "ran to 16 s", |s| paused(s) && s.t >= 16.0 - 1e-6);
     let switch = at_16.last_switch.expect("Experiment 1 switched by 16 s");
@@ -574,16 +588,8 @@ fn the_panel_rewinds_to_the_viewer_s_cursor_and_names_the_branch_a_change_starts
 #[test]
 fn running_on_after_a_rewind_without_a_change_is_a_branch_of_no_change() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let file = dir.path().join("replay.rrd");
-    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
-    let w = start(Options {
-        sinks: vec![Arc::new(sink)],
-        ..fastest()
-    });
-    send(&w, Command::RunUntil(2.0));
-    wait(&w, "ran to 2 s", |s| paused(s) && s.t >= 2.0 - 1e-6);
-    send(&w, Command::Rewind(1.0));
-    wait(&w, "rewound", |s| s.rewound.is_some());
+    let (file, w) = recording(&dir, "replay.rrd");
+    run_then_rewind(&w, 2.0, 1.0);
     send(&w, Command::RunUntil(1.5));
     let on = wait(&w, "ran on", |s| paused(s) && s.t >= 1.5 - 1e-6);
     let branch = on.branch.expect("time ran on from the rewind: a branch");
@@ -597,16 +603,8 @@ fn running_on_after_a_rewind_without_a_change_is_a_branch_of_no_change() {
 #[test]
 fn a_nudge_that_starts_a_branch_moves_the_marker_at_the_rewound_instant() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let file = dir.path().join("nudge.rrd");
-    let sink = rerun::sink::FileSink::new(file.clone()).expect("file sink");
-    let w = start(Options {
-        sinks: vec![Arc::new(sink)],
-        ..fastest()
-    });
-    send(&w, Command::RunUntil(2.0));
-    wait(&w, "ran to 2 s", |s| paused(s) && s.t >= 2.0 - 1e-6);
-    send(&w, Command::Rewind(1.0));
-    wait(&w, "rewound", |s| s.rewound.is_some());
+    let (file, w) = recording(&dir, "nudge.rrd");
+    run_then_rewind(&w, 2.0, 1.0);
     let nudge = Change::NudgeMarker {
         dx: 0.01,
         dy: 0.0,
