@@ -4,7 +4,6 @@ use super::{Command, Options, RunState, Shared, Speed, Status, WorkbenchError, s
 use crate::closed_loop::{Change, Gain, StepRecord};
 use crate::run::{self, Branch, GainCondition, History, Run, RunError, Tap};
 use crate::scene::{self, FeatureSource};
-use crate::summary::Switch;
 use crate::telemetry::Telemetry;
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::servo::ServoLaw;
@@ -32,9 +31,6 @@ struct Active {
     run: Run,
     telemetry: Telemetry,
     last: Option<StepRecord>,
-    last_switch: Option<Switch>,
-    frames: u64,
-    covered: bool,
     /// The snapshots a rewind goes back to.
     history: History,
     /// Branches begun in this run.
@@ -120,9 +116,6 @@ fn start_run(
         run,
         telemetry,
         last: None,
-        last_switch: None,
-        frames: 0,
-        covered: false,
         branches: 0,
         branch: None,
         rewound: None,
@@ -297,22 +290,14 @@ impl Session {
 
     fn nudge(&mut self, dx: f64, dy: f64, yaw: f64) -> Result<(), RunError> {
         let t = self.time();
-        if let Err(message) = self.active.apply(Change::NudgeMarker { dx, dy, yaw })? {
+        let nudge = Change::NudgeMarker { dx, dy, yaw };
+        if let Err(message) = self.active.apply(nudge)? {
             self.error = Some(message);
             return Ok(());
         }
         let p = self.active.run.simulation().marker_position();
-        self.log_ui(
-            t,
-            &format!(
-                "marker moved by ({dx:+.3} m, {dy:+.3} m, {:+.1}°) to ({:.3}, {:.3}, {:.3})",
-                yaw.to_degrees(),
-                p.x,
-                p.y,
-                p.z
-            ),
-            None,
-        )
+        let text = format!("{nudge} to ({:.3}, {:.3}, {:.3})", p.x, p.y, p.z);
+        self.log_ui(t, &text, None)
     }
 
     /// Pause and go back to `t`; a time the snapshots do not reach is refused in `error`.
@@ -333,10 +318,6 @@ impl Session {
                 return Ok(());
             }
         };
-        let sim = a.run.simulation();
-        a.frames = sim.camera_frames();
-        a.covered = sim.covered();
-        a.last_switch = a.run.last_switch();
         a.last = rewound.last;
         a.rewound = Some(rewound.t);
         self.state = RunState::Paused;
@@ -372,7 +353,8 @@ impl Session {
 
     fn set_gain(&mut self, gain: Gain, value: f64) -> Result<(), RunError> {
         let t = self.time();
-        if let Err(message) = self.active.apply(Change::Gain(gain, value))? {
+        let change = Change::Gain(gain, value);
+        if let Err(message) = self.active.apply(change)? {
             self.error = Some(message);
             return Ok(());
         }
@@ -390,28 +372,23 @@ impl Session {
         };
         self.log_ui(
             t,
-            &format!("{} = {value} ({verdict})", gain.symbol()),
+            &format!("{change} ({verdict})"),
             Some((gain.key(), value)),
         )
     }
 
     fn cover(&mut self, covered: bool) -> Result<(), RunError> {
-        if covered == self.active.covered {
+        if covered == self.active.run.simulation().covered() {
             return Ok(());
         }
-        if let Err(message) = self.active.apply(Change::Cover(covered))? {
+        let change = Change::Cover(covered);
+        if let Err(message) = self.active.apply(change)? {
             self.error = Some(message);
             return Ok(());
         }
-        self.active.covered = covered;
-        let text = if covered {
-            "sheet held over the marker"
-        } else {
-            "sheet taken away"
-        };
         self.log_ui(
             self.time(),
-            text,
+            &change.to_string(),
             Some(("covered", f64::from(u8::from(covered)))),
         )
     }
@@ -474,8 +451,8 @@ impl Session {
 
     /// Run control steps until one takes a camera frame.
     fn step_frame(&mut self) {
-        let frames = self.active.frames;
-        while self.active.frames == frames && !self.ended() {
+        let frames = self.active.run.simulation().camera_frames();
+        while self.active.run.simulation().camera_frames() == frames && !self.ended() {
             if let Err(e) = self.step_once() {
                 self.fail(chain(&e));
                 return;
@@ -495,12 +472,6 @@ impl Session {
         a.branch_if_rewound(None)?;
         let record = a.run.step(&mut [&mut a.telemetry])?;
         a.history.stepped(&a.run);
-        if record.frame.is_some() {
-            a.frames += 1;
-        }
-        if let Some(switch) = Switch::of(&record) {
-            a.last_switch = Some(switch);
-        }
         a.last = Some(record);
         if let Some(stop) = a.run.stopped() {
             self.state = RunState::Ended(stop);
@@ -551,12 +522,12 @@ impl Session {
             next_features: self.next_features,
             next_law: self.next_law,
             t: sim.time(),
-            frames: a.frames,
-            last_switch: a.last_switch,
+            frames: sim.camera_frames(),
+            last_switch: a.run.last_switch(),
             gains: Gain::all().map(|g| (g, sim.gain(g))).collect(),
             conditions: self.conditions.clone(),
             theory: a.run.theory_conditions(),
-            covered: a.covered,
+            covered: sim.covered(),
             marker: {
                 let p = sim.marker_position();
                 [p.x, p.y, p.z]
