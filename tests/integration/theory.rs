@@ -247,21 +247,13 @@ fn a_start_where_assumption_3_fails_is_reported_and_logged() {
 
 /// Every scalar of `entity` in a recording, by control step.
 fn scalars_by_step(file: &Path, entity: &str) -> BTreeMap<i64, Vec<f64>> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let component = rerun::Scalars::descriptor_scalars().component;
     let timeline = rerun::TimelineName::from(dmp_ibvs::telemetry::STEP);
     let mut out = BTreeMap::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            if chunk.entity_path().to_string().trim_start_matches('/') != entity {
-                continue;
-            }
-            let indices = chunk.iter_component_indices(timeline, component);
-            for ((step, _), values) in indices.zip(chunk.iter_slices::<f64>(component)) {
-                out.insert(step.as_i64(), values.to_vec());
-            }
+    for chunk in crate::common::chunks_of(file, entity) {
+        let indices = chunk.iter_component_indices(timeline, component);
+        for ((step, _), values) in indices.zip(chunk.iter_slices::<f64>(component)) {
+            out.insert(step.as_i64(), values.to_vec());
         }
     }
     out
@@ -269,18 +261,11 @@ fn scalars_by_step(file: &Path, entity: &str) -> BTreeMap<i64, Vec<f64>> {
 
 /// Every text logged under `entity` in a recording.
 fn texts(file: &Path, entity: &str) -> Vec<String> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let component = rerun::TextLog::descriptor_text().component;
     let mut out = Vec::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            if chunk.entity_path().to_string().trim_start_matches('/') == entity {
-                for row in chunk.iter_slices::<String>(component) {
-                    out.extend(row.iter().map(|text| text.as_str().to_owned()));
-                }
-            }
+    for chunk in crate::common::chunks_of(file, entity) {
+        for row in chunk.iter_slices::<String>(component) {
+            out.extend(row.iter().map(|text| text.as_str().to_owned()));
         }
     }
     out

@@ -109,24 +109,45 @@ pub fn step_rows_per_entity(file: &Path) -> std::collections::BTreeMap<String, u
     rows_where(file, |chunk| chunk.timelines().contains_key(&"step".into()))
 }
 
+/// Every data chunk of a recording, in the order the file holds them.
+pub fn chunks(file: &Path) -> impl Iterator<Item = rerun::log::Chunk> + use<> {
+    use rerun::external::re_log_encoding::DecoderApp;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    DecoderApp::decode_lazy(reader).filter_map(|message| {
+        match message.expect("decodable message") {
+            rerun::log::LogMsg::ArrowMsg(_, arrow) => {
+                Some(rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk"))
+            }
+            _ => None,
+        }
+    })
+}
+
+/// A chunk's entity path without the leading `/`.
+pub fn entity_of(chunk: &rerun::log::Chunk) -> String {
+    chunk
+        .entity_path()
+        .to_string()
+        .trim_start_matches('/')
+        .to_owned()
+}
+
+/// The chunks of `entity` (without the leading `/`) in a recording.
+pub fn chunks_of<'a>(
+    file: &Path,
+    entity: &'a str,
+) -> impl Iterator<Item = rerun::log::Chunk> + use<'a> {
+    chunks(file).filter(move |chunk| entity_of(chunk) == entity)
+}
+
 /// The rows per entity of the chunks that `keep` keeps.
 fn rows_where(
     file: &Path,
     keep: impl Fn(&rerun::log::Chunk) -> bool,
 ) -> std::collections::BTreeMap<String, usize> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let mut rows = std::collections::BTreeMap::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            if keep(&chunk) {
-                let path = chunk.entity_path().to_string();
-                *rows
-                    .entry(path.trim_start_matches('/').to_owned())
-                    .or_default() += chunk.num_rows();
-            }
-        }
+    for chunk in chunks(file).filter(|chunk| keep(chunk)) {
+        *rows.entry(entity_of(&chunk)).or_default() += chunk.num_rows();
     }
     rows
 }
@@ -138,18 +159,7 @@ pub fn first_value<C: rerun::Component>(
     entity: &str,
     component: rerun::ComponentIdentifier,
 ) -> Option<C> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
-    DecoderApp::decode_lazy(reader).find_map(|message| {
-        let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") else {
-            return None;
-        };
-        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-        if chunk.entity_path().to_string().trim_start_matches('/') != entity {
-            return None;
-        }
-        chunk.component_mono::<C>(component, 0)?.ok()
-    })
+    chunks_of(file, entity).find_map(|chunk| chunk.component_mono::<C>(component, 0)?.ok())
 }
 
 /// Every entity path a recording holds, and every `entity:component` pair.
@@ -159,23 +169,14 @@ pub fn entity_paths(
     std::collections::BTreeSet<String>,
     std::collections::BTreeSet<String>,
 ) {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let mut paths = std::collections::BTreeSet::new();
     let mut components = std::collections::BTreeSet::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            let path = chunk
-                .entity_path()
-                .to_string()
-                .trim_start_matches('/')
-                .to_owned();
-            for descriptor in chunk.component_descriptors() {
-                components.insert(format!("{path}:{}", descriptor.component));
-            }
-            paths.insert(path);
+    for chunk in chunks(file) {
+        let path = entity_of(&chunk);
+        for descriptor in chunk.component_descriptors() {
+            components.insert(format!("{path}:{}", descriptor.component));
         }
+        paths.insert(path);
     }
     (paths, components)
 }
@@ -287,18 +288,10 @@ impl Watched {
 /// The `sim_time` of every row `entity` (without the leading `/`) holds in a recording, seconds,
 /// in the order the file holds them.
 pub fn sim_times(file: &Path, entity: &str) -> Vec<f64> {
-    use rerun::external::re_log_encoding::DecoderApp;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let mut times = Vec::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
-            if chunk.entity_path().to_string().trim_start_matches('/') != entity {
-                continue;
-            }
-            if let Some(column) = chunk.timelines().get(&"sim_time".into()) {
-                times.extend(column.times_raw().iter().map(|ns| *ns as f64 * 1e-9));
-            }
+    for chunk in chunks_of(file, entity) {
+        if let Some(column) = chunk.timelines().get(&"sim_time".into()) {
+            times.extend(column.times_raw().iter().map(|ns| *ns as f64 * 1e-9));
         }
     }
     times
