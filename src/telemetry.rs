@@ -704,7 +704,7 @@ impl Tap for Telemetry {
         self.branch = Some(n);
         // A nudge before the branch's first step is logged at its instant, not the old future's.
         self.last_step = Some((branch.t, branch.step as i64));
-        self.columns.set_suffix(format!("/branches/{n}"));
+        self.columns.set_branch(n);
         self.path = camera_path::CameraPath::new(&format!("branch_{n}"), future_colour(n));
         self.mode_due = true;
         static_scene::log_series(
@@ -717,7 +717,7 @@ impl Tap for Telemetry {
         self.rec.set_duration_secs(SIM_TIME, branch.t);
         self.rec.log(
             "events/branches",
-            &rerun::TextLog::new(format!("t = {:.3} s: {branch}", branch.t)).with_level("INFO"),
+            &rerun::TextLog::new(branch.to_string()).with_level("INFO"),
         )?;
         self.send_now()
     }

@@ -44,15 +44,15 @@ impl CameraPath {
         if self.points.len() < 2 {
             return Ok(());
         }
+        let piece = std::mem::take(&mut self.points);
+        let last = piece[piece.len() - 1];
         rec.log(
             format!("{}/{}", self.entity, self.pieces),
-            &rerun::LineStrips3D::new([self.points.clone()])
+            &rerun::LineStrips3D::new([piece])
                 .with_colors([self.colour])
                 .with_radii([rerun::Radius::new_ui_points(1.5)]),
         )?;
         self.pieces += 1;
-        let last = self.points[self.points.len() - 1];
-        self.points.clear();
         self.points.push(last);
         Ok(())
     }

@@ -50,8 +50,8 @@ pub struct Columns {
     scalars: BTreeMap<String, ScalarSeries>,
     transforms: BTreeMap<String, TransformSeries>,
     rows: usize,
-    /// After every scalar entity path when it is sent (a branch's `/branches/<n>`).
-    suffix: String,
+    /// The branch whose scalars these are, sent at its paths (none: the original's).
+    branch: Option<u32>,
 }
 
 impl Columns {
@@ -91,9 +91,9 @@ impl Columns {
         series.index.push(t, step);
     }
 
-    /// Send the scalars under `<path><suffix>` from now on (flush first what went before).
-    pub fn set_suffix(&mut self, suffix: String) {
-        self.suffix = suffix;
+    /// Send the scalars at branch `n`'s paths from now on (flush first what went before).
+    pub fn set_branch(&mut self, n: u32) {
+        self.branch = Some(n);
     }
 
     /// Count a finished step; true when [`FLUSH_ROWS`] steps are buffered.
@@ -114,8 +114,11 @@ impl Columns {
             let columns = rerun::Scalars::new(values)
                 .columns(std::iter::repeat_n(series.width, rows))
                 .map_err(|e| TelemetryError::Columns(Box::new(e)))?;
-            let path = format!("{path}{}", self.suffix);
-            rec.send_columns(path.as_str(), series.index.take(), columns)?;
+            let path = match self.branch {
+                Some(n) => super::branch_path(path, n),
+                None => path.clone(),
+            };
+            rec.send_columns(path, series.index.take(), columns)?;
         }
         for (path, series) in &mut self.transforms {
             if series.translations.is_empty() {
