@@ -38,7 +38,7 @@ impl std::fmt::Display for Branch {
 pub enum BranchError {
     /// A key a branch cannot change: the scene's structure stays what the run was built on.
     #[error(
-        "--set {key}: a branch changes what can change while the loop runs (the gains: {gains}); `{key}` changes the scene itself (its robot, marker, rates or layout), so run the scene again with it instead"
+        "--set {key}: a branch changes what can change while the loop runs (the gains: {gains}); `{key}` is not one of them: the branch goes on in the run's own scene (its robot, marker, rates, layout), so run the scene again with it instead"
     )]
     Structural {
         /// The key.

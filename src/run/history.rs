@@ -50,11 +50,13 @@ pub enum RewindError {
     /// The time asked for is not a number.
     #[error("cannot rewind to t = {0} s: not a time")]
     NotATime(f64),
-    /// The time asked for is before the run's start.
-    #[error("cannot rewind to t = {t:.3} s: the run starts at 0 s")]
+    /// The time asked for is before the history's first snapshot (the run's start).
+    #[error("cannot rewind to t = {t:.3} s: the run starts at {earliest} s")]
     BeforeStart {
         /// The time asked for, seconds.
         t: f64,
+        /// The first snapshot's time, seconds.
+        earliest: f64,
     },
     /// The time asked for has not been run yet.
     #[error("cannot rewind to t = {t:.3} s: the run has only reached {now:.3} s")]
@@ -105,8 +107,8 @@ pub struct History {
     capacity: usize,
 }
 
-/// Half a control step at the fastest rate a scene allows, seconds: times within it are one
-/// step's time.
+/// How close two times are to be one step's time, seconds: far below any control period, far
+/// above the rounding of `physics_steps / physics_hz`.
 const SAME_STEP: f64 = 1e-9;
 
 impl History {
@@ -173,15 +175,16 @@ impl History {
     }
 
     /// Take `run` back to time `t`: the latest snapshot before it (at it, for the start), then
-    /// the steps up to it replayed without taps, the last of which is the frame it lands on. The snapshots after `t` go: the run's future from there is
-    /// the one it takes next.
+    /// the steps up to it replayed without taps, the last of which is the frame it lands on.
+    /// The snapshots after `t` go: the run's future from there is the one it takes next.
     pub fn rewind(&mut self, run: &mut Run, t: f64) -> Result<Rewound, RewindError> {
         let now = run.simulation().time();
         if !t.is_finite() {
             return Err(RewindError::NotATime(t));
         }
-        if t < self.earliest() - SAME_STEP {
-            return Err(RewindError::BeforeStart { t });
+        let earliest = self.earliest();
+        if t < earliest - SAME_STEP {
+            return Err(RewindError::BeforeStart { t, earliest });
         }
         if t > now + SAME_STEP {
             return Err(RewindError::NotYetRun { t, now });
