@@ -60,10 +60,6 @@ impl Future<'_> {
     }
 }
 
-fn named_series(future: &Future<'_>, path: &str, names: &[&str]) -> Result<(), TelemetryError> {
-    future.lines(path, names, None)
-}
-
 /// The joints' URDF names without the prefix they all share up to an underscore (Baxter's
 /// `right_s0` … `right_w2` read `s0` … `w2`).
 fn series_names(joints: &[crate::world::arm::Joint]) -> Vec<String> {
@@ -178,29 +174,28 @@ pub(super) fn log_series(
     future: &Future<'_>,
     joints: &[crate::world::arm::Joint],
 ) -> Result<(), TelemetryError> {
-    let rec = future;
     let names = series_names(joints);
     let joints: Vec<&str> = names.iter().map(String::as_str).collect();
-    named_series(rec, "signals/q", &joints)?;
-    named_series(rec, "signals/qdot", &joints)?;
-    named_series(rec, "signals/qdot_command", &joints)?;
+    future.lines("signals/q", &joints, None)?;
+    future.lines("signals/qdot", &joints, None)?;
+    future.lines("signals/qdot_command", &joints, None)?;
     let twist = ["x", "y", "z", "rx", "ry", "rz"];
-    named_series(rec, "signals/e_p", &twist)?;
-    named_series(rec, "signals/xi", &["vx", "vy", "vz", "wx", "wy", "wz"])?;
-    named_series(
-        rec,
+    future.lines("signals/e_p", &twist, None)?;
+    future.lines("signals/xi", &["vx", "vy", "vz", "wx", "wy", "wz"], None)?;
+    future.lines(
         "signals/accel",
         &["ax", "ay", "az", "alx", "aly", "alz"],
+        None,
     )?;
-    named_series(
-        rec,
+    future.lines(
         "signals/e_i",
         &["x1", "y1", "x2", "y2", "x3", "y3", "x4", "y4"],
+        None,
     )?;
-    named_series(rec, "signals/supervisor", &["N_sigma", "t_e", "t_c"])?;
-    named_series(rec, "signals/phase", &["z_p", "z_o"])?;
-    named_series(rec, "signals/log10_V_d", &["log10 V_d"])?;
-    named_series(rec, "signals/log10_V_v", &["log10 V_v"])?;
+    future.lines("signals/supervisor", &["N_sigma", "t_e", "t_c"], None)?;
+    future.lines("signals/phase", &["z_p", "z_o"], None)?;
+    future.lines("signals/log10_V_d", &["log10 V_d"], None)?;
+    future.lines("signals/log10_V_v", &["log10 V_v"], None)?;
     log_theory_series(future)?;
     future.rec.log_static(
         future.path("signals/log10_V_switch"),
