@@ -40,20 +40,27 @@ pub enum Delivery {
     #[default]
     Batched,
     /// A viewer watches (the window, `--spawn`, `--connect`, `--serve-web`): the columns go out
-    /// at every camera frame (rendered or projected: a step with a measurement), but not more
-    /// often than a viewer draws ([`VIEWER_FRAME`]), and at least every [`LIVE_PERIOD`] of wall
-    /// time; the SDK's batcher ticks every 8 ms, and
-    /// [`Telemetry::send_now`] sends everything at once.
+    /// every [`LIVE_PERIOD`] of wall time, and the SDK's batcher ticks at the same period
+    /// ([`live_batcher`]); [`Telemetry::send_now`] sends everything at once.
     Live,
 }
 
-/// The longest wall time buffered rows wait for a live viewer.
+/// The longest wall time buffered rows wait for a live viewer: the bound of the live issue
+/// (15), and how often a live run sends, not more often. Every send costs a chunk per entity
+/// in each sink (encoding, compression, a gRPC message): at Experiment 1's 20× real time a send
+/// at every camera frame made the run 3.4× slower, and one per 16.7 ms (a viewer's frame at
+/// 60 Hz) 1.8-2.2× slower than file-only (`docs/performance.md`).
 pub const LIVE_PERIOD: Duration = Duration::from_millis(50);
 
-/// One frame of a viewer drawing at 60 Hz: sends closer together than this cannot be seen, and
-/// each costs a chunk per entity (at 40× real time a send per camera frame made the run 3.4×
-/// slower and its `.rrd` 7× larger, and the web viewer fell minutes behind ingesting them).
-pub const VIEWER_FRAME: Duration = Duration::from_micros(16_667);
+/// The SDK's batching for a live run: what is logged row by row (camera features, images,
+/// events) goes out every [`LIVE_PERIOD`], with the columns, instead of every 8 ms
+/// (`ChunkBatcherConfig::LOW_LATENCY`), which cost a chunk per feature entity per tick.
+pub fn live_batcher() -> rerun::log::ChunkBatcherConfig {
+    rerun::log::ChunkBatcherConfig {
+        flush_tick: LIVE_PERIOD,
+        ..rerun::log::ChunkBatcherConfig::LOW_LATENCY
+    }
+}
 
 /// A recording stream (or none) plus what it needs to remember between steps.
 pub struct Telemetry {
@@ -394,9 +401,7 @@ impl Telemetry {
             buffer_theory(c, theory, t, step);
         }
         let full = c.end_row();
-        let since = self.sent.elapsed();
-        let live_due = self.delivery == Delivery::Live
-            && ((r.frame.is_some() && since >= VIEWER_FRAME) || since >= LIVE_PERIOD);
+        let live_due = self.delivery == Delivery::Live && self.sent.elapsed() >= LIVE_PERIOD;
         if full || live_due {
             c.flush(&self.rec)?;
             self.sent = Instant::now();

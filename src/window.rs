@@ -132,7 +132,7 @@ impl LogSink for ViewerSink {
     }
 
     fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
-        rerun::log::ChunkBatcherConfig::LOW_LATENCY
+        dmp_ibvs::telemetry::live_batcher()
     }
 }
 

@@ -1,6 +1,6 @@
 //! A live stream's small chunks coalesced before they reach a file.
 //!
-//! A viewer watching a run gets each entity's rows every [`super::VIEWER_FRAME`] or so, a chunk
+//! A viewer watching a run gets each entity's rows every [`super::LIVE_PERIOD`], a chunk
 //! per entity each time; the file beside it needs none of that latency, and every chunk costs
 //! the file writer its own encoding and an entry in the `.rrd`'s index (Experiment 1 watched
 //! live wrote 27 000 chunks, 3.7× file-only's bytes, and its file writer took 41 % of the run).

@@ -308,7 +308,8 @@ impl Sinks {
 }
 
 /// A recording stream with the default blueprint on the given sinks; a live one batches for
-/// 8 ms at most whatever the sinks would prefer (a file beside a viewer asks for 200 ms).
+/// [`super::LIVE_PERIOD`] at most whatever the sinks would prefer (a file beside a viewer asks
+/// for 200 ms).
 pub(super) fn open_with(
     name: &str,
     sinks: Vec<Box<dyn LogSink>>,
@@ -316,7 +317,7 @@ pub(super) fn open_with(
 ) -> Result<RecordingStream, TelemetryError> {
     let builder = RecordingStreamBuilder::new("dmp-ibvs").recording_name(name);
     let builder = match delivery {
-        Delivery::Live => builder.batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY),
+        Delivery::Live => builder.batcher_config(super::live_batcher()),
         Delivery::Batched => builder,
     };
     let rec = builder.set_sinks(sinks)?;

@@ -182,14 +182,14 @@ fn arrivals_sink(arrivals: &Arrivals) -> Arc<dyn rerun::sink::LogSink> {
     ))
 }
 
-/// The bound of `docs/telemetry.md`: one viewer frame plus the SDK's batcher tick of wall time.
-const WALL_BOUND: Duration = Duration::from_micros(16_667 + 8_000);
+/// The bound of `docs/telemetry.md` (issue 15's): 50 ms of wall time, plus 5 ms for the SDK's
+/// threads to hand a sent chunk on to the sink.
+const WALL_BOUND: Duration = Duration::from_millis(50 + 5);
 
 /// The share of samples that must be within [`WALL_BOUND`]. The bound is a wall time on a
 /// machine whose 2 cores the test's poller, the loop, the batcher and the other tests share, so
-/// a descheduled thread puts some samples over it: 89-99 % were within it with both cores also
-/// busy in two spin loops, 96-100 % idle; a send that waits for a rendered frame (as projected
-/// features once did: every 50 ms) leaves only 64-65 % within it.
+/// a descheduled thread puts some samples over it: with a send every 50 ms, 90 % of the samples
+/// trailed by at most 37 ms; with one every 100 ms, only 71 % were within the bound.
 const WITHIN_SHARE: f64 = 0.8;
 
 /// Runs `scene` at the fastest pace for about 2 s of wall time, polling the status every 2 ms;
