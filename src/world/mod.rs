@@ -298,16 +298,15 @@ impl World {
             glam_from_vector(&from.coords),
             glam_from_vector(&(direction / length)),
         );
-        let absent: Vec<ColliderHandle> = self
-            .fixtures
-            .iter()
-            .filter(|f| !f.is_present(self.time))
-            .map(|f| f.collider)
-            .collect();
+        let absent = |handle: &ColliderHandle| {
+            self.fixtures
+                .iter()
+                .any(|f| f.collider == *handle && !f.is_present(self.time))
+        };
         self.physics
             .colliders
             .iter()
-            .filter(|(handle, c)| c.parent() != Some(skip_body) && !absent.contains(handle))
+            .filter(|(handle, c)| c.parent() != Some(skip_body) && !absent(handle))
             .filter(|(handle, _)| {
                 self.arm_present || self.fixtures.iter().any(|f| f.collider == *handle)
             })

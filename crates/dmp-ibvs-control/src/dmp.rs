@@ -50,7 +50,7 @@ pub enum DmpResume {
 
 /// Normalised radial basis functions on one canonical variable, with the paper's centres
 /// `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`, `h_N = h_{N−1}`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Basis {
     /// Centres `c_i`.
     pub centers: Vec<f64>,
@@ -237,22 +237,37 @@ impl Weights {
     }
 
     /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn).
+    ///
+    /// With the paper's α_{z_p} = α_{z_o} and as many position as orientation functions, the two
+    /// canonical systems and their bases are one (z_p = z_o at every step): the activations
+    /// are then computed once for both blocks, the same values in the same order, so the same
+    /// bits as computing them twice.
     pub fn forcing(&self, z_p: f64, z_o: f64) -> Vector6<f64> {
         let mut f = Vector6::zeros();
+        if z_p == z_o && self.basis_p == self.basis_o {
+            self.basis_p.for_each_weighted(z_p, |i, psi| {
+                add_row(&mut f, 0, self.theta_p.get(i), psi);
+                add_row(&mut f, 3, self.theta_o.get(i), psi);
+            });
+            return f;
+        }
         let parts = [
             (0, &self.basis_p, z_p, &self.theta_p),
             (3, &self.basis_o, z_o, &self.theta_o),
         ];
         for (offset, basis, z, theta) in parts {
-            basis.for_each_weighted(z, |i, psi| {
-                if let Some(row) = theta.get(i) {
-                    for k in 0..3 {
-                        f[offset + k] += psi * row[k];
-                    }
-                }
-            });
+            basis.for_each_weighted(z, |i, psi| add_row(&mut f, offset, theta.get(i), psi));
         }
         f
+    }
+}
+
+/// `f[offset..offset + 3] += ψ θ_i`, for a weight row θ_i that exists.
+fn add_row(f: &mut Vector6<f64>, offset: usize, row: Option<&[f64; 3]>, psi: f64) {
+    if let Some(row) = row {
+        for k in 0..3 {
+            f[offset + k] += psi * row[k];
+        }
     }
 }
 
@@ -423,7 +438,8 @@ pub fn rollout(
 
 #[cfg(test)]
 mod tests {
-    use super::{Basis, STACK_BASIS};
+    use super::{Basis, Gains, STACK_BASIS, Weights};
+    use nalgebra::Vector6;
 
     /// The centres `c_i = exp(−α_z (i−1)/(N−1))` and widths `h_i = 1/(c_{i+1} − c_i)²`,
     /// `h_N = h_{N−1}`, evaluated by hand for N = 3, α_z = 2; the paper asks c_i, h_i > 0.
@@ -489,6 +505,56 @@ mod tests {
                 assert_eq!(each, whole, "z = {z}, N = {}", basis.centers.len());
                 z *= 0.97;
             }
+        }
+    }
+
+    /// `Θᵀ Ψ(z_p, z_o)` summed by hand from [`Basis::weighted`]'s vectors, block by block.
+    fn forcing_by_hand(weights: &Weights, z_p: f64, z_o: f64) -> Vector6<f64> {
+        let mut f = Vector6::zeros();
+        let blocks = [
+            (0, &weights.basis_p, z_p, &weights.theta_p),
+            (3, &weights.basis_o, z_o, &weights.theta_o),
+        ];
+        for (offset, basis, z, theta) in blocks {
+            for (w, row) in basis.weighted(z).iter().zip(theta) {
+                for k in 0..3 {
+                    f[offset + k] += w * row[k];
+                }
+            }
+        }
+        f
+    }
+
+    /// The forcing term is the block-by-block sum bit for bit, whether the two bases are one
+    /// (the paper's α_{z_p} = α_{z_o}, where the activations are computed once) or not.
+    #[test]
+    fn the_forcing_term_is_the_sum_over_each_block_bit_for_bit() {
+        let theta = |n: usize, seed: f64| -> Vec<[f64; 3]> {
+            (0..n)
+                .map(|i| {
+                    let x = seed + i as f64;
+                    [x.sin() * 40.0, (1.3 * x).cos() * 7.0, (0.7 * x).sin() - 0.2]
+                })
+                .collect()
+        };
+        let weights = |basis_o: Basis| Weights {
+            gains: Gains::PAPER,
+            basis_p: Basis::new(30, 1.0),
+            theta_o: theta(basis_o.centers.len(), 11.0),
+            basis_o,
+            theta_p: theta(30, 0.5),
+            start: [0.3, -0.2, 0.1, 0.4, 0.5, -0.6],
+        };
+        let one = weights(Basis::new(30, 1.0));
+        let two = weights(Basis::new(24, 2.0));
+        let mut z = 1.0;
+        while z > 1e-9 {
+            for (weights, z_o) in [(&one, z), (&one, 0.9 * z), (&two, z)] {
+                let fast = weights.forcing(z, z_o).map(f64::to_bits);
+                let slow = forcing_by_hand(weights, z, z_o).map(f64::to_bits);
+                assert_eq!(fast, slow, "z_p = {z}, z_o = {z_o}");
+            }
+            z *= 0.93;
         }
     }
 }
