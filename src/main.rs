@@ -46,7 +46,7 @@ struct WebArgs {
 
 impl WebArgs {
     fn serve(&self) -> Option<WebServe> {
-        self.serve_web.then(|| WebServe {
+        self.serve_web.then_some(WebServe {
             bind: self.web_bind,
             web_port: self.web_port,
             grpc_port: self.grpc_port,
@@ -304,7 +304,7 @@ fn sweep_with_progress(
                 p.converged, p.pairs
             ));
         }
-        None if p.done % 10 == 0 || p.done == p.total => println!(
+        None if p.done.is_multiple_of(10) || p.done == p.total => println!(
             "{}/{} runs, {}/{} (run, contender) pairs converged, {:.2} runs/s",
             p.done,
             p.total,

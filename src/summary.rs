@@ -47,7 +47,7 @@ impl Switch {
             t: r.t,
             to: reason.to(),
             reason,
-            lost: (reason == SwitchReason::FeaturesLost).then(|| match &r.rejection {
+            lost: (reason == SwitchReason::FeaturesLost).then_some(match &r.rejection {
                 Some((rejection, _)) => Lost::Rejected(*rejection),
                 None => Lost::Corners(r.measurement.status),
             }),

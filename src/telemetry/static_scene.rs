@@ -67,8 +67,7 @@ fn series_names(joints: &[crate::world::arm::Joint]) -> Vec<String> {
     let shared = first
         .match_indices('_')
         .map(|(i, _)| i + 1)
-        .filter(|&end| joints.iter().all(|j| j.name.starts_with(&first[..end])))
-        .last()
+        .rfind(|&end| joints.iter().all(|j| j.name.starts_with(&first[..end])))
         .unwrap_or(0);
     joints.iter().map(|j| j.name[shared..].to_owned()).collect()
 }

@@ -89,7 +89,7 @@ impl Worst {
             self.ratio = ratio;
             self.t = t;
         }
-        !(ratio <= 1.0 + BOUND_TOLERANCE)
+        ratio.is_nan() || ratio > 1.0 + BOUND_TOLERANCE
     }
 
     /// Whether every value stayed within its bound.
@@ -390,7 +390,7 @@ impl Monitor {
                 x: &c.x,
             });
             let v_v = seen.v_v;
-            if !(seen.lhat_plus_l_min > 0.0) {
+            if seen.lhat_plus_l_min.is_nan() || seen.lhat_plus_l_min <= 0.0 {
                 failing.push((
                     ConditionKey::Assumption3,
                     format!(

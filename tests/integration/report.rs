@@ -6,8 +6,11 @@ use dmp_ibvs::summary::{Stop, Summary};
 use dmp_ibvs_control::supervisor::Mode;
 use std::path::Path;
 
-/// The polylines of an SVG: stroke colour, width and points.
-fn polylines(svg: &str) -> Vec<(String, u32, Vec<(f64, f64)>)> {
+/// An SVG polyline: stroke colour, width and points.
+type Polyline = (String, u32, Vec<(f64, f64)>);
+
+/// The polylines of an SVG.
+fn polylines(svg: &str) -> Vec<Polyline> {
     svg.split("<polyline ")
         .skip(1)
         .filter_map(|element| {

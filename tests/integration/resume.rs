@@ -97,8 +97,7 @@ fn a_killed_sweep_resumed_gives_the_same_outputs_as_one_never_killed() {
         }
         let ran = String::from_utf8_lossy(&resumed.stdout)
             .lines()
-            .filter(|l| l.contains(" runs, "))
-            .last()
+            .rfind(|l| l.contains(" runs, "))
             .map(str::to_owned)
             .unwrap_or_default();
         let expected = format!("{}/{} runs", 8 - killed_after, 8 - killed_after);
