@@ -30,6 +30,9 @@ if [ ! -x "$OLD" ]; then
   mkdir -p "$(dirname "$OLD")"
   cp "$TARGET/release/dmp-ibvs" "$OLD"
   git worktree remove --force "$tree"
+  # The baseline's path crates were built into the same units as this checkout's, newer than
+  # its sources: without this, cargo would take them as fresh and link the baseline's.
+  touch src/lib.rs crates/*/src/lib.rs
 fi
 cargo build --release --locked --bin dmp-ibvs
 scratch=$(mktemp -d)

@@ -144,10 +144,7 @@ fn psi_bar(weights: &Weights, alpha_lower: f64) -> f64 {
     let scaled = |s: f64| {
         let z_p = crate::dmp::canonical(g.alpha_zp, g.tau, s);
         let z_o = crate::dmp::canonical(g.alpha_zo, g.tau, s);
-        let norm = (weights.basis_p.weighted(z_p).norm_squared()
-            + weights.basis_o.weighted(z_o).norm_squared())
-        .sqrt();
-        norm * (alpha_lower * s).exp()
+        phase_norm(weights, z_p, z_o) * (alpha_lower * s).exp()
     };
     let fastest = g.alpha_zp.max(g.alpha_zo) / g.tau;
     let step = 1.0 / (fastest * PSI_SAMPLES_PER_DECAY);
@@ -175,6 +172,19 @@ fn psi_bar(weights: &Weights, alpha_lower: f64) -> f64 {
             golden_max(&scaled, low, (k as f64 + 1.0) * step)
         })
         .fold(best, max)
+}
+
+/// ‖Ψ(z_p, z_o)‖ = √(‖Ψ_p(z_p) z_p‖² + ‖Ψ_o(z_o) z_o‖²). With one basis on one phase (the
+/// paper's α_{z_p} = α_{z_o}) the two squares are one, computed once and doubled, which is
+/// exact: the same bits as adding it to itself.
+fn phase_norm(weights: &Weights, z_p: f64, z_o: f64) -> f64 {
+    let p = weights.basis_p.weighted(z_p).norm_squared();
+    let o = if z_p == z_o && weights.basis_p == weights.basis_o {
+        p
+    } else {
+        weights.basis_o.weighted(z_o).norm_squared()
+    };
+    (p + o).sqrt()
 }
 
 /// The largest value of `f` on `[low, high]` found by golden-section search (for a function
@@ -322,5 +332,36 @@ mod tests {
         assert!((k.c - 50.0 * 2.0_f64.sqrt()).abs() < 1e-9);
         assert_eq!(k.c_3, 2.0 * k.alpha_lower);
         assert!(k.beta_2 > 2.0 * k.alpha_lower);
+    }
+
+    /// ‖Ψ(z_p, z_o)‖ is the norm of the two blocks' vectors stacked, bit for bit, whether the
+    /// two bases are one (its square then computed once) or not.
+    #[test]
+    fn the_phase_norm_is_that_of_both_blocks_stacked_bit_for_bit() {
+        let weights = |basis_o: Basis| Weights {
+            basis_p: Basis::new(30, 1.0),
+            basis_o,
+            ..toy(1.0, 1.0, 25.0, [1.0, 1.0])
+        };
+        for weights in [weights(Basis::new(30, 1.0)), weights(Basis::new(20, 3.0))] {
+            let mut z = 1.0;
+            while z > 1e-9 {
+                for (z_p, z_o) in [(z, z), (z, 0.8 * z)] {
+                    let p = weights.basis_p.weighted(z_p);
+                    let o = weights.basis_o.weighted(z_o);
+                    let stacked: Vec<f64> = p.iter().chain(o.iter()).copied().collect();
+                    let by_hand = (p.norm_squared() + o.norm_squared()).sqrt();
+                    let norm = phase_norm(&weights, z_p, z_o);
+                    assert_eq!(
+                        norm.to_bits(),
+                        by_hand.to_bits(),
+                        "z_p = {z_p}, z_o = {z_o}"
+                    );
+                    let direct = stacked.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    assert!((norm - direct).abs() <= 1e-12 * direct, "z_p = {z_p}");
+                }
+                z *= 0.9;
+            }
+        }
     }
 }
