@@ -47,9 +47,10 @@ pub enum Delivery {
 
 /// The longest wall time buffered rows wait for a live viewer: the bound of the live issue
 /// (15), and how often a live run sends, not more often. Every send costs a chunk per entity
-/// in each sink (encoding, compression, a gRPC message): at Experiment 1's 20× real time a send
-/// at every camera frame made the run 3.4× slower, and one per 16.7 ms (a viewer's frame at
-/// 60 Hz) 1.8-2.2× slower than file-only (`docs/performance.md`).
+/// in each sink (encoding, compression, a gRPC message): watched by a real receiver, Experiment 1
+/// with a send per camera frame once 16.7 ms (a 60 Hz viewer's frame) had passed, and the
+/// batcher's 8 ms tick, took 1.8-2.2× its file-only time; at this period, 1.08× in the median
+/// (`docs/performance.md`).
 pub const LIVE_PERIOD: Duration = Duration::from_millis(50);
 
 /// The SDK's batching for a live run: what is logged row by row (camera features, images,
