@@ -236,15 +236,20 @@ impl Weights {
         })
     }
 
-    /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn).
-    ///
-    /// With the paper's α_{z_p} = α_{z_o} and as many position as orientation functions, the two
-    /// canonical systems and their bases are one (z_p = z_o at every step): the activations
-    /// are then computed once for both blocks, the same values in the same order, so the same
-    /// bits as computing them twice.
+    /// Whether the position and orientation blocks have the same activations at `(z_p, z_o)`:
+    /// one basis on one phase. With the paper's α_{z_p} = α_{z_o} and as many position as
+    /// orientation functions, that is every step, and what is computed from the activations of
+    /// one block serves the other bit for bit.
+    pub fn shares_activations(&self, z_p: f64, z_o: f64) -> bool {
+        z_p == z_o && self.basis_p == self.basis_o
+    }
+
+    /// The forcing term `Θᵀ Ψ(z_p, z_o)` of (eq:forcing_fn). Where the two blocks share their
+    /// activations ([`Weights::shares_activations`]), they are computed once for both, the same
+    /// values in the same order.
     pub fn forcing(&self, z_p: f64, z_o: f64) -> Vector6<f64> {
         let mut f = Vector6::zeros();
-        if z_p == z_o && self.basis_p == self.basis_o {
+        if self.shares_activations(z_p, z_o) {
             self.basis_p.for_each_weighted(z_p, |i, psi| {
                 add_row(&mut f, 0, self.theta_p.get(i), psi);
                 add_row(&mut f, 3, self.theta_o.get(i), psi);

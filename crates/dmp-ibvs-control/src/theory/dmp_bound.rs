@@ -174,12 +174,12 @@ fn psi_bar(weights: &Weights, alpha_lower: f64) -> f64 {
         .fold(best, max)
 }
 
-/// ‖Ψ(z_p, z_o)‖ = √(‖Ψ_p(z_p) z_p‖² + ‖Ψ_o(z_o) z_o‖²). With one basis on one phase (the
-/// paper's α_{z_p} = α_{z_o}) the two squares are one, computed once and doubled, which is
-/// exact: the same bits as adding it to itself.
+/// ‖Ψ(z_p, z_o)‖ = √(‖Ψ_p(z_p) z_p‖² + ‖Ψ_o(z_o) z_o‖²). Where the two blocks share their
+/// activations ([`Weights::shares_activations`]), the two squares are one, computed once and
+/// added to itself.
 fn phase_norm(weights: &Weights, z_p: f64, z_o: f64) -> f64 {
     let p = weights.basis_p.weighted(z_p).norm_squared();
-    let o = if z_p == z_o && weights.basis_p == weights.basis_o {
+    let o = if weights.shares_activations(z_p, z_o) {
         p
     } else {
         weights.basis_o.weighted(z_o).norm_squared()
