@@ -191,15 +191,6 @@ impl Marker {
         }
     }
 
-    /// The marker as it is at time `t`, standing still there.
-    pub fn at(&self, t: f64) -> Marker {
-        Marker {
-            world_from_marker: self.world_from_marker_at(t),
-            motion: None,
-            ..self.clone()
-        }
-    }
-
     /// The four corners in the marker frame, in OpenCV's ArUco order (top-left, top-right,
     /// bottom-right, bottom-left as the marker is read). This is the feature order of `s_i`.
     pub fn corners_in_marker(&self) -> [Point3<f64>; 4] {
@@ -212,10 +203,16 @@ impl Marker {
         ]
     }
 
-    /// The four corners in world.
+    /// The four corners in world where the marker was placed at the start.
     pub fn corners_in_world(&self) -> [Point3<f64>; 4] {
+        self.corners_at(&self.world_from_marker)
+    }
+
+    /// The four corners in world with the marker at `world_from_marker` (where it is at some
+    /// instant: [`Marker::world_from_marker_at`]).
+    pub fn corners_at(&self, world_from_marker: &Isometry3<f64>) -> [Point3<f64>; 4] {
         self.corners_in_marker()
-            .map(|corner| self.world_from_marker * corner)
+            .map(|corner| world_from_marker * corner)
     }
 }
 

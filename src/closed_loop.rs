@@ -156,6 +156,7 @@ impl Simulation {
             t,
             self.plant.world(),
             &self.target.marker,
+            &frames.world_from_marker,
             &arm.world_from_camera,
         )?;
         // 3–5. Supervisor (Algorithm 1), controller (DMP | IBVS), integrate.

@@ -148,20 +148,18 @@ impl Sensing {
         &self.measurement
     }
 
-    /// Take a camera frame of `marker` (as it is at `t`) in `world` if one is due at `t`.
+    /// Take a camera frame of `marker`, at `world_from_marker` at `t`, in `world` if one is
+    /// due at `t`.
     pub(super) fn sense(
         &mut self,
         t: f64,
         world: &World,
         marker: &Marker,
+        world_from_marker: &Isometry3<f64>,
         world_from_camera: &Isometry3<f64>,
     ) -> Result<Sensed, VisionError> {
-        let marker = marker.at(t);
-        let truth = features::project(
-            &self.pinhole,
-            &world_from_camera.inverse(),
-            &marker.corners_in_world(),
-        );
+        let corners = marker.corners_at(world_from_marker);
+        let truth = features::project(&self.pinhole, &world_from_camera.inverse(), &corners);
         let mut sensed = Sensed {
             frame: None,
             camera_frame: None,
@@ -179,14 +177,14 @@ impl Sensing {
             .is_some_and(|every| self.frames_taken.is_multiple_of(every));
         self.frames_taken += 1;
         self.timings.frames += 1;
-        let projected = features::measure(world, &self.pinhole, &marker, world_from_camera);
+        let projected = features::measure(world, &self.pinhole, &corners, world_from_camera);
         let (measurement, fault, rejection) = match &mut self.vision {
             Some(vision) => {
                 let seen = vision.detect(
                     world,
                     &self.pinhole,
                     world_from_camera,
-                    &marker.world_from_marker,
+                    world_from_marker,
                     &projected,
                     keep_image,
                     &mut self.faults,

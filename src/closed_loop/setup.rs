@@ -180,8 +180,12 @@ impl Simulation {
         };
         let plant = Plant::new(&scene, world);
         let start = plant.read();
-        let measurement =
-            features::measure(plant.world(), &pinhole, &marker, &start.world_from_camera);
+        let measurement = features::measure(
+            plant.world(),
+            &pinhole,
+            &marker.corners_in_world(),
+            &start.world_from_camera,
+        );
         let square_pose = match scene.servo.needs_pose() {
             true => Some(SquarePose::new(&pinhole, &marker)?),
             false => None,
