@@ -91,6 +91,12 @@ impl Simulation {
         &self.scene
     }
 
+    /// The joints that carry the camera, in the order of a step's `arm.q`: the arm's, none for
+    /// the free camera (`robot.kind = "free_camera"`).
+    pub fn joints(&self) -> &[crate::world::arm::Joint] {
+        self.plant.joints()
+    }
+
     /// The physics world.
     pub fn world(&self) -> &World {
         self.plant.world()
@@ -149,7 +155,7 @@ impl Simulation {
         let dt = self.control_dt();
         // 1. The simulated arm (or the free camera), and the target where it is now.
         let arm = self.plant.read();
-        watchdog::arm(&arm, &self.plant.world().arm.joints, self.step, t)?;
+        watchdog::arm(&arm, self.plant.joints(), self.step, t)?;
         let frames = self.target.at(t, &arm.world_from_camera);
         // 2. Camera & features, at the camera rate.
         let sensed = self.sensing.sense(

@@ -112,7 +112,7 @@ struct SceneLayout {
     link_paths: Vec<String>,
     /// The world's fixtures, in its order.
     fixtures: Vec<Fixture>,
-    /// The arm's joints (a branch's series are named after them).
+    /// The joints that carry the camera (a branch's series are named after them).
     joints: Vec<crate::world::arm::Joint>,
     /// Whether the marker moves (its pose is then logged every step).
     marker_moves: bool,
@@ -130,7 +130,7 @@ impl SceneLayout {
                 .map(|link| format!("world/robot/{}", link.name))
                 .collect(),
             fixtures: sim.world().fixtures.clone(),
-            joints: sim.world().arm.joints.clone(),
+            joints: sim.joints().to_vec(),
             marker_moves: sim.marker().moves(),
         }
     }

@@ -4,7 +4,7 @@
 
 use crate::resolved_rate;
 use crate::scene::{ResolvedRateSpec, Scene};
-use crate::world::arm::JointVector;
+use crate::world::arm::{Joint, JointVector};
 use crate::world::free_camera::FreeCamera;
 use crate::world::{ArmState, World};
 use dmp_ibvs_control::twist;
@@ -16,13 +16,8 @@ use std::time::Duration;
 enum Carrier {
     /// The arm of the world's multibody.
     Arm,
-    /// A free-flying camera; the arm stays at rest out of the scene.
-    FreeCamera {
-        /// The camera.
-        camera: FreeCamera,
-        /// The arm as it was at the start (its joints are reported as they stand).
-        at_rest: Box<ArmState>,
-    },
+    /// A free-flying camera: no joints carry it, and the arm stays at rest out of the scene.
+    FreeCamera(FreeCamera),
 }
 
 /// Stages 6–7's output.
@@ -53,13 +48,9 @@ impl Plant {
             crate::scene::PlantKind::Arm => Carrier::Arm,
             crate::scene::PlantKind::FreeCamera => {
                 world.arm_present = false;
-                let arm = world.arm_state();
-                Carrier::FreeCamera {
-                    camera: FreeCamera {
-                        world_from_camera: arm.world_from_camera,
-                    },
-                    at_rest: Box::new(arm),
-                }
+                Carrier::FreeCamera(FreeCamera {
+                    world_from_camera: world.arm_state().world_from_camera,
+                })
             }
         };
         Self {
@@ -93,15 +84,26 @@ impl Plant {
         self.twist = twist::rotate_twist(new_goal_from_old_goal, &self.twist);
     }
 
-    /// Stage 1: the arm from the multibody, or the free camera (whose "arm" is the one at rest at
-    /// `robot.initial_q`, out of the scene).
+    /// Stage 1: the arm from the multibody, or the free camera (its pose, with no joints: it
+    /// starts where the arm at `robot.initial_q` holds its camera).
     pub(super) fn read(&self) -> ArmState {
         match &self.carrier {
             Carrier::Arm => self.world.arm_state(),
-            Carrier::FreeCamera { camera, at_rest } => ArmState {
+            Carrier::FreeCamera(camera) => ArmState {
+                q: JointVector::zeros(0),
+                qdot: JointVector::zeros(0),
                 world_from_camera: camera.world_from_camera,
-                ..(**at_rest).clone()
+                jacobian: nalgebra::Matrix6xX::zeros(0),
             },
+        }
+    }
+
+    /// The joints that carry the camera, in the order of [`ArmState::q`]: the arm's, none for
+    /// the free camera.
+    pub(super) fn joints(&self) -> &[Joint] {
+        match self.carrier {
+            Carrier::Arm => &self.world.arm.joints,
+            Carrier::FreeCamera(_) => &[],
         }
     }
 
@@ -142,12 +144,12 @@ impl Plant {
                 self.physics_time += physics_started.elapsed();
                 (qdot_command, solution.sigma_min, solution.damping)
             }
-            Carrier::FreeCamera { camera, .. } => {
+            Carrier::FreeCamera(camera) => {
                 camera.step(&twist_in_world, dt);
                 self.world.advance_time(steps);
                 self.twist = *commanded;
                 // No joints and no singular direction.
-                (JointVector::zeros(arm.q.len()), 1.0, 0.0)
+                (JointVector::zeros(0), 1.0, 0.0)
             }
         };
         Actuation {

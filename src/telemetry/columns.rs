@@ -69,8 +69,12 @@ impl Columns {
         };
         let before = series.values.len();
         series.values.extend(values);
-        series.width = series.values.len() - before;
-        series.index.push(t, step);
+        let width = series.values.len() - before;
+        // A row of no values (the free camera's joints) is no row: nothing goes out for it.
+        if width > 0 {
+            series.width = width;
+            series.index.push(t, step);
+        }
     }
 
     /// Append one row of a pose.

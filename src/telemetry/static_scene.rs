@@ -165,7 +165,7 @@ pub fn log(rec: &RecordingStream, sim: &Simulation) -> Result<(), TelemetryError
             log_fixture(rec, fixture, pose.as_ref(), true)?;
         }
     }
-    log_series(&Future { rec, branch: None }, &world.arm.joints)
+    log_series(&Future { rec, branch: None }, sim.joints())
 }
 
 /// The names and colours of one future's series, for `joints`.
@@ -175,9 +175,12 @@ pub(super) fn log_series(
 ) -> Result<(), TelemetryError> {
     let names = series_names(joints);
     let joints: Vec<&str> = names.iter().map(String::as_str).collect();
-    future.lines("signals/q", &joints, None)?;
-    future.lines("signals/qdot", &joints, None)?;
-    future.lines("signals/qdot_command", &joints, None)?;
+    // The free camera has no joints, and so no joint series.
+    if !joints.is_empty() {
+        future.lines("signals/q", &joints, None)?;
+        future.lines("signals/qdot", &joints, None)?;
+        future.lines("signals/qdot_command", &joints, None)?;
+    }
     let twist = ["x", "y", "z", "rx", "ry", "rz"];
     future.lines("signals/e_p", &twist, None)?;
     future.lines("signals/xi", &["vx", "vy", "vz", "wx", "wy", "wz"], None)?;

@@ -31,9 +31,45 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
     assert!(difference.translation.vector.norm() < 1e-9, "{difference}");
     assert!(difference.rotation.angle() < 1e-9, "{difference}");
     assert!((arm_record.control.e_p - record.control.e_p).norm() < 1e-9);
+    // No joints carry the free camera: none is reported, commanded or checked.
+    assert_eq!(arm.joints().len(), 7);
+    assert!(free.joints().is_empty());
+    assert!(record.arm.q.is_empty() && record.arm.qdot.is_empty());
+    assert!(record.qdot_command.is_empty() && record.arm.jacobian.is_empty());
+    assert_eq!(arm_record.arm.q.len(), 7);
     // Without the arm, nothing of it is drawn.
     let eye = nalgebra::Point3::from(record.arm.world_from_camera.translation.vector);
     let (_, with_arm) = arm.world().surfaces(&eye);
     let (_, without_arm) = free.world().surfaces(&eye);
     assert!(without_arm.len() < with_arm.len());
+}
+
+#[test]
+fn the_free_cameras_recording_has_no_joint_series_and_every_other_signal() {
+    use dmp_ibvs::telemetry::Sinks;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("free.rrd");
+    let mut scene = common::load("exp1_free_camera");
+    scene.duration = 1.0;
+    let mut telemetry = dmp_ibvs::telemetry::Telemetry::open(
+        "free camera",
+        &Sinks {
+            save: Some(file.clone()),
+            ..Sinks::default()
+        },
+    )
+    .expect("telemetry");
+    common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
+    drop(telemetry);
+    let rows = common::step_rows_per_entity(&file);
+    for joint_series in ["signals/q", "signals/qdot", "signals/qdot_command"] {
+        assert!(
+            !rows.contains_key(joint_series),
+            "{joint_series} in {rows:#?}"
+        );
+    }
+    let (paths, _) = common::entity_paths(&file);
+    assert!(!paths.contains("signals/q"), "{paths:#?}");
+    // One row a control step of the pose error, as on the arm: 1 s at 120 Hz.
+    assert_eq!(rows.get("signals/e_p"), Some(&120), "{rows:#?}");
 }
