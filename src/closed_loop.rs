@@ -14,7 +14,6 @@ use crate::scene::Scene;
 use crate::vision::{Track, VisionError};
 use crate::world::World;
 use dmp_ibvs_control::controller::{Controller, Input, SwitchedController};
-use std::time::Instant;
 
 mod plant;
 mod record;
@@ -52,8 +51,6 @@ pub struct Simulation {
     sensing: sense::Sensing,
     controller: SwitchedController,
     step: u64,
-    /// Wall time of the steps outside the camera stage and the physics.
-    control_time: std::time::Duration,
 }
 
 impl Simulation {
@@ -137,11 +134,12 @@ impl Simulation {
         self.sensing.track()
     }
 
-    /// Time spent per block so far.
+    /// Time spent so far in the blocks that take it: the camera stage and the physics. The
+    /// rest of a step (kinematics, projection, the controller, the DLS) is what its wall time
+    /// leaves, which [`crate::run::Run::run`] gives without a clock read a step.
     pub fn timings(&self) -> Timings {
         Timings {
             vision: self.sensing.timings,
-            control: self.control_time,
             physics: self.plant.physics_time,
         }
     }
@@ -149,8 +147,6 @@ impl Simulation {
     /// Run one control step: one call per block of the paper's diagram, with the watchdog
     /// between the blocks that a non-finite state would hang or crash.
     pub fn step(&mut self) -> Result<StepRecord, StepError> {
-        let started = Instant::now();
-        let (vision_before, physics_before) = (self.vision_time(), self.plant.physics_time);
         let t = self.time();
         let dt = self.control_dt();
         // 1. The simulated arm (or the free camera), and the target where it is now.
@@ -200,14 +196,7 @@ impl Simulation {
             damping: actuation.damping,
         };
         self.step += 1;
-        let elsewhere =
-            (self.vision_time() - vision_before) + (self.plant.physics_time - physics_before);
-        self.control_time += started.elapsed().saturating_sub(elsewhere);
         Ok(record)
-    }
-
-    fn vision_time(&self) -> std::time::Duration {
-        self.sensing.timings.render + self.sensing.timings.detect
     }
 
     /// Each fixture's presence at `t` and its pose.

@@ -449,7 +449,7 @@ fn run(job: RunJob) -> Result<()> {
         "time per camera frame ({frames} frames): render {:.2} ms, detect {:.2} ms, control {:.2} ms, physics {:.2} ms, logging {:.2} ms, theory {:.2} ms",
         per_frame(t.vision.render),
         per_frame(t.vision.detect),
-        per_frame(t.control),
+        per_frame(ended.control),
         per_frame(t.physics),
         per_frame(taps.logging),
         per_frame(taps.theory)

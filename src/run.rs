@@ -141,10 +141,14 @@ pub struct TapTimings {
 pub struct Ended {
     /// The summary.
     pub summary: Summary,
-    /// The simulation's stages.
+    /// The simulation's stages that time themselves: the camera stage and the physics.
     pub timings: Timings,
     /// The taps.
     pub taps: TapTimings,
+    /// The rest of the steps' wall time: kinematics, projection, the controller, the DLS
+    /// (what the steps [`Run::run`] took left after the stages above and the taps; zero for a
+    /// run stepped one [`Run::step`] at a time).
+    pub control: Duration,
 }
 
 /// A run of one scene with one controller.
@@ -155,6 +159,9 @@ pub struct Run {
     summary: SummaryBuilder,
     stop: Option<Stop>,
     timings: TapTimings,
+    /// The wall time of the steps [`Run::run`] took, read once around them (a clock read a
+    /// step is a few per cent of the free camera's loop).
+    stepping: Duration,
     /// The events of the step the taps are handed, kept to be refilled (no allocation a step).
     events: Vec<Event>,
 }
@@ -192,6 +199,7 @@ impl Run {
             summary: SummaryBuilder::default(),
             stop: None,
             timings: TapTimings::default(),
+            stepping: Duration::ZERO,
             events: Vec::with_capacity(2),
         }
     }
@@ -381,13 +389,19 @@ impl Run {
     ) -> Result<(), RunError> {
         self.start(taps)?;
         let steps = (duration * self.sim.scene().rates.control_hz).round() as u64;
+        let started = Instant::now();
+        let mut stepped = Ok(());
         for _ in 0..steps {
             if interrupt.load(Ordering::Relaxed) || self.stop.is_some() {
                 break;
             }
-            self.step(taps)?;
+            if let Err(error) = self.step(taps) {
+                stepped = Err(error);
+                break;
+            }
         }
-        Ok(())
+        self.stepping += started.elapsed();
+        stepped
     }
 
     /// The summary of what ran, handed to the taps whatever `outcome` was. The first error
@@ -411,10 +425,17 @@ impl Run {
             finished = finished.and(logged);
         }
         outcome.and(finished.map_err(RunError::from))?;
+        let timings = self.sim.timings();
+        let timed = timings.vision.render
+            + timings.vision.detect
+            + timings.physics
+            + self.timings.theory
+            + self.timings.logging;
         Ok(Ended {
             summary,
-            timings: self.sim.timings(),
+            timings,
             taps: self.timings,
+            control: self.stepping.saturating_sub(timed),
         })
     }
 }

@@ -36,13 +36,11 @@ pub struct VisionTimings {
     pub frames: u64,
 }
 
-/// Wall-clock time spent in each block of the loop, accumulated over a run.
+/// Wall-clock time spent in the blocks of the loop that take it, accumulated over a run.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Timings {
     /// The camera stage.
     pub vision: VisionTimings,
-    /// Everything else in a control step: kinematics, projection, the controller, the DLS.
-    pub control: std::time::Duration,
     /// Physics steps.
     pub physics: std::time::Duration,
 }

@@ -202,7 +202,6 @@ impl Simulation {
             plant,
             sensing,
             step: 0,
-            control_time: std::time::Duration::ZERO,
             scene,
         })
     }
