@@ -298,19 +298,19 @@ impl World {
             glam_from_vector(&from.coords),
             glam_from_vector(&(direction / length)),
         );
-        let absent = |handle: &ColliderHandle| {
-            self.fixtures
-                .iter()
-                .any(|f| f.collider == *handle && !f.is_present(self.time))
-        };
-        self.physics
-            .colliders
+        // The fixtures present, and the arm's links but `skip_body` when the arm is in the
+        // scene: each looked up by its handle, not searched for among all the colliders.
+        let fixtures = self.fixtures.iter().filter(|f| f.is_present(self.time));
+        let links = self
+            .arm
+            .links
             .iter()
-            .filter(|(handle, c)| c.parent() != Some(skip_body) && !absent(handle))
-            .filter(|(handle, _)| {
-                self.arm_present || self.fixtures.iter().any(|f| f.collider == *handle)
-            })
-            .filter_map(|(_, c)| c.shape().cast_ray(c.position(), &ray, length as f32, true))
+            .filter(|link| self.arm_present && link.body != skip_body);
+        fixtures
+            .map(|f| f.collider)
+            .chain(links.flat_map(|link| link.colliders.iter().copied()))
+            .filter_map(|handle| self.physics.colliders.get(handle))
+            .filter_map(|c| c.shape().cast_ray(c.position(), &ray, length as f32, true))
             .map(f64::from)
             .reduce(f64::min)
     }
