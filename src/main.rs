@@ -195,8 +195,25 @@ enum OnOff {
     Off,
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+/// The command's error, with what caused it, is printed once here and the process exits 1: a
+/// verdict ("did not converge") or bad input is not a bug, and anyhow's report of `main`'s
+/// error would also symbolise a backtrace wherever `RUST_BACKTRACE` is set (a panic still
+/// prints one).
+fn main() -> std::process::ExitCode {
+    match command(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error}");
+            for cause in error.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn command(cli: Cli) -> Result<()> {
+    match cli.command {
         Command::Run {
             scene,
             save,

@@ -172,6 +172,7 @@ fn a_run_that_ends_far_from_the_goal_says_it_did_not_converge_and_fails() {
     // Experiment 1 with a short duration: the DMP is still on its way.
     let output = binary()
         .args(["run", "scenes/exp1.toml", "--duration", "5"])
+        .env("RUST_BACKTRACE", "1")
         .output()
         .expect("run");
     assert!(
@@ -183,6 +184,8 @@ fn a_run_that_ends_far_from_the_goal_says_it_did_not_converge_and_fails() {
         message.contains("did not converge") && message.contains("limits.converged_pose_error"),
         "{message}"
     );
+    // A verdict, not a bug: no backtrace, even where one is asked for.
+    assert!(!message.to_lowercase().contains("backtrace"), "{message}");
     let printed = String::from_utf8_lossy(&output.stdout);
     assert!(printed.contains("did not converge"), "{printed}");
 }
