@@ -3,8 +3,10 @@
 # (`BASE`, default 087d0fa), run alternately in this one script: `make bench-speed`.
 #
 # - Experiment 1, detected features, `--save`, the whole process pinned to core 0;
-# - the same run watched live by a real receiver (`rerun --serve-grpc`, pinned to core 1)
-#   against the same run file-only, and the `.rrd` each saves;
+# - the same run watched live by a real receiver (`rerun --serve-grpc`, pinned to core 1, a
+#   fresh one each time) against the same run file-only just before it, as the ratio of the
+#   medians and as the median of each round's ratio (the host's speed drifts between rounds),
+#   and the `.rrd` each saves;
 # - projected features, no sink: the loop's own figure (`wall time`, printed by the run);
 # - the free-flying camera, projected, no sink, in control steps per second (the loop's own
 #   figure), with the theory tap and without (`--theory off`, which BASE does not have),
@@ -51,9 +53,24 @@ median() { sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
 # Experiment 1's 4800 control steps per second of the loop.
 steps_per_s() { loop_seconds "$@" | awk '{printf "%.0f\n", 4800 / $1}'; }
 
-taskset -c 1 rerun --serve-grpc --port "$PORT" >"$scratch/receiver.log" 2>&1 &
-sleep 3
-for bin in OLD NEW; do : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"; done
+# A fresh receiver on core 1 for each live run, up once its port answers: one kept for every
+# round would hold all their data and answer the later rounds more slowly.
+receiver_up() {
+  taskset -c 1 rerun --serve-grpc --port "$PORT" --server-memory-limit 2GiB \
+    >>"$scratch/receiver.log" 2>&1 &
+  receiver=$!
+  for _ in $(seq 100); do
+    (exec 3<>"/dev/tcp/127.0.0.1/$PORT") 2>/dev/null && return
+    sleep 0.1
+  done
+  echo "the receiver did not listen on port $PORT" >&2
+  exit 1
+}
+receiver_down() { kill "$receiver"; wait "$receiver" 2>/dev/null || true; }
+for bin in OLD NEW; do
+  : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.ratio"
+  : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"
+done
 : >"$scratch/NEW.free_off"; : >"$scratch/visp"
 # A copy of scene $1 with projected features, beside it as $2 (its relative paths hold).
 projected() { sed 's/^features = .*//; s/^\[robot\]/features = "projected"\n\n[robot]/' "$1" >"$2"; }
@@ -66,9 +83,14 @@ for round in $(seq "$ROUNDS"); do
   steps_per_s "$NEW" run scenes/.bench_free.toml --theory off >>"$scratch/NEW.free_off"
   for bin in OLD NEW; do
     exe=${!bin}
-    seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd" >>"$scratch/$bin.save"
-    seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
-      --connect "rerun+http://127.0.0.1:$PORT/proxy" >>"$scratch/$bin.live"
+    file_only=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd")
+    receiver_up
+    live=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
+      --connect "rerun+http://127.0.0.1:$PORT/proxy")
+    receiver_down
+    echo "$file_only" >>"$scratch/$bin.save"
+    echo "$live" >>"$scratch/$bin.live"
+    awk -v l="$live" -v f="$file_only" 'BEGIN {print l / f}' >>"$scratch/$bin.ratio"
     loop_seconds "$exe" run scenes/.bench_projected.toml >>"$scratch/$bin.loop"
   done
 done
@@ -76,15 +98,16 @@ done
 simulated=40
 report() {
   local bin=$1 label=$2
-  local save live loop
+  local save live ratio loop
   save=$(median <"$scratch/$bin.save")
   live=$(median <"$scratch/$bin.live")
+  ratio=$(median <"$scratch/$bin.ratio")
   loop=$(median <"$scratch/$bin.loop")
-  awk -v l="$label" -v s="$save" -v v="$live" -v p="$loop" -v d=$simulated \
+  awk -v l="$label" -v s="$save" -v v="$live" -v r="$ratio" -v p="$loop" -v d=$simulated \
     -v fs="$(stat -c %s "$scratch/$bin-file.rrd")" -v ls="$(stat -c %s "$scratch/$bin-live.rrd")" \
     'BEGIN {
       printf "%-8s detected --save: %5.2f s, %5.1fx real time (goal >= 100x)\n", l, s, d / s
-      printf "%-8s watched live:    %5.2f s, %4.2fx file-only (goal <= 1.10x); .rrd %.1f MB live, %.1f MB file-only (goal <= 1.10x)\n", l, v, v / s, ls / 1e6, fs / 1e6
+      printf "%-8s watched live:    %5.2f s, %4.2fx file-only (goal <= 1.10x; median of per-round ratios %4.2fx); .rrd %.1f MB live, %.1f MB file-only (goal <= 1.10x)\n", l, v, v / s, r, ls / 1e6, fs / 1e6
       printf "%-8s projected loop:  %5.3f s, %5.0fx real time (goal >= 1000x)\n", l, p, d / p
     }'
 }
