@@ -29,6 +29,7 @@ mod servo_laws;
 mod slurm;
 mod sweep;
 mod theory;
+mod timings;
 mod trust;
 mod urdf;
 mod vision;
