@@ -129,17 +129,16 @@ pub fn project(
 /// the table a hair above its surface).
 const OCCLUSION_MARGIN: f64 = 1e-3;
 
-/// Measure the marker's `corners_in_world` as the hand camera at `world_from_camera` sees them
+/// Measure the marker's `corners` (in world) as the hand camera at `world_from_camera` sees them
 /// in `world`: projection, then a ray cast from the camera centre to each corner against every
 /// collider present (table, obstacles, occluders in their windows, the arm except the link the
 /// camera looks out of).
 pub fn measure(
     world: &World,
     pinhole: &Pinhole,
-    corners_in_world: &[Point3<f64>; POINTS],
+    corners: &[Point3<f64>; POINTS],
     world_from_camera: &Isometry3<f64>,
 ) -> Measurement {
-    let corners = corners_in_world;
     let mut measurement = project(pinhole, &world_from_camera.inverse(), corners);
     let camera_center = Point3::from(world_from_camera.translation.vector);
     for (j, corner) in corners.iter().enumerate() {
