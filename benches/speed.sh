@@ -4,9 +4,9 @@
 #
 # - Experiment 1, detected features, `--save`, the whole process pinned to core 0;
 # - the same run watched live by a real receiver (`rerun --serve-grpc`, pinned to core 1, a
-#   fresh one each time) against the same run file-only just before it, as the ratio of the
-#   medians and as the median of each round's ratio (the host's speed drifts between rounds),
-#   and the `.rrd` each saves;
+#   fresh one each round that has been shown one untimed run) against the same run file-only
+#   just before it, as the ratio of the medians and as the median of each round's ratio (the
+#   host's speed drifts between rounds), and the `.rrd` each saves;
 # - projected features, no sink: the loop's own figure (`wall time`, printed by the run);
 # - the free-flying camera, projected, no sink, in control steps per second (the loop's own
 #   figure), with the theory tap and without (`--theory off`, which BASE does not have),
@@ -38,7 +38,7 @@ if [ ! -x "$OLD" ]; then
 fi
 cargo build --release --locked --bin dmp-ibvs
 scratch=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$scratch" scenes/.bench_projected.toml scenes/.bench_free.toml' EXIT
+trap '[ -n "${receiver:-}" ] && kill -- "-$receiver" 2>/dev/null; rm -rf "$scratch" scenes/.bench_projected.toml scenes/.bench_free.toml' EXIT
 
 # Whole-process seconds of `$@`, pinned to core 0.
 seconds() {
@@ -54,19 +54,35 @@ median() { sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
 steps_per_s() { loop_seconds "$@" | awk '{printf "%.0f\n", 4800 / $1}'; }
 
 # A fresh receiver on core 1 for each live run, up once its port answers: one kept for every
-# round would hold all their data and answer the later rounds more slowly.
+# round would hold all their data and answer the later rounds more slowly. `rerun` is pip's
+# wrapper around the viewer binary, so the receiver runs in a session of its own, and its whole
+# process group is stopped, and the port seen free, before the next one starts.
+listening() { (exec 3<>"/dev/tcp/127.0.0.1/$PORT") 2>/dev/null; }
 receiver_up() {
-  taskset -c 1 rerun --serve-grpc --port "$PORT" --server-memory-limit 2GiB \
+  if listening; then
+    echo "port $PORT is taken before the receiver starts" >&2
+    exit 1
+  fi
+  setsid taskset -c 1 rerun --serve-grpc --port "$PORT" --server-memory-limit 2GiB \
     >>"$scratch/receiver.log" 2>&1 &
   receiver=$!
   for _ in $(seq 100); do
-    (exec 3<>"/dev/tcp/127.0.0.1/$PORT") 2>/dev/null && return
+    listening && return
     sleep 0.1
   done
   echo "the receiver did not listen on port $PORT" >&2
   exit 1
 }
-receiver_down() { kill "$receiver"; wait "$receiver" 2>/dev/null || true; }
+receiver_down() {
+  kill -- "-$receiver" 2>/dev/null || true
+  wait "$receiver" 2>/dev/null || true
+  for _ in $(seq 100); do
+    listening || return 0
+    sleep 0.1
+  done
+  echo "the receiver on port $PORT did not stop" >&2
+  exit 1
+}
 for bin in OLD NEW; do
   : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.ratio"
   : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"
@@ -84,7 +100,11 @@ for round in $(seq "$ROUNDS"); do
   for bin in OLD NEW; do
     exe=${!bin}
     file_only=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd")
+    # The viewer a person watches with is open already and has shown a run: one untimed run
+    # first (a receiver's first recording costs the sender more, 1.48x against file-only in
+    # session 18's rounds).
     receiver_up
+    seconds "$exe" run scenes/exp1.toml --connect "rerun+http://127.0.0.1:$PORT/proxy" >/dev/null
     live=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
       --connect "rerun+http://127.0.0.1:$PORT/proxy")
     receiver_down
