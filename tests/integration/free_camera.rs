@@ -45,7 +45,7 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
 }
 
 #[test]
-fn the_free_cameras_recording_has_no_joint_series_and_every_other_signal() {
+fn the_free_cameras_recording_has_no_joint_series_and_a_row_a_step_of_the_others() {
     use dmp_ibvs::telemetry::Sinks;
     let dir = tempfile::tempdir().expect("temp dir");
     let file = dir.path().join("free.rrd");
@@ -70,6 +70,14 @@ fn the_free_cameras_recording_has_no_joint_series_and_every_other_signal() {
     }
     let (paths, _) = common::entity_paths(&file);
     assert!(!paths.contains("signals/q"), "{paths:#?}");
-    // One row a control step of the pose error, as on the arm: 1 s at 120 Hz.
-    assert_eq!(rows.get("signals/e_p"), Some(&120), "{rows:#?}");
+    // One row a control step of the others, as on the arm: 1 s at 120 Hz.
+    for signal in [
+        "signals/e_p",
+        "signals/xi",
+        "signals/accel",
+        "signals/mode",
+        "signals/phase",
+    ] {
+        assert_eq!(rows.get(signal), Some(&120), "{signal} in {rows:#?}");
+    }
 }
