@@ -62,7 +62,8 @@ pub struct StepRecord {
     pub step: u64,
     /// Simulated time at the start of the step, seconds.
     pub t: f64,
-    /// Stage 1: the arm as read at the start of the step.
+    /// Stage 1: the arm as read at the start of the step (on the free camera, its pose alone:
+    /// no joints, an empty q, q̇ and Jacobian).
     pub arm: ArmState,
     /// Stage 1: the pose of each arm link but the fixed root, in the arm's order (empty without
     /// the arm).
@@ -91,7 +92,7 @@ pub struct StepRecord {
     /// Stages 3–5: the controller's output (Algorithm 1's decision, the law's acceleration and
     /// Lyapunov value, the integrated twist).
     pub control: Output,
-    /// Stage 6: commanded joint velocities after clamping, rad/s.
+    /// Stage 6: commanded joint velocities after clamping, rad/s (none on the free camera).
     pub qdot_command: JointVector,
     /// Stage 6: smallest singular value of the camera Jacobian.
     pub sigma_min: f64,
