@@ -101,8 +101,8 @@ for round in $(seq "$ROUNDS"); do
     exe=${!bin}
     file_only=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-file.rrd")
     # The viewer a person watches with is open already and has shown a run: one untimed run
-    # first (a receiver's first recording costs the sender more, 1.48x against file-only in
-    # session 18's rounds).
+    # first (a receiver's first recording at times costs the sender far more: 1.48x file-only
+    # in one bench of session 18).
     receiver_up
     seconds "$exe" run scenes/exp1.toml --connect "rerun+http://127.0.0.1:$PORT/proxy" >/dev/null
     live=$(seconds "$exe" run scenes/exp1.toml --save "$scratch/$bin-live.rrd" \
