@@ -38,7 +38,7 @@ if [ ! -x "$OLD" ]; then
 fi
 cargo build --release --locked --bin dmp-ibvs
 scratch=$(mktemp -d)
-trap '[ -n "${receiver:-}" ] && kill -- "-$receiver" 2>/dev/null; rm -rf "$scratch" scenes/.bench_projected.toml scenes/.bench_free.toml' EXIT
+trap '[ -n "${receiver:-}" ] && kill -- "-$receiver" 2>/dev/null || true; rm -rf "$scratch" scenes/.bench_projected.toml scenes/.bench_free.toml' EXIT
 
 # Whole-process seconds of `$@`, pinned to core 0.
 seconds() {
