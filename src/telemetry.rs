@@ -3,6 +3,7 @@
 //! Entity paths are the interface people script against; the README's "Telemetry" table is
 //! their documentation and must stay in step with this file.
 
+mod background;
 mod blueprint;
 mod camera_path;
 mod coalesce;

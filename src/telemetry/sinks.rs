@@ -1,6 +1,7 @@
 //! Where the recording goes: an `.rrd` file, a viewer spawned here, a running viewer, a web
 //! viewer served from this process, any mix of them, or nowhere.
 
+use super::background::spawning_background_threads;
 use super::{CoalescingSink, Delivery, blueprint};
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
@@ -275,55 +276,71 @@ impl Sinks {
         if !self.any() {
             return Ok((RecordingStream::disabled(), None));
         }
-        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        if let Some(path) = &self.save {
-            sinks.push(match self.delivery() {
-                Delivery::Live => Box::new(coalesced_file_sink(path)?),
-                Delivery::Batched => Box::new(file_sink(path)?),
-            });
-        }
-        if self.spawn {
-            if !has_display() {
-                return Err(TelemetryError::NoDisplay);
+        // The viewer is a process of its own, spawned before the background threads are.
+        let spawned = self.spawn_viewer()?;
+        spawning_background_threads(|| {
+            let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+            if let Some(path) = &self.save {
+                sinks.push(match self.delivery() {
+                    Delivery::Live => Box::new(coalesced_file_sink(path)?),
+                    Delivery::Batched => Box::new(file_sink(path)?),
+                });
             }
-            let options = rerun::SpawnOptions::default();
-            rerun::spawn(&options).map_err(|e| TelemetryError::Spawn(Box::new(e)))?;
-            let url = format!("rerun+http://{}/proxy", options.connect_addr());
-            sinks.push(Box::new(grpc_sink(&url)?));
-        }
-        if let Some(url) = &self.connect {
-            check_reachable(url)?;
-            sinks.push(Box::new(grpc_sink(url)?));
-        }
-        let web = match &self.serve_web {
-            Some(serve) => {
-                let (sink, web) = serve.open()?;
-                sinks.push(sink);
-                Some(web)
+            if let Some(url) = &spawned {
+                sinks.push(Box::new(grpc_sink(url)?));
             }
-            None => None,
-        };
-        Ok((open_with(name, sinks, self.delivery())?, web))
+            if let Some(url) = &self.connect {
+                check_reachable(url)?;
+                sinks.push(Box::new(grpc_sink(url)?));
+            }
+            let web = match &self.serve_web {
+                Some(serve) => {
+                    let (sink, web) = serve.open()?;
+                    sinks.push(sink);
+                    Some(web)
+                }
+                None => None,
+            };
+            Ok((open_with(name, sinks, self.delivery())?, web))
+        })
+    }
+
+    /// Spawn the viewer `--spawn` asks for; the URL it listens at.
+    fn spawn_viewer(&self) -> Result<Option<String>, TelemetryError> {
+        if !self.spawn {
+            return Ok(None);
+        }
+        if !has_display() {
+            return Err(TelemetryError::NoDisplay);
+        }
+        let options = rerun::SpawnOptions::default();
+        rerun::spawn(&options).map_err(|e| TelemetryError::Spawn(Box::new(e)))?;
+        Ok(Some(format!(
+            "rerun+http://{}/proxy",
+            options.connect_addr()
+        )))
     }
 }
 
-/// A recording stream with the default blueprint on the given sinks; a live one batches for
-/// [`super::LIVE_PERIOD`] at most whatever the sinks would prefer (a file beside a viewer asks
-/// for 200 ms).
+/// A recording stream with the default blueprint on the given sinks, its threads batch threads
+/// ([`spawning_background_threads`]); a live one batches for [`super::LIVE_PERIOD`] at most
+/// whatever the sinks would prefer (a file beside a viewer asks for 200 ms).
 pub(super) fn open_with(
     name: &str,
     sinks: Vec<Box<dyn LogSink>>,
     delivery: Delivery,
 ) -> Result<RecordingStream, TelemetryError> {
-    let builder = RecordingStreamBuilder::new("dmp-ibvs").recording_name(name);
-    let builder = match delivery {
-        Delivery::Live => builder.batcher_config(super::live_batcher()),
-        Delivery::Batched => builder,
-    };
-    let rec = builder.set_sinks(sinks)?;
-    let (messages, activation) = blueprint::default_blueprint_messages()?;
-    rec.send_blueprint(messages, activation);
-    Ok(rec)
+    spawning_background_threads(|| {
+        let builder = RecordingStreamBuilder::new("dmp-ibvs").recording_name(name);
+        let builder = match delivery {
+            Delivery::Live => builder.batcher_config(super::live_batcher()),
+            Delivery::Batched => builder,
+        };
+        let rec = builder.set_sinks(sinks)?;
+        let (messages, activation) = blueprint::default_blueprint_messages()?;
+        rec.send_blueprint(messages, activation);
+        Ok(rec)
+    })
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@ mod moving_marker;
 mod promise;
 mod report;
 mod resume;
+mod scheduling;
 mod second_arm;
 mod servo_laws;
 mod slurm;
