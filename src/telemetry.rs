@@ -8,6 +8,7 @@ mod blueprint;
 mod camera_path;
 mod coalesce;
 mod columns;
+mod grpc;
 mod robot;
 mod sinks;
 mod static_scene;

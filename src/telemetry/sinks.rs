@@ -2,8 +2,9 @@
 //! viewer served from this process, any mix of them, or nowhere.
 
 use super::background::spawning_background_threads;
+use super::grpc::ViewerSink;
 use super::{CoalescingSink, Delivery, blueprint};
-use rerun::sink::{FileSink, GrpcSink, LogSink};
+use rerun::sink::{FileSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
@@ -189,14 +190,14 @@ fn check_reachable(url: &str) -> Result<(), TelemetryError> {
     }
 }
 
-fn grpc_sink(url: &str) -> Result<GrpcSink, TelemetryError> {
+fn grpc_sink(url: &str) -> Result<ViewerSink, TelemetryError> {
     let uri = url
         .parse::<rerun::external::re_uri::ProxyUri>()
         .map_err(|e| TelemetryError::Url {
             url: url.to_owned(),
             source: Box::new(e),
         })?;
-    Ok(GrpcSink::new(uri))
+    Ok(ViewerSink::new(uri))
 }
 
 /// Fail unless `address` can be listened on now (the servers bind on their own threads and

@@ -8,6 +8,7 @@ mod corrected;
 mod branch;
 mod cli;
 mod command_noise;
+mod connect;
 mod dmp_reproduction;
 mod docs;
 mod estimator;
