@@ -45,13 +45,18 @@ mod batch {
         }
     }
 
-    /// Give the calling thread its policy back.
+    /// Give the calling thread its policy back; say so if it cannot be (a real-time policy the
+    /// process has since lost the right to), since the loop then runs as a batch thread.
     pub fn leave(previous: Previous) {
-        // SAFETY: as in `enter`, on the calling thread with a live `sched_param`. Going back
-        // from `SCHED_BATCH` to the policy it had needs no privilege; were it refused, the loop
-        // would run as a batch thread itself, which changes nothing but its wake-ups.
-        unsafe {
-            libc::sched_setscheduler(0, previous.policy, &previous.param);
+        // SAFETY: as in `enter`, on the calling thread with a live `sched_param`.
+        let restored = unsafe { libc::sched_setscheduler(0, previous.policy, &previous.param) };
+        if restored != 0 {
+            eprintln!(
+                "warning: the control loop's thread could not get its scheduling policy ({}) \
+                 back after the telemetry opened: {}",
+                previous.policy,
+                std::io::Error::last_os_error()
+            );
         }
     }
 }
