@@ -6,8 +6,17 @@
 //! live wrote 27 000 chunks, 3.7× file-only's bytes, and its file writer took 41 % of the run).
 //! [`CoalescingSink`] merges each entity's consecutive chunks and hands the file one chunk per
 //! [`ROWS`] rows or [`BYTES`] bytes, as a file-only run's columns and batcher would.
+//!
+//! It merges the chunks as the SDK hands them to its sinks, Arrow record batches, without
+//! decoding them back into chunks: two batches of one entity with the same columns join when
+//! every column the chunk format marks sorted (the row ids, each timeline) stays sorted across
+//! the seam, and the joined batch keeps the first one's chunk id. Anything else (a static chunk,
+//! new columns, a rewind's timeline going back) sends what is held first.
 
-use rerun::log::{Chunk, LogMsg};
+use rerun::external::arrow::array::{Array, RecordBatch, make_comparator};
+use rerun::external::arrow::compute::{SortOptions, concat_batches};
+use rerun::external::re_log_types::{ArrowMsg, StoreId};
+use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 use std::collections::BTreeMap;
 use std::sync::{Mutex, MutexGuard, PoisonError};
@@ -21,15 +30,107 @@ pub const ROWS: usize = super::columns::FLUSH_ROWS;
 /// batcher's `flush_num_bytes`, what a file-only run's camera images are cut at).
 pub const BYTES: usize = 1 << 20;
 
-/// One entity's rows so far.
+/// The chunk format's metadata (rerun's `re_sorbet`): a batch's entity, a column's kind, and
+/// whether a column is sorted.
+const ENTITY_PATH: &str = "rerun:entity_path";
+const KIND: &str = "rerun:kind";
+const INDEX: &str = "index";
+const IS_SORTED: &str = "rerun:is_sorted";
+
+/// One entity's rows so far: consecutive batches that join.
 struct Pending {
-    chunk: Chunk,
+    store: StoreId,
+    /// The first batch's chunk id, which the joined batch keeps (as its schema does).
+    chunk_id: rerun::external::re_tuid::Tuid,
+    batches: Vec<RecordBatch>,
+    rows: usize,
     bytes: usize,
-    store: rerun::external::re_log_types::StoreId,
 }
 
-/// A sink that coalesces the temporal chunks it is sent, per entity, before its inner sink
-/// (a file) gets them; everything else goes through at once. Flushing or dropping it hands
+impl Pending {
+    fn new(store: StoreId, arrow: &ArrowMsg) -> Self {
+        Self {
+            store,
+            chunk_id: arrow.chunk_id,
+            batches: vec![arrow.batch.clone()],
+            rows: arrow.batch.num_rows(),
+            bytes: arrow.batch.get_array_memory_size(),
+        }
+    }
+
+    /// Whether `batch` can follow the held rows in one chunk.
+    fn joins(&self, store: &StoreId, batch: &RecordBatch) -> bool {
+        let Some(last) = self.batches.last() else {
+            return false;
+        };
+        &self.store == store
+            && last.schema_ref().fields() == batch.schema_ref().fields()
+            && stays_sorted(last, batch)
+    }
+
+    fn push(&mut self, batch: RecordBatch) {
+        self.rows += batch.num_rows();
+        self.bytes += batch.get_array_memory_size();
+        self.batches.push(batch);
+    }
+
+    /// The held rows as one message.
+    fn into_message(self) -> Result<LogMsg, rerun::external::arrow::error::ArrowError> {
+        let batch = match <[RecordBatch; 1]>::try_from(self.batches) {
+            Ok([one]) => one,
+            Err(batches) => concat_batches(batches[0].schema_ref(), &batches)?,
+        };
+        Ok(LogMsg::ArrowMsg(
+            self.store,
+            ArrowMsg {
+                chunk_id: self.chunk_id,
+                batch,
+                on_release: None,
+            },
+        ))
+    }
+}
+
+/// Whether every column marked sorted stays sorted from `last`'s last row to `next`'s first
+/// (columns the comparator cannot order do not join).
+fn stays_sorted(last: &RecordBatch, next: &RecordBatch) -> bool {
+    if last.num_rows() == 0 || next.num_rows() == 0 {
+        return true;
+    }
+    let sorted = last
+        .schema_ref()
+        .fields()
+        .iter()
+        .enumerate()
+        .filter(|(_, field)| field.metadata().get(IS_SORTED).is_some_and(|v| v == "true"));
+    for (column, _) in sorted {
+        let (before, after) = (last.column(column), next.column(column));
+        let Ok(compare) = make_comparator(before.as_ref(), after.as_ref(), SortOptions::default())
+        else {
+            return false;
+        };
+        if compare(before.len() - 1, 0).is_gt() {
+            return false;
+        }
+    }
+    true
+}
+
+/// The entity of a temporal batch (one with a timeline); none for a static one.
+fn temporal_entity(batch: &RecordBatch) -> Option<&String> {
+    let schema = batch.schema_ref();
+    let temporal = schema
+        .fields()
+        .iter()
+        .any(|field| field.metadata().get(KIND).is_some_and(|kind| kind == INDEX));
+    temporal
+        .then(|| schema.metadata().get(ENTITY_PATH))
+        .flatten()
+}
+
+/// A sink that coalesces the temporal chunks of the recording it is sent, per entity, before its
+/// inner sink (a file) gets them; everything else (static chunks, the blueprint) goes through at
+/// once. Flushing or dropping it hands
 /// the inner sink what it holds first. The SDK flushes its sinks on every `flush_async` as
 /// well, which the workbench calls after each command (`Telemetry::send_now`): the file then
 /// gets what was pending, one chunk per entity, at the pace of a person's clicks.
@@ -37,7 +138,7 @@ pub struct CoalescingSink<S: LogSink> {
     inner: S,
     /// Each entity's rows not yet in the file, in entity order (so that what a flush forwards
     /// comes in the same order on every run).
-    pending: Mutex<BTreeMap<rerun::EntityPath, Pending>>,
+    pending: Mutex<BTreeMap<String, Pending>>,
 }
 
 impl<S: LogSink> CoalescingSink<S> {
@@ -49,90 +150,65 @@ impl<S: LogSink> CoalescingSink<S> {
         }
     }
 
-    fn forward(&self, pending: Pending) {
-        match pending.chunk.to_arrow_msg() {
-            Ok(msg) => self.inner.send(LogMsg::ArrowMsg(pending.store, msg)),
-            // A chunk the SDK built and the merge kept consistent always encodes; were one not
-            // to, losing it silently would be worse than this one log line.
-            Err(error) => warn_unencodable(&pending.chunk, &error),
+    fn forward(&self, entity: &str, pending: Pending) {
+        match pending.into_message() {
+            Ok(msg) => self.inner.send(msg),
+            // Batches of one schema always concatenate; were two not to, losing their rows
+            // silently would be worse than this one log line.
+            Err(error) => eprintln!(
+                "warning: the coalesced rows of {entity} could not be joined for the file: {error}"
+            ),
         }
     }
 
     /// The pending rows (a panic elsewhere while they were held leaves them as they were).
-    fn held(&self) -> MutexGuard<'_, BTreeMap<rerun::EntityPath, Pending>> {
+    fn held(&self) -> MutexGuard<'_, BTreeMap<String, Pending>> {
         self.pending.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     fn forward_all(&self) {
         let drained = std::mem::take(&mut *self.held());
-        for pending in drained.into_values() {
-            self.forward(pending);
+        for (entity, pending) in drained {
+            self.forward(&entity, pending);
         }
     }
 
-    /// Merge `chunk` into its entity's pending rows; what is due for the file.
-    fn merge(
-        &self,
-        store: rerun::external::re_log_types::StoreId,
-        chunk: Chunk,
-        bytes: usize,
-    ) -> Vec<Pending> {
+    /// Join `arrow` to its entity's pending rows; what is due for the file.
+    fn merge(&self, entity: &str, store: &StoreId, arrow: &ArrowMsg) -> Vec<Pending> {
         let mut due = Vec::new();
         let mut pending = self.held();
-        let path = chunk.entity_path().clone();
-        let incoming = Pending {
-            chunk,
-            bytes,
-            store,
-        };
-        let merged = match pending.remove(&path) {
-            None => incoming,
-            Some(held) => {
-                let joined = (held.store == incoming.store
-                    && held.chunk.concatenable(&incoming.chunk))
-                .then(|| Chunk::concat_and_sort(&held.chunk, &incoming.chunk).ok())
-                .flatten();
-                match joined {
-                    Some(chunk) => Pending {
-                        chunk,
-                        bytes: held.bytes + incoming.bytes,
-                        store: incoming.store,
-                    },
-                    None => {
-                        due.push(held);
-                        incoming
-                    }
-                }
+        let merged = match pending.remove(entity) {
+            Some(mut held) if held.joins(store, &arrow.batch) => {
+                held.push(arrow.batch.clone());
+                held
             }
+            Some(held) => {
+                due.push(held);
+                Pending::new(store.clone(), arrow)
+            }
+            None => Pending::new(store.clone(), arrow),
         };
-        if merged.chunk.num_rows() >= ROWS || merged.bytes >= BYTES {
+        if merged.rows >= ROWS || merged.bytes >= BYTES {
             due.push(merged);
         } else {
-            pending.insert(path, merged);
+            pending.insert(entity.to_owned(), merged);
         }
         due
     }
 }
 
-fn warn_unencodable(chunk: &Chunk, error: &rerun::log::ChunkError) {
-    eprintln!(
-        "warning: a coalesced chunk of {} could not be encoded for the file: {error}",
-        chunk.entity_path()
-    );
-}
-
 impl<S: LogSink> LogSink for CoalescingSink<S> {
     fn send(&self, msg: LogMsg) {
+        // The blueprint goes through at once: the command that activates it goes to the file
+        // as it comes, and must find the blueprint there before it.
         let LogMsg::ArrowMsg(store, arrow) = &msg else {
             return self.inner.send(msg);
         };
-        let chunk = match Chunk::from_arrow_msg(arrow) {
-            Ok(chunk) if !chunk.is_static() => chunk,
-            _ => return self.inner.send(msg),
+        let Some(entity) = temporal_entity(&arrow.batch).filter(|_| store.is_recording()) else {
+            return self.inner.send(msg);
         };
-        let bytes = arrow.batch.get_array_memory_size();
-        for due in self.merge(store.clone(), chunk, bytes) {
-            self.forward(due);
+        for due in self.merge(entity, store, arrow) {
+            self.forward(entity, due);
         }
     }
 
@@ -159,14 +235,13 @@ impl<S: LogSink> Drop for CoalescingSink<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rerun::log::Chunk;
     use rerun::sink::CallbackSink;
     use std::sync::Arc;
 
-    /// 100 sends of 7 rows of one entity, as a live run's columns: the file gets them in
-    /// ⌈700/ROWS⌉ chunks of ROWS rows (the last the rest), every row once and in order, and the
-    /// static chunk of another entity as it was sent.
-    #[test]
-    fn small_chunks_reach_the_file_as_few_large_ones_with_every_row_in_order() {
+    /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
+    /// turn (and a static marker first): its chunks, decoded as the viewer decodes them.
+    fn file_after(sends: &[std::ops::Range<i64>]) -> Vec<Chunk> {
         let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
         let into = received.clone();
         let file = CallbackSink::new(move |msgs: &[LogMsg]| {
@@ -178,9 +253,8 @@ mod tests {
             .expect("stream");
         rec.log_static("marker", &rerun::Points3D::new([[0.0, 0.0, 0.0]]))
             .expect("static");
-        let (sends, rows) = (100_i64, 7_i64);
-        for send in 0..sends {
-            let steps: Vec<i64> = (send * rows..(send + 1) * rows).collect();
+        for steps in sends {
+            let steps: Vec<i64> = steps.clone().collect();
             let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
             rec.send_columns(
                 "signals/x",
@@ -193,22 +267,57 @@ mod tests {
         }
         rec.flush_blocking().expect("flush");
         drop(rec);
-        let chunks: Vec<Chunk> = received
-            .lock()
-            .expect("lock")
-            .iter()
+        let msgs = received.lock().expect("lock").clone();
+        msgs.iter()
             .filter_map(|msg| match msg {
-                LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow).ok(),
+                LogMsg::ArrowMsg(_, arrow) => Some(Chunk::from_arrow_msg(arrow).expect("chunk")),
                 _ => None,
             })
-            .collect();
-        let of = |path: &str| {
-            chunks
-                .iter()
-                .filter(|c| c.entity_path() == &rerun::EntityPath::from(path))
-                .collect::<Vec<_>>()
-        };
-        let x = of("signals/x");
+            .collect()
+    }
+
+    fn of<'a>(chunks: &'a [Chunk], path: &str) -> Vec<&'a Chunk> {
+        chunks
+            .iter()
+            .filter(|c| c.entity_path() == &rerun::EntityPath::from(path))
+            .collect()
+    }
+
+    /// Whether a chunk's row ids and timelines are sorted, and say so (the viewer trusts what
+    /// they say).
+    fn sorted_as_it_says(chunk: &Chunk) -> bool {
+        chunk.is_row_ids_sorted()
+            && chunk.is_row_ids_sorted_uncached()
+            && chunk
+                .timelines()
+                .values()
+                .all(|t| t.is_sorted() && t.is_row_ids_sorted_uncached())
+    }
+
+    /// Each chunk's steps, in the file's order.
+    fn steps(chunks: &[&Chunk]) -> Vec<Vec<i64>> {
+        chunks
+            .iter()
+            .map(|c| {
+                c.timelines()
+                    .values()
+                    .find(|t| t.name() == "step")
+                    .expect("the step timeline")
+                    .times_raw()
+                    .to_vec()
+            })
+            .collect()
+    }
+
+    /// 100 sends of 7 rows of one entity, as a live run's columns: the file gets them in
+    /// ⌈700/ROWS⌉ chunks of ROWS rows (the last the rest), every row once and in order, each
+    /// chunk sorted as it says, and the static chunk of another entity as it was sent.
+    #[test]
+    fn small_chunks_reach_the_file_as_few_large_ones_with_every_row_in_order() {
+        let (sends, rows) = (100_i64, 7_i64);
+        let ranges: Vec<_> = (0..sends).map(|s| s * rows..(s + 1) * rows).collect();
+        let chunks = file_after(&ranges);
+        let x = of(&chunks, "signals/x");
         let total = (sends * rows) as usize;
         assert_eq!(
             x.len(),
@@ -217,20 +326,58 @@ mod tests {
             x.iter().map(|c| c.num_rows()).collect::<Vec<_>>()
         );
         assert!(x[..x.len() - 1].iter().all(|c| c.num_rows() >= ROWS));
-        let steps: Vec<i64> = x
-            .iter()
-            .flat_map(|c| {
-                c.timelines()
-                    .values()
-                    .find(|t| t.name() == "step")
-                    .expect("the step timeline")
-                    .times_raw()
-                    .to_vec()
-            })
-            .collect();
-        assert_eq!(steps, (0..sends * rows).collect::<Vec<_>>());
-        let marker = of("marker");
+        assert!(x.iter().all(|c| sorted_as_it_says(c)));
+        let all: Vec<i64> = steps(&x).concat();
+        assert_eq!(all, (0..sends * rows).collect::<Vec<_>>());
+        let marker = of(&chunks, "marker");
         assert_eq!(marker.len(), 1);
         assert!(marker[0].is_static());
+    }
+
+    /// A rewind sends steps the held ones have passed: they do not join them, so every chunk
+    /// the file gets stays sorted on its timeline, and no row is lost.
+    #[test]
+    fn rows_that_go_back_in_time_start_a_chunk_of_their_own() {
+        let chunks = file_after(&[0..7, 7..14, 3..10, 10..12]);
+        let x = of(&chunks, "signals/x");
+        assert_eq!(
+            steps(&x),
+            vec![(0..14).collect::<Vec<_>>(), (3..12).collect()]
+        );
+        assert!(x.iter().all(|c| sorted_as_it_says(c)));
+    }
+
+    /// A live run's file opens on its blueprint: the blueprint's chunks reach the file before
+    /// the command that activates it (held back, the viewer activated an empty blueprint and
+    /// showed no views).
+    #[test]
+    fn the_blueprint_reaches_the_file_before_its_activation() {
+        let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
+        let into = received.clone();
+        let file = CallbackSink::new(move |msgs: &[LogMsg]| {
+            into.lock().expect("lock").extend_from_slice(msgs);
+        });
+        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(CoalescingSink::new(file))];
+        let rec = rerun::RecordingStreamBuilder::new("coalesce")
+            .set_sinks(sinks)
+            .expect("stream");
+        let (messages, activation) =
+            super::super::blueprint::default_blueprint_messages().expect("blueprint");
+        rec.send_blueprint(messages, activation);
+        rec.flush_blocking().expect("flush");
+        drop(rec);
+        let msgs = received.lock().expect("lock").clone();
+        let blueprint_chunks: Vec<usize> = (0..msgs.len())
+            .filter(|&i| matches!(&msgs[i], LogMsg::ArrowMsg(store, _) if store.is_blueprint()))
+            .collect();
+        let activated = msgs
+            .iter()
+            .position(|m| matches!(m, LogMsg::BlueprintActivationCommand(_)))
+            .expect("the activation");
+        assert!(!blueprint_chunks.is_empty());
+        assert!(
+            blueprint_chunks.iter().all(|&i| i < activated),
+            "blueprint chunks at {blueprint_chunks:?}, activation at {activated}"
+        );
     }
 }
