@@ -239,9 +239,8 @@ mod tests {
     use rerun::sink::CallbackSink;
     use std::sync::Arc;
 
-    /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
-    /// turn (and a static marker first): its chunks, decoded as the viewer decodes them.
-    fn file_after(sends: &[std::ops::Range<i64>]) -> Vec<Chunk> {
+    /// Every message a file behind the coalescer gets from a stream that `log` logs to.
+    fn through_coalescer(log: impl FnOnce(&rerun::RecordingStream)) -> Vec<LogMsg> {
         let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
         let into = received.clone();
         let file = CallbackSink::new(move |msgs: &[LogMsg]| {
@@ -251,23 +250,31 @@ mod tests {
         let rec = rerun::RecordingStreamBuilder::new("coalesce")
             .set_sinks(sinks)
             .expect("stream");
-        rec.log_static("marker", &rerun::Points3D::new([[0.0, 0.0, 0.0]]))
-            .expect("static");
-        for steps in sends {
-            let steps: Vec<i64> = steps.clone().collect();
-            let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
-            rec.send_columns(
-                "signals/x",
-                [rerun::TimeColumn::new_sequence("step", steps)],
-                rerun::Scalars::new(values)
-                    .columns_of_unit_batches()
-                    .expect("columns"),
-            )
-            .expect("send");
-        }
+        log(&rec);
         rec.flush_blocking().expect("flush");
         drop(rec);
-        let msgs = received.lock().expect("lock").clone();
+        received.lock().expect("lock").clone()
+    }
+
+    /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
+    /// turn (and a static marker first): its chunks, decoded as the viewer decodes them.
+    fn file_after(sends: &[std::ops::Range<i64>]) -> Vec<Chunk> {
+        let msgs = through_coalescer(|rec| {
+            rec.log_static("marker", &rerun::Points3D::new([[0.0, 0.0, 0.0]]))
+                .expect("static");
+            for steps in sends {
+                let steps: Vec<i64> = steps.clone().collect();
+                let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
+                rec.send_columns(
+                    "signals/x",
+                    [rerun::TimeColumn::new_sequence("step", steps)],
+                    rerun::Scalars::new(values)
+                        .columns_of_unit_batches()
+                        .expect("columns"),
+                )
+                .expect("send");
+            }
+        });
         msgs.iter()
             .filter_map(|msg| match msg {
                 LogMsg::ArrowMsg(_, arrow) => Some(Chunk::from_arrow_msg(arrow).expect("chunk")),
@@ -352,21 +359,11 @@ mod tests {
     /// showed no views).
     #[test]
     fn the_blueprint_reaches_the_file_before_its_activation() {
-        let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
-        let into = received.clone();
-        let file = CallbackSink::new(move |msgs: &[LogMsg]| {
-            into.lock().expect("lock").extend_from_slice(msgs);
+        let msgs = through_coalescer(|rec| {
+            let (messages, activation) =
+                super::super::blueprint::default_blueprint_messages().expect("blueprint");
+            rec.send_blueprint(messages, activation);
         });
-        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(CoalescingSink::new(file))];
-        let rec = rerun::RecordingStreamBuilder::new("coalesce")
-            .set_sinks(sinks)
-            .expect("stream");
-        let (messages, activation) =
-            super::super::blueprint::default_blueprint_messages().expect("blueprint");
-        rec.send_blueprint(messages, activation);
-        rec.flush_blocking().expect("flush");
-        drop(rec);
-        let msgs = received.lock().expect("lock").clone();
         let blueprint_chunks: Vec<usize> = (0..msgs.len())
             .filter(|&i| matches!(&msgs[i], LogMsg::ArrowMsg(store, _) if store.is_blueprint()))
             .collect();
