@@ -13,6 +13,7 @@
 //! the seam, and the joined batch keeps the first one's chunk id. Anything else (a static chunk,
 //! new columns, a rewind's timeline going back) sends what is held first.
 
+use re_sorbet::{ColumnKind, MetadataExt as _};
 use rerun::external::arrow::array::{Array, RecordBatch, make_comparator};
 use rerun::external::arrow::compute::{SortOptions, concat_batches};
 use rerun::external::re_log_types::{ArrowMsg, StoreId};
@@ -30,11 +31,8 @@ pub const ROWS: usize = super::columns::FLUSH_ROWS;
 /// batcher's `flush_num_bytes`, what a file-only run's camera images are cut at).
 pub const BYTES: usize = 1 << 20;
 
-/// The chunk format's metadata (rerun's `re_sorbet`): a batch's entity, a column's kind, and
-/// whether a column is sorted.
-const ENTITY_PATH: &str = "rerun:entity_path";
-const KIND: &str = "rerun:kind";
-const INDEX: &str = "index";
+/// The chunk format's mark of a sorted column (`re_sorbet` writes and reads it as this literal;
+/// it has no constant for it).
 const IS_SORTED: &str = "rerun:is_sorted";
 
 /// One entity's rows so far: consecutive batches that join.
@@ -97,23 +95,13 @@ fn stays_sorted(last: &RecordBatch, next: &RecordBatch) -> bool {
     if last.num_rows() == 0 || next.num_rows() == 0 {
         return true;
     }
-    let sorted = last
-        .schema_ref()
-        .fields()
-        .iter()
-        .enumerate()
-        .filter(|(_, field)| field.metadata().get(IS_SORTED).is_some_and(|v| v == "true"));
-    for (column, _) in sorted {
+    let fields = last.schema_ref().fields();
+    let mut sorted = (0..fields.len()).filter(|&i| fields[i].metadata().get_bool(IS_SORTED));
+    sorted.all(|column| {
         let (before, after) = (last.column(column), next.column(column));
-        let Ok(compare) = make_comparator(before.as_ref(), after.as_ref(), SortOptions::default())
-        else {
-            return false;
-        };
-        if compare(before.len() - 1, 0).is_gt() {
-            return false;
-        }
-    }
-    true
+        make_comparator(before.as_ref(), after.as_ref(), SortOptions::default())
+            .is_ok_and(|compare| !compare(before.len() - 1, 0).is_gt())
+    })
 }
 
 /// The entity of a temporal batch (one with a timeline); none for a static one.
@@ -122,16 +110,19 @@ fn temporal_entity(batch: &RecordBatch) -> Option<&String> {
     let temporal = schema
         .fields()
         .iter()
-        .any(|field| field.metadata().get(KIND).is_some_and(|kind| kind == INDEX));
+        .any(|field| matches!(ColumnKind::try_from(field.as_ref()), Ok(ColumnKind::Index)));
     temporal
-        .then(|| schema.metadata().get(ENTITY_PATH))
+        .then(|| {
+            schema
+                .metadata()
+                .get(re_sorbet::metadata::SORBET_ENTITY_PATH)
+        })
         .flatten()
 }
 
 /// A sink that coalesces the temporal chunks of the recording it is sent, per entity, before its
 /// inner sink (a file) gets them; everything else (static chunks, the blueprint) goes through at
-/// once. Flushing or dropping it hands
-/// the inner sink what it holds first. The SDK flushes its sinks on every `flush_async` as
+/// once. Flushing or dropping it hands the inner sink what it holds first. The SDK flushes its sinks on every `flush_async` as
 /// well, which the workbench calls after each command (`Telemetry::send_now`): the file then
 /// gets what was pending, one chunk per entity, at the pace of a person's clicks.
 pub struct CoalescingSink<S: LogSink> {
