@@ -118,10 +118,7 @@ fn train_writes_weights_for_every_basis_function() {
 
 #[test]
 fn connect_to_no_viewer_fails_fast_with_a_clear_message() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port");
+    let port = common::free_port();
     let output = binary()
         .args(["run", "scenes/exp1.toml", "--duration", "1", "--connect"])
         .arg(format!("rerun+http://127.0.0.1:{port}/proxy"))

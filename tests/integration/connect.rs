@@ -35,10 +35,7 @@ fn a_run_watched_over_connect_reaches_a_real_receiver_with_every_row_its_file_ha
         scratch.path().join("received.rrd"),
         scratch.path().join("saved.rrd"),
     );
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port");
+    let port = common::free_port();
     let mut receiver = Receiver(
         Command::new("rerun")
             .arg("--save")

@@ -2,18 +2,10 @@
 //! loopback, and Debian's headless chromium (driven by playwright-core from npm, software WebGL)
 //! draws them. `make test` installs chromium and playwright-core.
 
-use crate::common::Watched;
+use crate::common::{Watched, free_port};
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-
-/// A loopback port nobody listens on right now.
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
-}
 
 /// Screenshot `url` once the page has settled (tests/browser/screenshot.mjs).
 fn screenshot(url: &str, file: &Path) {

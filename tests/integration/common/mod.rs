@@ -181,6 +181,14 @@ pub fn entity_paths(
     (paths, components)
 }
 
+/// A loopback port nobody listens on right now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
 /// A child process whose standard output is read line by line on a thread, so that a test
 /// waits for a sign from it instead of sleeping a fixed time.
 pub struct Watched {
