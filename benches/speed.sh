@@ -10,7 +10,10 @@
 # - projected features, no sink: the loop's own figure (`wall time`, printed by the run);
 # - the free-flying camera, projected, no sink, in control steps per second (the loop's own
 #   figure), with the theory tap and without (`--theory off`, which BASE does not have),
-#   against ViSP's own 4-point IBVS on its simulated camera (`VISP_BIN`, `make bench-visp`).
+#   against ViSP's own 4-point IBVS on its simulated camera (`VISP_BIN`, `make bench-visp`);
+# - the sweep of Experiment 1's starts (`sweeps/exp1_starts.toml`: detected features, every
+#   controller) on both cores, `SWEEP_RUNS` runs (default 16) timed as a whole process and
+#   scaled to the issue's 1000 runs.
 #
 # The baseline binary is built once from a worktree of BASE into the shared target folder
 # ($CARGO_TARGET_DIR, default target/) and kept as baseline/dmp-ibvs-BASE.
@@ -18,6 +21,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BASE=${BASE:-087d0fa}
 ROUNDS=${ROUNDS:-3}
+SWEEP_RUNS=${SWEEP_RUNS:-16}
 TARGET=${CARGO_TARGET_DIR:-$PWD/target}
 NEW=$TARGET/release/dmp-ibvs
 OLD=$TARGET/baseline/dmp-ibvs-$BASE
@@ -85,7 +89,7 @@ receiver_down() {
 }
 for bin in OLD NEW; do
   : >"$scratch/$bin.save"; : >"$scratch/$bin.live"; : >"$scratch/$bin.ratio"
-  : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"
+  : >"$scratch/$bin.loop"; : >"$scratch/$bin.free"; : >"$scratch/$bin.sweep"
 done
 : >"$scratch/NEW.free_off"; : >"$scratch/visp"
 # A copy of scene $1 with projected features, beside it as $2 (its relative paths hold).
@@ -112,23 +116,29 @@ for round in $(seq "$ROUNDS"); do
     echo "$live" >>"$scratch/$bin.live"
     awk -v l="$live" -v f="$file_only" 'BEGIN {print l / f}' >>"$scratch/$bin.ratio"
     loop_seconds "$exe" run scenes/.bench_projected.toml >>"$scratch/$bin.loop"
+    /usr/bin/time -f %e -o "$scratch/t" "$exe" sweep sweeps/exp1_starts.toml \
+      --runs "$SWEEP_RUNS" --jobs 2 -o "$scratch/$bin-sweep" >/dev/null 2>&1
+    cat "$scratch/t" >>"$scratch/$bin.sweep"
   done
 done
 
 simulated=40
 report() {
   local bin=$1 label=$2
-  local save live ratio loop
+  local save live ratio loop sweep
   save=$(median <"$scratch/$bin.save")
   live=$(median <"$scratch/$bin.live")
   ratio=$(median <"$scratch/$bin.ratio")
   loop=$(median <"$scratch/$bin.loop")
+  sweep=$(median <"$scratch/$bin.sweep")
   awk -v l="$label" -v s="$save" -v v="$live" -v r="$ratio" -v p="$loop" -v d=$simulated \
+    -v w="$sweep" -v n="$SWEEP_RUNS" \
     -v fs="$(stat -c %s "$scratch/$bin-file.rrd")" -v ls="$(stat -c %s "$scratch/$bin-live.rrd")" \
     'BEGIN {
       printf "%-8s detected --save: %5.2f s, %5.1fx real time (goal >= 100x)\n", l, s, d / s
       printf "%-8s watched live:    %5.2f s, %4.2fx file-only (goal <= 1.10x; median of per-round ratios %4.2fx); .rrd %.1f MB live, %.1f MB file-only (goal <= 1.10x)\n", l, v, v / s, r, ls / 1e6, fs / 1e6
       printf "%-8s projected loop:  %5.3f s, %5.0fx real time (goal >= 1000x)\n", l, p, d / p
+      printf "%-8s sweep, 2 cores:  %5.1f s for %d runs, %4.1f min for 1000 (goal < 5 min)\n", l, w, n, w * 1000 / n / 60
     }'
 }
 free() {

@@ -5,7 +5,10 @@
 //! the file writer its own encoding and an entry in the `.rrd`'s index (Experiment 1 watched
 //! live wrote 27 000 chunks, 3.7× file-only's bytes, and its file writer took 41 % of the run).
 //! [`CoalescingSink`] merges each entity's consecutive chunks and hands the file one chunk per
-//! [`ROWS`] rows or [`BYTES`] bytes, as a file-only run's columns and batcher would.
+//! [`ROWS`] rows or [`BYTES`] bytes, as a file-only run's columns and batcher would, or what an
+//! entity has after [`HOLD`] of wall time: an entity that logs rarely (an event, the mode lane)
+//! reaches the file near its time, not at the run's end, and a run killed loses no more than the
+//! last [`HOLD`].
 //!
 //! It merges the chunks as the SDK hands them to its sinks, Arrow record batches, without
 //! decoding them back into chunks: two batches of one entity with the same columns join when
@@ -21,7 +24,7 @@ use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 use std::collections::BTreeMap;
 use std::sync::{Mutex, MutexGuard, PoisonError};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Rows a coalesced chunk gathers before it goes to the file (a file-only run's column flush,
 /// `columns::FLUSH_ROWS`).
@@ -30,6 +33,11 @@ pub const ROWS: usize = super::columns::FLUSH_ROWS;
 /// Bytes of arrow data a coalesced chunk gathers before it goes to the file (the SDK's default
 /// batcher's `flush_num_bytes`, what a file-only run's camera images are cut at).
 pub const BYTES: usize = 1 << 20;
+
+/// The longest an entity's rows wait for the file, in wall time (a file-only run's SDK batcher
+/// holds rows for at most a second; the file of a live run needs no latency, only its rows near
+/// their time).
+pub const HOLD: Duration = Duration::from_secs(2);
 
 /// The chunk format's mark of a sorted column (`re_sorbet` writes and reads it as this literal;
 /// it has no constant for it).
@@ -43,6 +51,8 @@ struct Pending {
     batches: Vec<RecordBatch>,
     rows: usize,
     bytes: usize,
+    /// When the first batch came.
+    since: Instant,
 }
 
 impl Pending {
@@ -53,6 +63,7 @@ impl Pending {
             batches: vec![arrow.batch.clone()],
             rows: arrow.batch.num_rows(),
             bytes: arrow.batch.get_array_memory_size(),
+            since: Instant::now(),
         }
     }
 
@@ -128,16 +139,33 @@ fn temporal_entity(batch: &RecordBatch) -> Option<&String> {
 pub struct CoalescingSink<S: LogSink> {
     inner: S,
     /// Each entity's rows not yet in the file, in entity order (so that what a flush forwards
-    /// comes in the same order on every run).
-    pending: Mutex<BTreeMap<String, Pending>>,
+    /// comes in the same order on every run), and when they are next looked over for rows held
+    /// [`HOLD`].
+    pending: Mutex<Held>,
+    hold: Duration,
+}
+
+struct Held {
+    entities: BTreeMap<String, Pending>,
+    next_look: Instant,
 }
 
 impl<S: LogSink> CoalescingSink<S> {
-    /// Coalesce in front of `inner`.
+    /// Coalesce in front of `inner`, holding no entity's rows longer than [`HOLD`].
     pub fn new(inner: S) -> Self {
+        Self::holding(inner, HOLD)
+    }
+
+    /// Coalesce in front of `inner`, holding no entity's rows longer than `hold` (looked over
+    /// every tenth of it).
+    pub fn holding(inner: S, hold: Duration) -> Self {
         Self {
             inner,
-            pending: Mutex::new(BTreeMap::new()),
+            pending: Mutex::new(Held {
+                entities: BTreeMap::new(),
+                next_look: Instant::now() + hold / 10,
+            }),
+            hold,
         }
     }
 
@@ -153,34 +181,45 @@ impl<S: LogSink> CoalescingSink<S> {
     }
 
     /// The pending rows (a panic elsewhere while they were held leaves them as they were).
-    fn held(&self) -> MutexGuard<'_, BTreeMap<String, Pending>> {
+    fn held(&self) -> MutexGuard<'_, Held> {
         self.pending.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     fn forward_all(&self) {
-        let drained = std::mem::take(&mut *self.held());
+        let drained = std::mem::take(&mut self.held().entities);
         for (entity, pending) in drained {
             self.forward(&entity, pending);
         }
     }
 
-    /// Join `arrow` to its entity's pending rows; what is due for the file.
-    fn merge(&self, entity: &str, store: &StoreId, arrow: &ArrowMsg) -> Vec<Pending> {
+    /// Join `arrow` to its entity's pending rows; what is due for the file: rows of other
+    /// entities held [`HOLD`] first, then this entity's.
+    fn merge(&self, entity: &str, store: &StoreId, arrow: &ArrowMsg) -> Vec<(String, Pending)> {
+        let mut held = self.held();
         let mut due = Vec::new();
-        let mut pending = self.held();
+        let now = Instant::now();
+        if now >= held.next_look {
+            held.next_look = now + self.hold / 10;
+            let (stale, kept): (BTreeMap<_, _>, _) = std::mem::take(&mut held.entities)
+                .into_iter()
+                .partition(|(_, rows)| now.duration_since(rows.since) >= self.hold);
+            held.entities = kept;
+            due.extend(stale);
+        }
+        let pending = &mut held.entities;
         let merged = match pending.remove(entity) {
-            Some(mut held) if held.joins(store, &arrow.batch) => {
-                held.push(arrow.batch.clone());
-                held
+            Some(mut rows) if rows.joins(store, &arrow.batch) => {
+                rows.push(arrow.batch.clone());
+                rows
             }
-            Some(held) => {
-                due.push(held);
+            Some(rows) => {
+                due.push((entity.to_owned(), rows));
                 Pending::new(store.clone(), arrow)
             }
             None => Pending::new(store.clone(), arrow),
         };
         if merged.rows >= ROWS || merged.bytes >= BYTES {
-            due.push(merged);
+            due.push((entity.to_owned(), merged));
         } else {
             pending.insert(entity.to_owned(), merged);
         }
@@ -198,8 +237,8 @@ impl<S: LogSink> LogSink for CoalescingSink<S> {
         let Some(entity) = temporal_entity(&arrow.batch).filter(|_| store.is_recording()) else {
             return self.inner.send(msg);
         };
-        for due in self.merge(entity, store, arrow) {
-            self.forward(entity, due);
+        for (entity, due) in self.merge(entity, store, arrow) {
+            self.forward(&entity, due);
         }
     }
 
@@ -230,21 +269,100 @@ mod tests {
     use rerun::sink::CallbackSink;
     use std::sync::Arc;
 
-    /// Every message a file behind the coalescer gets from a stream that `log` logs to.
-    fn through_coalescer(log: impl FnOnce(&rerun::RecordingStream)) -> Vec<LogMsg> {
-        let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
-        let into = received.clone();
-        let file = CallbackSink::new(move |msgs: &[LogMsg]| {
-            into.lock().expect("lock").extend_from_slice(msgs);
-        });
-        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(CoalescingSink::new(file))];
+    /// Every message a stream that `log` logs to hands its sinks, in order.
+    fn recorded(log: impl FnOnce(&rerun::RecordingStream)) -> Vec<LogMsg> {
+        let (file, received) = collecting();
+        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(file)];
         let rec = rerun::RecordingStreamBuilder::new("coalesce")
             .set_sinks(sinks)
             .expect("stream");
         log(&rec);
         rec.flush_blocking().expect("flush");
         drop(rec);
-        received.lock().expect("lock").clone()
+        let msgs = received.lock().expect("lock").clone();
+        msgs
+    }
+
+    /// A sink that keeps what it gets, and what it got so far.
+    fn collecting() -> (CallbackSink, Arc<Mutex<Vec<LogMsg>>>) {
+        let received: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
+        let into = received.clone();
+        let sink = CallbackSink::new(move |msgs: &[LogMsg]| {
+            into.lock().expect("lock").extend_from_slice(msgs);
+        });
+        (sink, received)
+    }
+
+    /// Every message a file behind the coalescer gets from a stream that `log` logs to.
+    fn through_coalescer(log: impl FnOnce(&rerun::RecordingStream)) -> Vec<LogMsg> {
+        let (file, received) = collecting();
+        let coalescer = CoalescingSink::new(file);
+        for msg in recorded(log) {
+            coalescer.send(msg);
+        }
+        coalescer.flush_blocking(Duration::MAX).expect("flush");
+        let msgs = received.lock().expect("lock").clone();
+        msgs
+    }
+
+    /// The entities of the temporal chunks among `msgs`, in order.
+    fn temporal_entities(msgs: &[LogMsg]) -> Vec<String> {
+        msgs.iter()
+            .filter_map(|msg| match msg {
+                LogMsg::ArrowMsg(_, arrow) => temporal_entity(&arrow.batch).cloned(),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// An entity that logs once (the mode lane at a switch) reaches the file once its rows have
+    /// waited the hold, while other entities go on logging: not before, and not only when the
+    /// run ends.
+    #[test]
+    fn an_entity_that_logs_rarely_reaches_the_file_after_the_hold_not_at_the_end() {
+        let msgs = recorded(|rec| {
+            rec.set_time_sequence("step", 0);
+            rec.log("events/mode", &rerun::TextLog::new("DMP -> IBVS"))
+                .expect("log");
+            rec.flush_blocking().expect("flush");
+            for step in 0..12 {
+                rec.set_time_sequence("step", step);
+                rec.log("signals/x", &rerun::Scalars::single(step as f64))
+                    .expect("log");
+                rec.flush_blocking().expect("flush");
+            }
+        });
+        let mode = "/events/mode";
+        let sent = temporal_entities(&msgs);
+        assert_eq!(sent.iter().filter(|e| *e == mode).count(), 1, "{sent:?}");
+        let hold = Duration::from_millis(200);
+        let (file, received) = collecting();
+        let coalescer = CoalescingSink::holding(file, hold);
+        let (mut mode_sent, mut mode_in_file) = (None, None);
+        for msg in msgs {
+            let is_mode = matches!(&msg, LogMsg::ArrowMsg(_, a)
+                if temporal_entity(&a.batch).is_some_and(|e| e == mode));
+            let before = Instant::now();
+            coalescer.send(msg);
+            if is_mode {
+                mode_sent = Some(before);
+            }
+            if mode_in_file.is_none()
+                && temporal_entities(&received.lock().expect("lock")).contains(&mode.to_owned())
+            {
+                mode_in_file = Some(Instant::now());
+            }
+            std::thread::sleep(hold / 4);
+        }
+        let (sent, in_file) = (
+            mode_sent.expect("the mode lane sent"),
+            mode_in_file.expect("the mode lane in the file before the end"),
+        );
+        assert!(
+            in_file.duration_since(sent) >= hold,
+            "in the file {:?} after it was sent",
+            in_file.duration_since(sent)
+        );
     }
 
     /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
