@@ -270,8 +270,9 @@ fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
 }
 
 impl Telemetry {
-    /// Open the sinks and send the blueprint (nothing is sent when no sink is asked for).
-    /// Delivery is [`Delivery::Live`] when a viewer is among the sinks.
+    /// Open the sinks (nothing is sent when no sink is asked for); the blueprint goes out at
+    /// the run's start, laid out for its plant. Delivery is [`Delivery::Live`] when a viewer
+    /// is among the sinks.
     pub fn open(name: &str, sinks: &Sinks) -> Result<Self, TelemetryError> {
         let (rec, web) = sinks.open(name)?;
         let mut telemetry = Self::on_stream(rec, sinks.delivery());
@@ -280,7 +281,7 @@ impl Telemetry {
     }
 
     /// Stream to the given sinks (the workbench's viewer and file, and its web viewer if any),
-    /// with the default blueprint, delivered live.
+    /// delivered live; the blueprint goes out at the run's start.
     pub fn with_sinks(
         name: &str,
         sinks: Vec<Box<dyn rerun::sink::LogSink>>,
@@ -676,6 +677,11 @@ impl Telemetry {
 
 impl Tap for Telemetry {
     fn start(&mut self, sim: &Simulation, messages: &[Message]) -> Result<(), TelemetryError> {
+        let contents = blueprint::Contents {
+            joints: !sim.joints().is_empty(),
+        };
+        let (blueprint, activation) = blueprint::default_blueprint_messages(contents)?;
+        self.rec.send_blueprint(blueprint, activation);
         static_scene::log(&self.rec, sim)?;
         self.scene = SceneLayout::of(sim);
         self.present = vec![false; self.scene.fixtures.len()];

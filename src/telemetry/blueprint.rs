@@ -33,20 +33,29 @@ fn with_branches(path: &str) -> String {
     }
 }
 
+/// What a recording has that its layout depends on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Contents {
+    /// The plant has joints (an arm): the joints' q and rates have their tabs. The free camera
+    /// has none, and no joint series to plot.
+    pub joints: bool,
+}
+
 /// The blueprint as messages for `RecordingStream::send_blueprint`, made the recording's
 /// default and active (the web viewer otherwise keeps the layout it guessed before the
 /// blueprint was ingested), with the mode lane's time axis linked to the global one. The 0.36 Rust API has no
 /// setter for a state timeline's time axis; left alone, the lane keeps the range it auto-fitted
 /// when first drawn (the first seconds of a live run), while linked it spans the whole timeline
 /// so far, so σ at the time cursor is the σ of that step.
-pub fn default_blueprint_messages()
--> Result<(Vec<LogMsg>, BlueprintActivationCommand), TelemetryError> {
+pub fn default_blueprint_messages(
+    contents: Contents,
+) -> Result<(Vec<LogMsg>, BlueprintActivationCommand), TelemetryError> {
     let (memory, storage) = RecordingStreamBuilder::new("dmp-ibvs").memory()?;
     let activation = BlueprintActivation {
         make_active: true,
         make_default: true,
     };
-    default_blueprint().send(&memory, activation)?;
+    default_blueprint(contents).send(&memory, activation)?;
     memory
         .flush_blocking()
         .map_err(|e| TelemetryError::Flush(Box::new(e)))?;
@@ -121,8 +130,8 @@ fn view_of(message: &LogMsg) -> Option<(String, String, String)> {
     Some((chunk.entity_path().to_string(), class, name))
 }
 
-/// The blueprint sent with every recording.
-pub fn default_blueprint() -> Blueprint {
+/// The blueprint sent with every recording of `contents`.
+pub fn default_blueprint(contents: Contents) -> Blueprint {
     let scene = Vertical::new([
         Spatial3DView::new("world").with_origin("world").into(),
         Spatial2DView::new("camera image")
@@ -152,58 +161,63 @@ pub fn default_blueprint() -> Blueprint {
         with_branches("events/mode"),
         "events/occluders/**".to_owned(),
     ]);
-    let more = Tabs::new([
-        TextLogView::new("switching events")
-            .with_origin("events")
-            .into(),
+    let joints = [
         series("joints q", &["signals/q"]),
         series("joint rates", &["signals/qdot", "signals/qdot_command"]),
-        series("twist ξ_c*", &["signals/xi"]),
-        series(
-            "supervisor",
-            &[
-                "signals/supervisor",
-                "signals/compensation_left",
-                "signals/usable",
-                "signals/mode",
-            ],
-        ),
-        series(
-            "Lyapunov V_d, V_v (linear) and their envelopes",
-            &[
-                "signals/V_d",
-                "signals/V_v",
-                "signals/theory/V_d_bound",
-                "signals/theory/V_v_bound",
-            ],
-        ),
-        series(
-            "theory: V_d(x), V_v(x)",
-            &["signals/theory/V_d", "signals/theory/V_v"],
-        ),
-        series(
-            "theory: μ measured, Algorithm 1's μ (eq:Multiple_Lyapunov_Functions)",
-            &["signals/theory/mu", "signals/theory/mu_bound"],
-        ),
-        series(
-            "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",
-            &["signals/theory/N_sigma", "signals/theory/N_sigma_bound"],
-        ),
-        series(
-            "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
-            &["signals/theory/forcing", "signals/theory/lambda_v"],
-        ),
-        series(
-            "corrected Theorem 1: V_c, its envelope, λ_c",
-            &[
-                "signals/theory/V_c",
-                "signals/theory/V_c_bound",
-                "signals/theory/V_c_tail_bound",
-                "signals/theory/lambda_c",
-            ],
-        ),
-        series("panel actions", &["signals/ui/**"]),
-    ]);
+    ];
+    let events = TextLogView::new("switching events")
+        .with_origin("events")
+        .into();
+    let tabs = std::iter::once(events)
+        .chain(joints.into_iter().filter(|_| contents.joints))
+        .chain([
+            series("twist ξ_c*", &["signals/xi"]),
+            series(
+                "supervisor",
+                &[
+                    "signals/supervisor",
+                    "signals/compensation_left",
+                    "signals/usable",
+                    "signals/mode",
+                ],
+            ),
+            series(
+                "Lyapunov V_d, V_v (linear) and their envelopes",
+                &[
+                    "signals/V_d",
+                    "signals/V_v",
+                    "signals/theory/V_d_bound",
+                    "signals/theory/V_v_bound",
+                ],
+            ),
+            series(
+                "theory: V_d(x), V_v(x)",
+                &["signals/theory/V_d", "signals/theory/V_v"],
+            ),
+            series(
+                "theory: μ measured, Algorithm 1's μ (eq:Multiple_Lyapunov_Functions)",
+                &["signals/theory/mu", "signals/theory/mu_bound"],
+            ),
+            series(
+                "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",
+                &["signals/theory/N_sigma", "signals/theory/N_sigma_bound"],
+            ),
+            series(
+                "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
+                &["signals/theory/forcing", "signals/theory/lambda_v"],
+            ),
+            series(
+                "corrected Theorem 1: V_c, its envelope, λ_c",
+                &[
+                    "signals/theory/V_c",
+                    "signals/theory/V_c_bound",
+                    "signals/theory/V_c_tail_bound",
+                    "signals/theory/lambda_c",
+                ],
+            ),
+            series("panel actions", &["signals/ui/**"]),
+        ]);
+    let more = Tabs::new(tabs);
     let chi = series(
         "χ = ė_i − ė̂_i and χ̄ (Assumption 1)",
         &["signals/theory/chi", "signals/theory/chi_bar"],
@@ -256,9 +270,32 @@ mod tests {
             .collect()
     }
 
+    const ARM: Contents = Contents { joints: true };
+
+    /// The joints' tabs are there for an arm, and not for a plant without joints (the free
+    /// camera), whose recording has no joint series; every other view is in both.
+    #[test]
+    fn only_a_plant_with_joints_gets_the_joints_tabs() {
+        let all = |contents| {
+            let (messages, _) = default_blueprint_messages(contents).expect("blueprint");
+            let mut names: Vec<String> = messages
+                .iter()
+                .filter_map(view_of)
+                .map(|(_, _, name)| name)
+                .collect();
+            names.sort();
+            names
+        };
+        let (arm, free) = (all(ARM), all(Contents { joints: false }));
+        let joints = ["joint rates".to_owned(), "joints q".to_owned()];
+        let only_arm: Vec<String> = arm.iter().filter(|n| !free.contains(n)).cloned().collect();
+        assert_eq!(only_arm, joints);
+        assert!(free.iter().all(|n| arm.contains(n)), "{free:?}");
+    }
+
     #[test]
     fn the_blueprint_links_the_mode_lane_to_the_global_time_axis() {
-        let (messages, activation) = default_blueprint_messages().expect("blueprint");
+        let (messages, activation) = default_blueprint_messages(ARM).expect("blueprint");
         assert!(activation.make_active && activation.make_default);
         let lanes = views(&messages, "StateTimeline", &[]);
         assert_eq!(lanes.len(), 1, "one state timeline view");
@@ -272,7 +309,7 @@ mod tests {
 
     #[test]
     fn the_views_always_on_screen_and_only_they_hide_their_legends() {
-        let (messages, _) = default_blueprint_messages().expect("blueprint");
+        let (messages, _) = default_blueprint_messages(ARM).expect("blueprint");
         let figures = views(&messages, "TimeSeries", &FIGURES);
         assert_eq!(figures.len(), 6, "(a)-(d), χ and V̇_c");
         assert!(

@@ -469,8 +469,10 @@ mod tests {
     #[test]
     fn the_blueprint_reaches_the_file_before_its_activation() {
         let msgs = through_coalescer(|rec| {
-            let (messages, activation) =
-                super::super::blueprint::default_blueprint_messages().expect("blueprint");
+            let (messages, activation) = super::super::blueprint::default_blueprint_messages(
+                super::super::blueprint::Contents { joints: true },
+            )
+            .expect("blueprint");
             rec.send_blueprint(messages, activation);
         });
         let blueprint_chunks: Vec<usize> = (0..msgs.len())

@@ -3,7 +3,7 @@
 
 use super::background::spawning_background_threads;
 use super::grpc::ViewerSink;
-use super::{CoalescingSink, Delivery, blueprint};
+use super::{CoalescingSink, Delivery};
 use rerun::sink::{FileSink, LogSink};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
@@ -268,8 +268,7 @@ impl Sinks {
         }
     }
 
-    /// Open a recording stream on every requested sink, with the default blueprint; the web
-    /// viewer too, when one is served (it serves until dropped).
+    /// Open a recording stream on every requested sink; the web viewer too, when one is served (it serves until dropped).
     pub(super) fn open(
         &self,
         name: &str,
@@ -323,7 +322,7 @@ impl Sinks {
     }
 }
 
-/// A recording stream with the default blueprint on the given sinks, its threads batch threads
+/// A recording stream on the given sinks, its threads batch threads
 /// ([`spawning_background_threads`]); a live one batches for [`super::LIVE_PERIOD`] at most
 /// whatever the sinks would prefer (a file beside a viewer asks for 200 ms).
 pub(super) fn open_with(
@@ -337,10 +336,7 @@ pub(super) fn open_with(
             Delivery::Live => builder.batcher_config(super::live_batcher()),
             Delivery::Batched => builder,
         };
-        let rec = builder.set_sinks(sinks)?;
-        let (messages, activation) = blueprint::default_blueprint_messages()?;
-        rec.send_blueprint(messages, activation);
-        Ok(rec)
+        Ok(builder.set_sinks(sinks)?)
     })
 }
 

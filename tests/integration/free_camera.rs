@@ -44,23 +44,43 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
     assert!(without_arm.len() < with_arm.len());
 }
 
-#[test]
-fn the_free_cameras_recording_has_no_joint_series_and_a_row_a_step_of_the_others() {
+/// `seconds` of `scene` recorded into `file`.
+fn record(scene: &str, seconds: f64, file: &std::path::Path) {
     use dmp_ibvs::telemetry::Sinks;
-    let dir = tempfile::tempdir().expect("temp dir");
-    let file = dir.path().join("free.rrd");
-    let mut scene = common::load("exp1_free_camera");
-    scene.duration = 1.0;
+    let mut scene = common::load(scene);
+    scene.duration = seconds;
     let mut telemetry = dmp_ibvs::telemetry::Telemetry::open(
         "free camera",
         &Sinks {
-            save: Some(file.clone()),
+            save: Some(file.to_owned()),
             ..Sinks::default()
         },
     )
     .expect("telemetry");
     common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
-    drop(telemetry);
+}
+
+/// The layout has the joints' tabs for the arm, and not for the free camera, which has no
+/// joint series to show in them; the views the two share are the same.
+#[test]
+fn the_free_cameras_layout_has_no_joint_tabs_and_the_arms_has() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (arm, free) = (dir.path().join("arm.rrd"), dir.path().join("free.rrd"));
+    record("exp1", 0.05, &arm);
+    record("exp1_free_camera", 0.05, &free);
+    let (arm, free) = (common::view_names(&arm), common::view_names(&free));
+    let joints = ["joint rates", "joints q"].map(str::to_owned);
+    assert!(joints.iter().all(|j| arm.contains(j)), "{arm:#?}");
+    let only_arm: Vec<&String> = arm.difference(&free).collect();
+    assert_eq!(only_arm, joints.iter().collect::<Vec<_>>(), "{free:#?}");
+    assert!(free.is_subset(&arm));
+}
+
+#[test]
+fn the_free_cameras_recording_has_no_joint_series_and_a_row_a_step_of_the_others() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("free.rrd");
+    record("exp1_free_camera", 1.0, &file);
     let rows = common::step_rows_per_entity(&file);
     for joint_series in ["signals/q", "signals/qdot", "signals/qdot_command"] {
         assert!(

@@ -181,6 +181,34 @@ pub fn entity_paths(
     (paths, components)
 }
 
+/// The display names of the views in a recording's blueprint.
+pub fn view_names(file: &Path) -> std::collections::BTreeSet<String> {
+    use rerun::external::arrow::array::{Array as _, StringArray};
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::external::re_sdk_types::blueprint::archetypes::ViewBlueprint;
+    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
+    let name = ViewBlueprint::descriptor_display_name().component;
+    let mut names = std::collections::BTreeSet::new();
+    for message in DecoderApp::decode_lazy(reader) {
+        let rerun::log::LogMsg::ArrowMsg(store, arrow) = message.expect("decodable message") else {
+            continue;
+        };
+        if !store.is_blueprint() {
+            continue;
+        }
+        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+        let Some(array) = chunk.raw_component_array(name) else {
+            continue;
+        };
+        let strings = array
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .expect("a view's name is a string");
+        names.extend((0..strings.len()).map(|i| strings.value(i).to_owned()));
+    }
+    names
+}
+
 /// A loopback port nobody listens on right now.
 pub fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
