@@ -680,7 +680,10 @@ impl Tap for Telemetry {
         let contents = blueprint::Contents {
             joints: !sim.joints().is_empty(),
         };
-        let (blueprint, activation) = blueprint::default_blueprint_messages(contents)?;
+        // The blueprint is built on a stream of its own, whose threads are the SDK's too.
+        let (blueprint, activation) = background::spawning_background_threads(|| {
+            blueprint::default_blueprint_messages(contents)
+        })?;
         self.rec.send_blueprint(blueprint, activation);
         static_scene::log(&self.rec, sim)?;
         self.scene = SceneLayout::of(sim);
