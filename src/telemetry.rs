@@ -51,8 +51,8 @@ pub enum Delivery {
 /// (15), and how often a live run sends, not more often. Every send costs a chunk per entity
 /// in each sink (encoding, compression, a gRPC message): watched by a real receiver, Experiment 1
 /// with a send per camera frame once 16.7 ms (a 60 Hz viewer's frame) had passed, and the
-/// batcher's 8 ms tick, took 1.5-2.2× its file-only time; at this period, 1.00-1.12× with a
-/// receiver that has shown a run (`docs/performance.md`, session 19).
+/// batcher's 8 ms tick, took 1.5-2.2× its file-only time; at this period, 1.00-1.21× with a
+/// receiver that has shown a run (`docs/performance.md`, sessions 19 and 20).
 pub const LIVE_PERIOD: Duration = Duration::from_millis(50);
 
 /// The SDK's batching for a live run: what is logged row by row (camera features, images,
