@@ -677,14 +677,16 @@ impl Telemetry {
 
 impl Tap for Telemetry {
     fn start(&mut self, sim: &Simulation, messages: &[Message]) -> Result<(), TelemetryError> {
-        let contents = blueprint::Contents {
-            joints: !sim.joints().is_empty(),
-        };
-        // The blueprint is built on a stream of its own, whose threads are the SDK's too.
-        let (blueprint, activation) = background::spawning_background_threads(|| {
-            blueprint::default_blueprint_messages(contents)
-        })?;
-        self.rec.send_blueprint(blueprint, activation);
+        if self.rec.is_enabled() {
+            let contents = blueprint::Contents {
+                joints: !sim.joints().is_empty(),
+            };
+            // The blueprint is built on a stream of its own, whose threads are the SDK's too.
+            let (blueprint, activation) = background::spawning_background_threads(|| {
+                blueprint::default_blueprint_messages(contents)
+            })?;
+            self.rec.send_blueprint(blueprint, activation);
+        }
         static_scene::log(&self.rec, sim)?;
         self.scene = SceneLayout::of(sim);
         self.present = vec![false; self.scene.fixtures.len()];

@@ -34,9 +34,9 @@ pub const ROWS: usize = super::columns::FLUSH_ROWS;
 /// batcher's `flush_num_bytes`, what a file-only run's camera images are cut at).
 pub const BYTES: usize = 1 << 20;
 
-/// The longest an entity's rows wait for the file, in wall time (a file-only run's SDK batcher
-/// holds rows for at most a second; the file of a live run needs no latency, only its rows near
-/// their time).
+/// The longest an entity's rows wait for the file, in wall time. The file of a live run needs
+/// no latency, only its rows near their time; at the fastest pace an entity with a row every
+/// step fills [`ROWS`] long before this, and Experiment 1's whole run takes less.
 pub const HOLD: Duration = Duration::from_secs(2);
 
 /// The chunk format's mark of a sorted column (`re_sorbet` writes and reads it as this literal;
@@ -139,12 +139,13 @@ fn temporal_entity(batch: &RecordBatch) -> Option<&String> {
 pub struct CoalescingSink<S: LogSink> {
     inner: S,
     /// Each entity's rows not yet in the file, in entity order (so that what a flush forwards
-    /// comes in the same order on every run), and when they are next looked over for rows held
-    /// [`HOLD`].
+    /// comes in the same order on every run).
     pending: Mutex<Held>,
+    /// The longest rows are held ([`HOLD`] unless a test says otherwise).
     hold: Duration,
 }
 
+/// The rows held, and when they are next looked over for those held too long.
 struct Held {
     entities: BTreeMap<String, Pending>,
     next_look: Instant,
@@ -279,8 +280,7 @@ mod tests {
         log(&rec);
         rec.flush_blocking().expect("flush");
         drop(rec);
-        let msgs = received.lock().expect("lock").clone();
-        msgs
+        received.lock().expect("lock").clone()
     }
 
     /// A sink that keeps what it gets, and what it got so far.
@@ -301,8 +301,7 @@ mod tests {
             coalescer.send(msg);
         }
         coalescer.flush_blocking(Duration::MAX).expect("flush");
-        let msgs = received.lock().expect("lock").clone();
-        msgs
+        received.lock().expect("lock").clone()
     }
 
     /// The entities of the temporal chunks among `msgs`, in order.
