@@ -6,9 +6,10 @@
 //! live wrote 27 000 chunks, 3.7× file-only's bytes, and its file writer took 41 % of the run).
 //! [`CoalescingSink`] merges each entity's consecutive chunks and hands the file one chunk per
 //! [`ROWS`] rows or [`BYTES`] bytes, as a file-only run's columns and batcher would, or what an
-//! entity has after [`HOLD`] of wall time: an entity that logs rarely (an event, the mode lane)
-//! reaches the file near its time, not at the run's end, and a run killed loses no more than the
-//! last [`HOLD`].
+//! entity has once the stream is [`SPAN`] steps past its first row or it has waited [`HOLD`] of
+//! wall time: an entity that logs rarely (an event, the mode lane) reaches the file near its
+//! time, not at the run's end, and a run killed loses no more than its last [`SPAN`] steps or
+//! [`HOLD`].
 //!
 //! It merges the chunks as the SDK hands them to its sinks, Arrow record batches, without
 //! decoding them back into chunks: two batches of one entity with the same columns join when
@@ -17,7 +18,7 @@
 //! new columns, a rewind's timeline going back) sends what is held first.
 
 use re_sorbet::{ColumnKind, MetadataExt as _};
-use rerun::external::arrow::array::{Array, RecordBatch, make_comparator};
+use rerun::external::arrow::array::{Array, Int64Array, RecordBatch, make_comparator};
 use rerun::external::arrow::compute::{SortOptions, concat_batches};
 use rerun::external::re_log_types::{ArrowMsg, StoreId};
 use rerun::log::LogMsg;
@@ -39,6 +40,11 @@ pub const BYTES: usize = 1 << 20;
 /// step fills [`ROWS`] long before this, and Experiment 1's whole run takes less.
 pub const HOLD: Duration = Duration::from_secs(2);
 
+/// The most steps the stream goes past an entity's first held row before the file gets its rows
+/// (on the [`super::STEP`] timeline): an entity with a row per camera frame (four steps) fills
+/// [`ROWS`] rows in that span, so only the entities that log more rarely are cut by it.
+pub const SPAN: i64 = 4 * ROWS as i64;
+
 /// The chunk format's mark of a sorted column (`re_sorbet` writes and reads it as this literal;
 /// it has no constant for it).
 const IS_SORTED: &str = "rerun:is_sorted";
@@ -53,10 +59,13 @@ struct Pending {
     bytes: usize,
     /// When the first batch came.
     since: Instant,
+    /// The first batch's first step, or the step the stream was at when it came (a batch
+    /// logged without the step timeline, as the start-up checks are).
+    first_step: i64,
 }
 
 impl Pending {
-    fn new(store: StoreId, arrow: &ArrowMsg) -> Self {
+    fn new(store: StoreId, arrow: &ArrowMsg, stream_step: i64) -> Self {
         Self {
             store,
             chunk_id: arrow.chunk_id,
@@ -64,6 +73,7 @@ impl Pending {
             rows: arrow.batch.num_rows(),
             bytes: arrow.batch.get_array_memory_size(),
             since: Instant::now(),
+            first_step: step_range(&arrow.batch).map_or(stream_step, |(first, _)| first),
         }
     }
 
@@ -98,6 +108,15 @@ impl Pending {
             },
         ))
     }
+}
+
+/// The first and the last step of a batch, when it has the step timeline.
+fn step_range(batch: &RecordBatch) -> Option<(i64, i64)> {
+    let column = batch.column_by_name(super::STEP)?;
+    let steps = column.as_any().downcast_ref::<Int64Array>()?;
+    let mut present = steps.iter().flatten();
+    let first = present.next()?;
+    Some((first, present.last().unwrap_or(first)))
 }
 
 /// Whether every column marked sorted stays sorted from `last`'s last row to `next`'s first
@@ -149,6 +168,8 @@ pub struct CoalescingSink<S: LogSink> {
 struct Held {
     entities: BTreeMap<String, Pending>,
     next_look: Instant,
+    /// The step the stream is at: the last step of the last batch that had one (0 before any).
+    front: i64,
 }
 
 impl<S: LogSink> CoalescingSink<S> {
@@ -165,6 +186,7 @@ impl<S: LogSink> CoalescingSink<S> {
             pending: Mutex::new(Held {
                 entities: BTreeMap::new(),
                 next_look: Instant::now() + hold / 10,
+                front: 0,
             }),
             hold,
         }
@@ -194,16 +216,25 @@ impl<S: LogSink> CoalescingSink<S> {
     }
 
     /// Join `arrow` to its entity's pending rows; what is due for the file: rows of other
-    /// entities held [`HOLD`] first, then this entity's.
+    /// entities the stream is [`SPAN`] steps past or held [`HOLD`] first, then this entity's.
     fn merge(&self, entity: &str, store: &StoreId, arrow: &ArrowMsg) -> Vec<(String, Pending)> {
         let mut held = self.held();
         let mut due = Vec::new();
         let now = Instant::now();
-        if now >= held.next_look {
+        let front = step_range(&arrow.batch).map_or(held.front, |(_, last)| last);
+        let looked_at = now >= held.next_look;
+        let passed = |rows: &Pending| front.saturating_sub(rows.first_step) >= SPAN;
+        let stale = |rows: &Pending| {
+            passed(rows) || (looked_at && now.duration_since(rows.since) >= self.hold)
+        };
+        if looked_at {
             held.next_look = now + self.hold / 10;
+        }
+        held.front = front;
+        if held.entities.values().any(stale) {
             let (stale, kept): (BTreeMap<_, _>, _) = std::mem::take(&mut held.entities)
                 .into_iter()
-                .partition(|(_, rows)| now.duration_since(rows.since) >= self.hold);
+                .partition(|(_, rows)| stale(rows));
             held.entities = kept;
             due.extend(stale);
         }
@@ -215,9 +246,9 @@ impl<S: LogSink> CoalescingSink<S> {
             }
             Some(rows) => {
                 due.push((entity.to_owned(), rows));
-                Pending::new(store.clone(), arrow)
+                Pending::new(store.clone(), arrow, front)
             }
-            None => Pending::new(store.clone(), arrow),
+            None => Pending::new(store.clone(), arrow, front),
         };
         if merged.rows >= ROWS || merged.bytes >= BYTES {
             due.push((entity.to_owned(), merged));
@@ -362,6 +393,56 @@ mod tests {
             "in the file {:?} after it was sent",
             in_file.duration_since(sent)
         );
+    }
+
+    /// The same without a wall-time hold: the rarely logged entity reaches the file once the
+    /// stream is [`SPAN`] steps past its row, at the fastest pace too, and not before; one logged
+    /// before any step (the start-up checks) once the stream is [`SPAN`] steps past step 0.
+    #[test]
+    fn an_entity_that_logs_rarely_reaches_the_file_once_the_stream_is_a_span_past_it() {
+        let (mode, sends, rows) = ("/events/mode", 300_i64, 7_i64);
+        let msgs = recorded(|rec| {
+            rec.log("events/startup", &rerun::TextLog::new("gains hold"))
+                .expect("log");
+            rec.flush_blocking().expect("flush");
+            rec.set_time_sequence("step", 10);
+            rec.log("events/mode", &rerun::TextLog::new("DMP -> IBVS"))
+                .expect("log");
+            rec.flush_blocking().expect("flush");
+            for send in 0..sends {
+                let steps: Vec<i64> = (send * rows..(send + 1) * rows).collect();
+                let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
+                rec.send_columns(
+                    "signals/x",
+                    [rerun::TimeColumn::new_sequence("step", steps)],
+                    rerun::Scalars::new(values)
+                        .columns_of_unit_batches()
+                        .expect("columns"),
+                )
+                .expect("send");
+            }
+        });
+        let (file, received) = collecting();
+        let coalescer = CoalescingSink::holding(file, Duration::from_secs(3600));
+        let mut front = None;
+        for msg in msgs {
+            if let LogMsg::ArrowMsg(_, arrow) = &msg
+                && let Some((_, last)) = step_range(&arrow.batch)
+            {
+                front = Some(last);
+            }
+            coalescer.send(msg);
+            if temporal_entities(&received.lock().expect("lock")).contains(&mode.to_owned()) {
+                break;
+            }
+        }
+        let front = front.expect("steps sent");
+        assert!(
+            (10 + SPAN..10 + SPAN + rows).contains(&front),
+            "the mode lane reached the file with the stream at step {front}"
+        );
+        let file = temporal_entities(&received.lock().expect("lock"));
+        assert!(file.contains(&"/events/startup".to_owned()), "{file:?}");
     }
 
     /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
