@@ -191,8 +191,7 @@ impl Run {
     }
 
     fn of(sim: Simulation) -> Self {
-        let scene = sim.scene();
-        let checked = scene.theory.enabled && scene.servo.papers_law();
+        let checked = sim.scene().checks_theory();
         Self {
             monitor: checked.then(|| Monitor::new(sim.controller(), sim.control_dt())),
             sim,

@@ -680,6 +680,7 @@ impl Tap for Telemetry {
         if self.rec.is_enabled() {
             let contents = blueprint::Contents {
                 joints: !sim.joints().is_empty(),
+                theory: sim.scene().checks_theory(),
             };
             // The blueprint is built on a stream of its own, whose threads are the SDK's too.
             let (blueprint, activation) = background::spawning_background_threads(|| {

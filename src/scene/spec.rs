@@ -612,6 +612,12 @@ impl Scene {
         }
     }
 
+    /// Whether a run of the scene checks the paper's theory: it is on (`theory.enabled`) and
+    /// the servo law is the paper's, the law its constants are for.
+    pub fn checks_theory(&self) -> bool {
+        self.theory.enabled && self.servo.papers_law()
+    }
+
     /// Number of physics steps per control step.
     pub fn physics_steps_per_control(&self) -> usize {
         (self.rates.physics_hz / self.rates.control_hz).round() as usize

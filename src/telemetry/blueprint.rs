@@ -39,6 +39,9 @@ pub struct Contents {
     /// The plant has joints (an arm): the joints' q and rates have their tabs. The free camera
     /// has none, and no joint series to plot.
     pub joints: bool,
+    /// The run checks the theory: its plots (χ, V̇_c beside the tabs, the theory's tabs) are
+    /// laid out. Without it (`--theory off`, a law other than the paper's) they would be empty.
+    pub theory: bool,
 }
 
 /// The blueprint as messages for `RecordingStream::send_blueprint`, made the recording's
@@ -161,15 +164,11 @@ pub fn default_blueprint(contents: Contents) -> Blueprint {
         with_branches("events/mode"),
         "events/occluders/**".to_owned(),
     ]);
-    let joints = [
-        series("joints q", &["signals/q"]),
-        series("joint rates", &["signals/qdot", "signals/qdot_command"]),
-    ];
     let events = TextLogView::new("switching events")
         .with_origin("events")
         .into();
     let tabs = std::iter::once(events)
-        .chain(joints.into_iter().filter(|_| contents.joints))
+        .chain(joint_tabs().into_iter().filter(|_| contents.joints))
         .chain([
             series("twist ξ_c*", &["signals/xi"]),
             series(
@@ -190,46 +189,18 @@ pub fn default_blueprint(contents: Contents) -> Blueprint {
                     "signals/theory/V_v_bound",
                 ],
             ),
-            series(
-                "theory: V_d(x), V_v(x)",
-                &["signals/theory/V_d", "signals/theory/V_v"],
-            ),
-            series(
-                "theory: μ measured, Algorithm 1's μ (eq:Multiple_Lyapunov_Functions)",
-                &["signals/theory/mu", "signals/theory/mu_bound"],
-            ),
-            series(
-                "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",
-                &["signals/theory/N_sigma", "signals/theory/N_sigma_bound"],
-            ),
-            series(
-                "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
-                &["signals/theory/forcing", "signals/theory/lambda_v"],
-            ),
-            series(
-                "corrected Theorem 1: V_c, its envelope, λ_c",
-                &[
-                    "signals/theory/V_c",
-                    "signals/theory/V_c_bound",
-                    "signals/theory/V_c_tail_bound",
-                    "signals/theory/lambda_c",
-                ],
-            ),
-            series("panel actions", &["signals/ui/**"]),
-        ]);
-    let more = Tabs::new(tabs);
-    let chi = series(
-        "χ = ė_i − ė̂_i and χ̄ (Assumption 1)",
-        &["signals/theory/chi", "signals/theory/chi_bar"],
-    );
-    let derivative = series(
-        "corrected Theorem 1: V̇_c measured and its bound (eq:Vc_dot_ub)",
-        &["signals/theory/V_c_dot", "signals/theory/V_c_dot_bound"],
-    );
-    let right = Vertical::new([chi, derivative]);
-    let bottom = Horizontal::new([more.into(), right.into()]).with_column_shares([0.62, 0.38]);
-    let plots = Vertical::new([figures.into(), lane.into(), bottom.into()])
-        .with_row_shares([0.58, 0.17, 0.25]);
+        ])
+        .chain(theory_tabs().into_iter().filter(|_| contents.theory))
+        .chain([series("panel actions", &["signals/ui/**"])]);
+    let more = Tabs::new(tabs).into();
+    let bottom = match contents.theory {
+        true => Horizontal::new([more, theory_beside_tabs().into()])
+            .with_column_shares([0.62, 0.38])
+            .into(),
+        false => more,
+    };
+    let plots =
+        Vertical::new([figures.into(), lane.into(), bottom]).with_row_shares([0.58, 0.17, 0.25]);
     Blueprint::new(Horizontal::new([plots.into(), scene.into()]).with_column_shares([0.62, 0.38]))
         .with_time_panel(
             TimePanel::new()
@@ -239,6 +210,60 @@ pub fn default_blueprint(contents: Contents) -> Blueprint {
         )
         .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+}
+
+/// The joints' tabs: q, and the rates measured and commanded.
+fn joint_tabs() -> [ContainerLike; 2] {
+    [
+        series("joints q", &["signals/q"]),
+        series("joint rates", &["signals/qdot", "signals/qdot_command"]),
+    ]
+}
+
+/// The theory's tabs: the Lyapunov functions at x, μ, N_σ, the forcing term and λ_v, and the
+/// corrected Theorem 1's V_c.
+fn theory_tabs() -> [ContainerLike; 5] {
+    [
+        series(
+            "theory: V_d(x), V_v(x)",
+            &["signals/theory/V_d", "signals/theory/V_v"],
+        ),
+        series(
+            "theory: μ measured, Algorithm 1's μ (eq:Multiple_Lyapunov_Functions)",
+            &["signals/theory/mu", "signals/theory/mu_bound"],
+        ),
+        series(
+            "theory: N_σ and N_0 + t/τ_a (eq:Dwell_time_condition)",
+            &["signals/theory/N_sigma", "signals/theory/N_sigma_bound"],
+        ),
+        series(
+            "theory: forcing ‖ΘᵀΨ‖ (Assumption 4), λ_v",
+            &["signals/theory/forcing", "signals/theory/lambda_v"],
+        ),
+        series(
+            "corrected Theorem 1: V_c, its envelope, λ_c",
+            &[
+                "signals/theory/V_c",
+                "signals/theory/V_c_bound",
+                "signals/theory/V_c_tail_bound",
+                "signals/theory/lambda_c",
+            ],
+        ),
+    ]
+}
+
+/// The two theory plots always on screen beside the tabs: χ and χ̄, V̇_c and its bound.
+fn theory_beside_tabs() -> Vertical {
+    Vertical::new([
+        series(
+            "χ = ė_i − ė̂_i and χ̄ (Assumption 1)",
+            &["signals/theory/chi", "signals/theory/chi_bar"],
+        ),
+        series(
+            "corrected Theorem 1: V̇_c measured and its bound (eq:Vc_dot_ub)",
+            &["signals/theory/V_c_dot", "signals/theory/V_c_dot_bound"],
+        ),
+    ])
 }
 
 #[cfg(test)]
@@ -270,7 +295,10 @@ mod tests {
             .collect()
     }
 
-    const ARM: Contents = Contents { joints: true };
+    const ARM: Contents = Contents {
+        joints: true,
+        theory: true,
+    };
 
     /// The joints' tabs are there for an arm, and not for a plant without joints (the free
     /// camera), whose recording has no joint series; every other view is in both.
@@ -286,7 +314,13 @@ mod tests {
             names.sort();
             names
         };
-        let (arm, free) = (all(ARM), all(Contents { joints: false }));
+        let (arm, free) = (
+            all(ARM),
+            all(Contents {
+                joints: false,
+                ..ARM
+            }),
+        );
         let joints = ["joint rates".to_owned(), "joints q".to_owned()];
         let only_arm: Vec<String> = arm.iter().filter(|n| !free.contains(n)).cloned().collect();
         assert_eq!(only_arm, joints);

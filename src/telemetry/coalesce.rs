@@ -550,7 +550,10 @@ mod tests {
     fn the_blueprint_reaches_the_file_before_its_activation() {
         let msgs = through_coalescer(|rec| {
             let (messages, activation) = super::super::blueprint::default_blueprint_messages(
-                super::super::blueprint::Contents { joints: true },
+                super::super::blueprint::Contents {
+                    joints: true,
+                    theory: true,
+                },
             )
             .expect("blueprint");
             rec.send_blueprint(messages, activation);

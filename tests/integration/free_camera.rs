@@ -44,20 +44,11 @@ fn the_free_camera_starts_where_the_arms_camera_does_and_the_arm_is_out_of_the_s
     assert!(without_arm.len() < with_arm.len());
 }
 
-/// `seconds` of `scene` recorded into `file`.
-fn record(scene: &str, seconds: f64, file: &std::path::Path) {
-    use dmp_ibvs::telemetry::Sinks;
-    let mut scene = common::load(scene);
+/// `seconds` of the scene `name` recorded into `file`.
+fn record(name: &str, seconds: f64, file: &std::path::Path) {
+    let mut scene = common::load(name);
     scene.duration = seconds;
-    let mut telemetry = dmp_ibvs::telemetry::Telemetry::open(
-        "free camera",
-        &Sinks {
-            save: Some(file.to_owned()),
-            ..Sinks::default()
-        },
-    )
-    .expect("telemetry");
-    common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
+    common::record(scene, file);
 }
 
 /// The layout has the joints' tabs for the arm, and not for the free camera, which has no

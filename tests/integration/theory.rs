@@ -394,6 +394,36 @@ impl dmp_ibvs::run::Tap for TheoryOff {
     }
 }
 
+/// A run without the theory has no theory views in its layout (they would be empty), and keeps
+/// every other view.
+#[test]
+fn a_run_without_the_theory_lays_out_no_theory_views() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let files = [true, false].map(|enabled| {
+        let mut scene = load("exp1");
+        scene.duration = 0.05;
+        scene.theory.enabled = enabled;
+        let file = dir.path().join(format!("theory_{enabled}.rrd"));
+        common::record(scene, &file);
+        common::view_names(&file)
+    });
+    let [on, off] = &files;
+    let theory: Vec<&String> = on.difference(off).collect();
+    let named = ["theory:", "χ = ", "corrected Theorem 1"];
+    assert!(!theory.is_empty() && off.is_subset(on), "{off:#?}");
+    for view in &theory {
+        assert!(
+            named.iter().any(|n| view.starts_with(n)),
+            "{view} is not a theory view"
+        );
+    }
+    let left: Vec<&String> = off
+        .iter()
+        .filter(|v| named.iter().any(|n| v.starts_with(n)))
+        .collect();
+    assert!(left.is_empty(), "theory views without the theory: {left:?}");
+}
+
 /// `theory.enabled = false` (`run --theory off`): the taps get no theory sample and the summary
 /// no condition, and the loop is the same run bit for bit (the tap never steers it): the same
 /// camera path and the same switch instants as with the theory on.

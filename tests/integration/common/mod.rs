@@ -181,6 +181,17 @@ pub fn entity_paths(
     (paths, components)
 }
 
+/// A run of `scene` (for its `duration`, with the switched controller) recorded into `file`.
+pub fn record(scene: Scene, file: &Path) -> Summary {
+    let sinks = dmp_ibvs::telemetry::Sinks {
+        save: Some(file.to_owned()),
+        ..dmp_ibvs::telemetry::Sinks::default()
+    };
+    let mut telemetry =
+        dmp_ibvs::telemetry::Telemetry::open("recorded", &sinks).expect("telemetry");
+    run_tapped(scene, Controller::Switched, &mut [&mut telemetry])
+}
+
 /// The display names of the views in a recording's blueprint.
 pub fn view_names(file: &Path) -> std::collections::BTreeSet<String> {
     use rerun::external::arrow::array::{Array as _, StringArray};
