@@ -410,16 +410,7 @@ mod tests {
                 .expect("log");
             rec.flush_blocking().expect("flush");
             for send in 0..sends {
-                let steps: Vec<i64> = (send * rows..(send + 1) * rows).collect();
-                let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
-                rec.send_columns(
-                    "signals/x",
-                    [rerun::TimeColumn::new_sequence("step", steps)],
-                    rerun::Scalars::new(values)
-                        .columns_of_unit_batches()
-                        .expect("columns"),
-                )
-                .expect("send");
+                send_x(rec, send * rows..(send + 1) * rows);
             }
         });
         let (file, received) = collecting();
@@ -445,6 +436,20 @@ mod tests {
         assert!(file.contains(&"/events/startup".to_owned()), "{file:?}");
     }
 
+    /// `signals/x` at `steps` as columns, as a live run sends them, each row's value its step.
+    fn send_x(rec: &rerun::RecordingStream, steps: std::ops::Range<i64>) {
+        let steps: Vec<i64> = steps.collect();
+        let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
+        rec.send_columns(
+            "signals/x",
+            [rerun::TimeColumn::new_sequence("step", steps)],
+            rerun::Scalars::new(values)
+                .columns_of_unit_batches()
+                .expect("columns"),
+        )
+        .expect("send");
+    }
+
     /// What a file behind the coalescer gets when `signals/x` is sent each range of steps in
     /// turn (and a static marker first): its chunks, decoded as the viewer decodes them.
     fn file_after(sends: &[std::ops::Range<i64>]) -> Vec<Chunk> {
@@ -452,16 +457,7 @@ mod tests {
             rec.log_static("marker", &rerun::Points3D::new([[0.0, 0.0, 0.0]]))
                 .expect("static");
             for steps in sends {
-                let steps: Vec<i64> = steps.clone().collect();
-                let values: Vec<f64> = steps.iter().map(|&s| s as f64).collect();
-                rec.send_columns(
-                    "signals/x",
-                    [rerun::TimeColumn::new_sequence("step", steps)],
-                    rerun::Scalars::new(values)
-                        .columns_of_unit_batches()
-                        .expect("columns"),
-                )
-                .expect("send");
+                send_x(rec, steps.clone());
             }
         });
         msgs.iter()
