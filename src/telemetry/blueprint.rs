@@ -1,8 +1,9 @@
 //! The default viewer layout, made to be read at 1600×1000: the paper's figure panels (a)-(d) in
 //! a 2×2 grid with the switching lane under them; the 3D scene and the camera image beside them;
-//! the other signals and the event log in tabs, beside χ and χ̄ of the theory check. The time panel opens on `sim_time`, following the
-//! newest data; the time, blueprint and selection panels start collapsed to leave room for the
-//! plots.
+//! the other signals and the event log in tabs, beside χ and V̇_c of the theory check when the
+//! run checks the theory (the joints' and the theory's tabs only when the recording has them:
+//! [`Contents`]). The time panel opens on `sim_time`, following the newest data; the time,
+//! blueprint and selection panels start collapsed to leave room for the plots.
 
 use super::{SIM_TIME, TelemetryError};
 use rerun::blueprint::components::{LinkAxis, PanelState, PlayState};

@@ -268,7 +268,8 @@ impl Sinks {
         }
     }
 
-    /// Open a recording stream on every requested sink; the web viewer too, when one is served (it serves until dropped).
+    /// Open a recording stream on every requested sink; the web viewer too, when one is served
+    /// (it serves until dropped).
     pub(super) fn open(
         &self,
         name: &str,
