@@ -152,9 +152,10 @@ fn temporal_entity(batch: &RecordBatch) -> Option<&String> {
 
 /// A sink that coalesces the temporal chunks of the recording it is sent, per entity, before its
 /// inner sink (a file) gets them; everything else (static chunks, the blueprint) goes through at
-/// once. Flushing or dropping it hands the inner sink what it holds first. The SDK flushes its sinks on every `flush_async` as
-/// well, which the workbench calls after each command (`Telemetry::send_now`): the file then
-/// gets what was pending, one chunk per entity, at the pace of a person's clicks.
+/// once. Flushing or dropping it hands the inner sink what it holds first. The SDK flushes its
+/// sinks on every `flush_async` as well, which the workbench calls after each command
+/// (`Telemetry::send_now`): the file then gets what was pending, one chunk per entity, at the
+/// pace of a person's clicks.
 pub struct CoalescingSink<S: LogSink> {
     inner: S,
     /// Each entity's rows not yet in the file, in entity order (so that what a flush forwards
