@@ -57,13 +57,7 @@ fn a_urdf_mesh_visual_is_drawn_from_its_file() {
     scene.robot.urdf = dir.join("arm.urdf");
     scene.duration = 0.1;
     let rrd = dir.join("mesh.rrd");
-    let sinks = dmp_ibvs::telemetry::Sinks {
-        save: Some(rrd.clone()),
-        ..Default::default()
-    };
-    let mut telemetry = dmp_ibvs::telemetry::Telemetry::open("mesh", &sinks).expect("telemetry");
-    common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
-    drop(telemetry);
+    common::record(scene, &rrd);
     let (_, components) = common::entity_paths(&rrd);
     assert!(
         components

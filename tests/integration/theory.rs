@@ -8,7 +8,6 @@ use common::load;
 use dmp_ibvs::closed_loop::{Simulation, StepRecord};
 use dmp_ibvs::scene::FeatureSource;
 use dmp_ibvs::summary::Summary;
-use dmp_ibvs::telemetry::{Sinks, Telemetry};
 use dmp_ibvs::theory::{Condition, ConditionKey, Verdict};
 use dmp_ibvs_control::controller::Controller;
 use dmp_ibvs_control::dmp::Weights;
@@ -213,13 +212,7 @@ fn run_saved(scene: dmp_ibvs::scene::Scene, name: &str) -> (Summary, tempfile::T
         .expect("temporary file")
         .into_temp_path();
     let control_hz = scene.rates.control_hz;
-    let sinks = Sinks {
-        save: Some(file.to_path_buf()),
-        ..Sinks::default()
-    };
-    let mut telemetry = Telemetry::open(name, &sinks).expect("telemetry");
-    let summary = common::run_tapped(scene, Controller::Switched, &mut [&mut telemetry]);
-    drop(telemetry);
+    let summary = common::record(scene, &file);
     (summary, file, control_hz)
 }
 
