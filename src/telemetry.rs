@@ -271,8 +271,8 @@ fn points2d(points: impl IntoIterator<Item = Point2<f64>>) -> Vec<[f32; 2]> {
 
 impl Telemetry {
     /// Open the sinks (nothing is sent when no sink is asked for); the blueprint goes out at
-    /// the run's start, laid out for what the run records. Delivery is [`Delivery::Live`] when a viewer
-    /// is among the sinks.
+    /// the run's start, laid out for what the run records. Delivery is [`Delivery::Live`] when
+    /// a viewer is among the sinks.
     pub fn open(name: &str, sinks: &Sinks) -> Result<Self, TelemetryError> {
         let (rec, web) = sinks.open(name)?;
         let mut telemetry = Self::on_stream(rec, sinks.delivery());

@@ -192,22 +192,14 @@ pub fn record(scene: Scene, file: &Path) -> Summary {
     run_tapped(scene, Controller::Switched, &mut [&mut telemetry])
 }
 
-/// The display names of the views in a recording's blueprint.
+/// The display names of the views in a recording's blueprint (its chunks are among
+/// [`chunks`]; only a view has that component).
 pub fn view_names(file: &Path) -> std::collections::BTreeSet<String> {
     use rerun::external::arrow::array::{Array as _, StringArray};
-    use rerun::external::re_log_encoding::DecoderApp;
     use rerun::external::re_sdk_types::blueprint::archetypes::ViewBlueprint;
-    let reader = std::io::BufReader::new(std::fs::File::open(file).expect("open rrd"));
     let name = ViewBlueprint::descriptor_display_name().component;
     let mut names = std::collections::BTreeSet::new();
-    for message in DecoderApp::decode_lazy(reader) {
-        let rerun::log::LogMsg::ArrowMsg(store, arrow) = message.expect("decodable message") else {
-            continue;
-        };
-        if !store.is_blueprint() {
-            continue;
-        }
-        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).expect("chunk");
+    for chunk in chunks(file) {
         let Some(array) = chunk.raw_component_array(name) else {
             continue;
         };
